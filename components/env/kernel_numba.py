@@ -1,0 +1,110 @@
+"""The step and reset rules as a parallel numba kernel: the CPU backend of ``CleaningEnv``.
+
+The rules are those of SPEC section 2; ``kernel_torch`` spells the same rules in torch
+for other devices, and ``tests/env/test_backends.py`` proves both give identical
+trajectories. Each kernel reads the previous state and writes the next one into fresh
+arrays, so tensordicts handed out earlier (rollouts) are never changed afterwards.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from components.env.constants import CLEAN, DELTAS, DIRTY, N_HEADINGS, OBSTACLE, STRAIGHT_M
+
+_DELTAS = np.array(DELTAS, dtype=np.int64)
+_DIAG_M = STRAIGHT_M * math.sqrt(2.0)
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def step_kernel(grid, pos, heading, steps, dirty, action, max_steps, rewards, block_corner_cutting,
+                grid_out, pos_out, heading_out, steps_out, dirty_out,
+                reward, tile_reward, turns, distance, collision, new_tile, terminated, truncated):
+    """Advance every env one step.
+
+    ``grid_out`` must already hold a copy of ``grid`` (a torch clone is several times
+    faster than a copy inside the kernel); only the entered tile is written.
+
+    Args are int8 ``grid [N,H,W]``, int64 ``pos [N,2]``, ``heading/steps/dirty/action [N]``,
+    ``rewards = (dirty, clean, obstacle, per_turn)`` float64; outputs of the same shapes
+    (per-step outputs ``[N]``). Returns the number of actions outside 0..7 (nothing is
+    written for those rows; the caller raises).
+    """
+    n, h, w = grid.shape
+    bad = 0
+    for i in numba.prange(n):
+        a = action[i]
+        if a < 0 or a >= N_HEADINGS:
+            bad += 1
+            continue
+        d = abs(a - heading[i])
+        t = min(d, N_HEADINGS - d)
+        r = pos[i, 0]
+        c = pos[i, 1]
+        nr = r + _DELTAS[a, 0]
+        nc = c + _DELTAS[a, 1]
+        diagonal = (a & 1) == 1
+        blocked = nr < 0 or nr >= h or nc < 0 or nc >= w
+        if not blocked:
+            blocked = grid[i, nr, nc] == OBSTACLE
+        if not blocked and diagonal and block_corner_cutting:
+            blocked = grid[i, r, nc] == OBSTACLE or grid[i, nr, c] == OBSTACLE
+        left = dirty[i]
+        if blocked:
+            tr = rewards[2]
+            pos_out[i, 0] = r
+            pos_out[i, 1] = c
+            distance[i] = 0.0
+            new_tile[i] = False
+        else:
+            fresh = grid[i, nr, nc] == DIRTY
+            if fresh:
+                tr = rewards[0]
+                grid_out[i, nr, nc] = CLEAN
+                left -= 1
+            else:
+                tr = rewards[1]
+            pos_out[i, 0] = nr
+            pos_out[i, 1] = nc
+            distance[i] = _DIAG_M if diagonal else STRAIGHT_M
+            new_tile[i] = fresh
+        heading_out[i] = a
+        s = steps[i] + 1
+        steps_out[i] = s
+        dirty_out[i] = left
+        turns[i] = t
+        collision[i] = blocked
+        tile_reward[i] = tr
+        reward[i] = tr + rewards[3] * t
+        done = left == 0
+        terminated[i] = done
+        truncated[i] = (not done) and s >= max_steps
+    return bad
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def reset_kernel(mask, map_id, start, start_heading,
+                 bank_grid, bank_dirty, grid, pos, heading, steps, dirty):
+    """Reset the rows where ``mask`` is True, in place, from the map bank.
+
+    ``bank_grid [M,H,W]`` holds each map's initial grid (reachable tiles dirty, the rest
+    obstacle), ``bank_dirty [M]`` its reachable tile count; ``start [N,2]`` and
+    ``start_heading [N]`` are the chosen starts of each row.
+    """
+    n = grid.shape[0]
+    for i in numba.prange(n):
+        if not mask[i]:
+            continue
+        m = map_id[i]
+        grid[i] = bank_grid[m]
+        r = start[i, 0]
+        c = start[i, 1]
+        grid[i, r, c] = CLEAN
+        pos[i, 0] = r
+        pos[i, 1] = c
+        heading[i] = start_heading[i]
+        steps[i] = 0
+        dirty[i] = bank_dirty[m] - 1
