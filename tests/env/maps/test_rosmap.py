@@ -1,0 +1,184 @@
+"""ROS map_server occupancy grids: PGM reading, thresholds and resampling to 0.5 m tiles."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from components.env.maps.errors import MapFormatError
+from components.env.maps.rosmap import parse_pgm, read_rosmap, resample_free
+
+FREE, OCCUPIED, UNKNOWN = 254, 0, 205
+YAML = "image: {image}\nresolution: {res}\norigin: [-1.0, -2.0, 0.0]\nnegate: {negate}\n" \
+       "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+
+
+def write_p5(path: Path, pixels: np.ndarray, comment: bool = True) -> None:
+    h, w = pixels.shape
+    header = b"P5\n" + (b"# CREATOR: test\n" if comment else b"") + f"{w} {h}\n255\n".encode()
+    path.write_bytes(header + pixels.astype(np.uint8).tobytes())
+
+
+def write_p2(path: Path, pixels: np.ndarray, maxval: int = 255) -> None:
+    h, w = pixels.shape
+    rows = "\n".join(" ".join(str(int(v)) for v in row) for row in pixels)
+    path.write_text(f"P2\n# ascii\n{w} {h}\n{maxval}\n{rows}\n", encoding="ascii")
+
+
+def write_map(tmp_path: Path, pixels: np.ndarray, res: float = 0.25, negate: int = 0,
+              name: str = "floor", ascii_pgm: bool = False) -> Path:
+    (write_p2 if ascii_pgm else write_p5)(tmp_path / f"{name}.pgm", pixels)
+    yaml_path = tmp_path / f"{name}.yaml"
+    yaml_path.write_text(YAML.format(image=f"{name}.pgm", res=res, negate=negate), encoding="utf-8")
+    return yaml_path
+
+
+def sample_pixels() -> np.ndarray:
+    """9 x 13 pixels at 0.25 m: 2 x 2 pixels a tile, so 5 x 7 tiles, the last row and column partial."""
+    pixels = np.full((9, 13), FREE, dtype=np.uint8)
+    pixels[0, 1] = OCCUPIED  # tile (0, 0): the top of the image is row 0
+    pixels[3, 9] = UNKNOWN  # tile (1, 4): unknown makes an obstacle
+    pixels[5, 4] = 120  # occupancy 0.53, between the thresholds: unknown -> tile (2, 2)
+    pixels[7, 2] = 215  # occupancy 0.153 < free_thresh: still free (tile (3, 1))
+    return pixels
+
+
+def expected_obstacles() -> np.ndarray:
+    obstacles = np.zeros((5, 7), dtype=bool)
+    obstacles[0, 0] = obstacles[1, 4] = obstacles[2, 2] = True
+    obstacles[4, :] = True  # half outside the image
+    obstacles[:, 6] = True
+    return obstacles
+
+
+@pytest.mark.parametrize("ascii_pgm", [False, True])
+def test_partial_occupied_and_unknown_tiles_become_obstacles(tmp_path: Path, ascii_pgm: bool) -> None:
+    gmap = read_rosmap(write_map(tmp_path, sample_pixels(), ascii_pgm=ascii_pgm))
+    assert gmap.shape == (5, 7)
+    np.testing.assert_array_equal(gmap.obstacles, expected_obstacles())
+    assert gmap.name == "floor"
+    assert gmap.start == (0, 1)
+    assert gmap.unreachable == []
+
+
+def test_negate_flips_the_grey_scale(tmp_path: Path) -> None:
+    pixels = 255 - sample_pixels()
+    gmap = read_rosmap(write_map(tmp_path, pixels, negate=1))
+    np.testing.assert_array_equal(gmap.obstacles, expected_obstacles())
+
+
+def test_fine_resolution_needs_every_pixel_free(tmp_path: Path) -> None:
+    pixels = np.full((20, 30), FREE, dtype=np.uint8)  # 0.05 m: 10 x 10 pixels a tile -> 2 x 3 tiles
+    pixels[19, 29] = OCCUPIED
+    pixels[10, 10] = UNKNOWN
+    gmap = read_rosmap(write_map(tmp_path, pixels, res=0.05))
+    np.testing.assert_array_equal(gmap.obstacles, [[0, 0, 0], [0, 1, 1]])
+
+
+def test_coarse_pixels_cover_several_tiles(tmp_path: Path) -> None:
+    pixels = np.array([[FREE, OCCUPIED, FREE]], dtype=np.uint8)  # 1 m pixels: 2 x 6 tiles
+    gmap = read_rosmap(write_map(tmp_path, pixels, res=1.0))
+    np.testing.assert_array_equal(gmap.obstacles, [[0, 0, 1, 1, 0, 0]] * 2)
+    assert gmap.unreachable == [(0, 4), (0, 5), (1, 4), (1, 5)]
+
+
+def test_straddling_pixel_blocks_both_tiles() -> None:
+    free = np.ones((5, 5), dtype=bool)  # 0.3 m pixels, 1.5 m: pixel 1 spans 0.3-0.6 m, tiles 0 and 1
+    free[1, 0] = False
+    np.testing.assert_array_equal(resample_free(free, 0.3, 0.5), [[1, 0, 0], [1, 0, 0], [0, 0, 0]])
+    free = np.ones((5, 5), dtype=bool)  # 0.25 m pixels, 1.25 m: the third tile is half outside
+    free[0, 0] = False
+    np.testing.assert_array_equal(resample_free(free, 0.25, 0.5), [[1, 0, 1], [0, 0, 1], [1, 1, 1]])
+
+
+def test_unreachable_free_tiles_are_reported(tmp_path: Path) -> None:
+    pixels = np.full((8, 12), FREE, dtype=np.uint8)  # 0.25 m -> 4 x 6 tiles
+    pixels[:, 6:8] = OCCUPIED  # a wall down tile column 3
+    gmap = read_rosmap(write_map(tmp_path, pixels))
+    assert gmap.reachable_tiles == 12
+    assert gmap.unreachable == [(r, c) for r in range(4) for c in (4, 5)]
+
+
+def test_pgm_values_are_scaled_by_maxval() -> None:
+    grey = parse_pgm(b"P2\n3 1\n15\n15 0 7\n")
+    np.testing.assert_array_equal(grey, [[255, 0, 119]])
+    wide = parse_pgm(b"P5 2 1 65535\n" + np.array([65535, 0], dtype=">u2").tobytes())
+    np.testing.assert_array_equal(wide, [[255, 0]])
+
+
+@pytest.mark.parametrize(
+    ("data", "line", "column", "words"),
+    [
+        (b"P6\n1 1\n255\n\x00", 1, 1, "'P5' or 'P2'"),
+        (b"P5\n# c\n4 x\n255\n", 3, 3, "the height"),
+        (b"P5\n4 2\n0\n", 3, 1, "maximum grey value"),
+        (b"P2\n3 2\n9\n1 2 3\n4 10 6\n", 5, 3, "0..9"),
+        (b"P2\n3 2\n9\n1 2 3\n4 5\n", 6, 1, "got 5"),
+        (b"P2\n2 1\n9\n1 2 3\n", 4, 5, "got more"),
+    ],
+)
+def test_pgm_errors_name_line_and_column(data: bytes, line: int, column: int, words: str) -> None:
+    with pytest.raises(MapFormatError) as info:
+        parse_pgm(data, "x.pgm")
+    assert (info.value.source, info.value.line, info.value.column) == ("x.pgm", line, column)
+    assert words in str(info.value)
+
+
+def test_truncated_binary_raster() -> None:
+    with pytest.raises(MapFormatError, match="expected 6 bytes"):
+        parse_pgm(b"P5 3 2 255\nabc")
+
+
+def test_missing_image_is_named(tmp_path: Path) -> None:
+    yaml_path = tmp_path / "m.yaml"
+    yaml_path.write_text("resolution: 0.05\nimage: gone.pgm\n", encoding="utf-8")
+    with pytest.raises(MapFormatError, match=r"gone\.pgm") as info:
+        read_rosmap(yaml_path)
+    assert (info.value.source, info.value.line, info.value.column) == (str(yaml_path), 2, 1)
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "column", "words"),
+    [
+        ("image: m.pgm\nresolution: 0.05\nthreshold: 3\n", 3, 1, "unknown key 'threshold'; expected one of"),
+        ("image: m.pgm\nresolution: -1\n", 2, 1, "resolution as a number > 0"),
+        ("image: m.pgm\nresolution: 0.1\nmode: fancy\n", 3, 1, "trinary, scale, raw"),
+        ("image: m.pgm\nresolution: 0.1\nnegate: 2\n", 3, 1, "negate 0 or 1"),
+        ("image: m.pgm\nresolution: 0.1\nfree_thresh: 0.9\n", 3, 1, "free_thresh <= occupied_thresh"),
+        ("image: m.pgm\nresolution: 0.1\norigin: [1]\n", 3, 1, "origin"),
+        ("image: m.pgm\nresolution: [0.1\n", 3, 1, "valid YAML"),
+        ("image: m.pgm\n", None, None, "'resolution'"),
+        ("- a\n- b\n", None, None, "mapping"),
+    ],
+)
+def test_yaml_errors(tmp_path: Path, text: str, line: int | None, column: int | None, words: str) -> None:
+    write_p5(tmp_path / "m.pgm", np.full((2, 2), FREE, dtype=np.uint8))
+    yaml_path = tmp_path / "m.yaml"
+    yaml_path.write_text(text, encoding="utf-8")
+    with pytest.raises(MapFormatError) as info:
+        read_rosmap(yaml_path)
+    assert (info.value.source, info.value.line, info.value.column) == (str(yaml_path), line, column)
+    assert words in str(info.value)
+
+
+def test_raw_mode_and_no_free_tile(tmp_path: Path) -> None:
+    write_p5(tmp_path / "raw.pgm", np.array([[0, 0, 100, 0]], dtype=np.uint8))
+    yaml_path = tmp_path / "raw.yaml"
+    yaml_path.write_text("image: raw.pgm\nresolution: 0.5\nmode: raw\n", encoding="utf-8")
+    np.testing.assert_array_equal(read_rosmap(yaml_path).obstacles, [[0, 0, 1, 0]])
+    with pytest.raises(MapFormatError, match=r"free 0\.5 m tile"):
+        read_rosmap(write_map(tmp_path, np.full((3, 3), OCCUPIED, dtype=np.uint8), name="black"))
+    with pytest.raises(ValueError, match="tile_size_m"):
+        read_rosmap(yaml_path, tile_size_m=0)
+
+
+def test_png_images_via_pillow(tmp_path: Path) -> None:
+    from PIL import Image
+
+    pixels = sample_pixels()
+    Image.fromarray(pixels).save(tmp_path / "floor.png")
+    yaml_path = tmp_path / "floor.yaml"
+    yaml_path.write_text(YAML.format(image="floor.png", res=0.25, negate=0), encoding="utf-8")
+    np.testing.assert_array_equal(read_rosmap(yaml_path).obstacles, expected_obstacles())
