@@ -1,0 +1,44 @@
+# The root config of `python -m pipeline.run`. Public keys (a contract): task, variant, algo,
+# env.map, env.n_envs, env.max_steps, train.frames, seed, train.resume, train.init_from,
+# tracking.uri, shaping.base, eval.planners, eval.episodes, eval.checkpoint.
+defaults:
+  - task: train
+  - variant: all
+  - algo: ppo
+  - _self_
+
+seed: 0
+device: cpu
+
+env:
+  map: empty5x5
+  n_envs: 256
+  max_steps: 500
+  start: fixed
+  block_corner_cutting: false
+  rewards:
+    dirty: 0.0
+    clean: -1.0
+    obstacle: -2.0
+    per_turn: -0.5
+
+shaping:
+  base: 1.5
+
+eval:
+  planners: [random, zigzag, greedy, tour]
+  episodes: 1
+  checkpoint: null
+  # Evaluation episodes are capped at max_steps_per_tile x reachable tiles (at least env.max_steps).
+  max_steps_per_tile: 50
+  pictures: true
+
+tracking:
+  uri: sqlite:///mlflow.db
+  experiment: cleaning-robot
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}

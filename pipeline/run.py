@@ -1,0 +1,40 @@
+"""Command line: ``python -m pipeline.run [task=train|evaluate|study] [key=value ...]``.
+
+The task config's ``_target_`` names the function that runs it; each takes the whole
+config and returns a JSON-ready metrics dict, so studies and notebooks can call the same
+functions without this script.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+import hydra
+from hydra.utils import get_method
+from omegaconf import DictConfig
+
+from components.env.maps.errors import MapError
+from pipeline.errors import ConfigError
+
+log = logging.getLogger(__name__)
+#: Errors that come from what the user asked for: reported in one line, exit status 2.
+USER_ERRORS = (ConfigError, MapError, FileNotFoundError)
+
+
+def run_task(cfg: DictConfig) -> dict:
+    """Run the task named by ``cfg.task`` and return its metrics."""
+    return get_method(cfg.task._target_)(cfg)
+
+
+@hydra.main(version_base=None, config_path="conf", config_name="config")
+def main(cfg: DictConfig) -> None:
+    try:
+        run_task(cfg)
+    except USER_ERRORS as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()
