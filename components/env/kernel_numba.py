@@ -17,10 +17,12 @@ from components.env.constants import CLEAN, DELTAS, DIRTY, N_HEADINGS, OBSTACLE,
 
 _DELTAS = np.array(DELTAS, dtype=np.int64)
 _DIAG_M = STRAIGHT_M * math.sqrt(2.0)
+#: Below this many envs the serial kernels win: a parallel region costs more than the
+#: work, and on a busy machine its threads wait for a core (measured 10x slower at N=1).
+PARALLEL_MIN_ENVS = 256
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
-def step_kernel(grid, pos, heading, steps, dirty, action, max_steps, rewards, block_corner_cutting,
+def _step(grid, pos, heading, steps, dirty, action, max_steps, rewards, block_corner_cutting,
                 grid_out, pos_out, heading_out, steps_out, dirty_out,
                 reward, tile_reward, turns, distance, collision, new_tile, terminated, truncated):
     """Advance every env one step.
@@ -85,8 +87,7 @@ def step_kernel(grid, pos, heading, steps, dirty, action, max_steps, rewards, bl
     return bad
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
-def reset_kernel(mask, map_id, start, start_heading,
+def _reset(mask, map_id, start, start_heading,
                  bank_grid, bank_dirty, grid, pos, heading, steps, dirty):
     """Reset the rows where ``mask`` is True, in place, from the map bank.
 
@@ -108,3 +109,21 @@ def reset_kernel(mask, map_id, start, start_heading,
         heading[i] = start_heading[i]
         steps[i] = 0
         dirty[i] = bank_dirty[m] - 1
+
+
+_step_parallel = numba.njit(parallel=True, cache=True, nogil=True)(_step)
+_step_serial = numba.njit(cache=True, nogil=True)(_step)
+_reset_parallel = numba.njit(parallel=True, cache=True, nogil=True)(_reset)
+_reset_serial = numba.njit(cache=True, nogil=True)(_reset)
+
+
+def step_kernel(grid, *args):
+    """``_step`` compiled serial or parallel by batch size (see ``PARALLEL_MIN_ENVS``)."""
+    kernel = _step_parallel if grid.shape[0] >= PARALLEL_MIN_ENVS else _step_serial
+    return kernel(grid, *args)
+
+
+def reset_kernel(mask, *args):
+    """``_reset`` compiled serial or parallel by batch size."""
+    kernel = _reset_parallel if mask.shape[0] >= PARALLEL_MIN_ENVS else _reset_serial
+    return kernel(mask, *args)
