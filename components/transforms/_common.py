@@ -1,0 +1,74 @@
+"""Helpers shared by the transforms: the base env, the tile-reward table, argument checks."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torchrl.envs import EnvBase, Transform, TransformedEnv
+
+from components.env.constants import REWARD_CLEAN, REWARD_DIRTY, REWARD_OBSTACLE
+
+BACKENDS = ("auto", "numba", "torch")
+
+
+def check_choice(name: str, value: str, allowed: Sequence[str]) -> str:
+    """``value`` if it is one of ``allowed``; else ValueError naming the options."""
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name}: expected one of {list(allowed)}, got {value!r}")
+    return value
+
+
+def check_positive_int(name: str, value: object, minimum: int = 1) -> int:
+    """``value`` as an int if it is an integer >= ``minimum``; else ValueError."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def base_env_of(transform: Transform) -> EnvBase | None:
+    """The innermost env under ``transform`` (a ``CleaningEnv``), or None when detached."""
+    env = transform.container
+    while isinstance(env, TransformedEnv):
+        env = env.base_env
+    return env
+
+
+def tile_values(transform: Transform, given: tuple[float | None, float | None, float | None]
+                ) -> tuple[float, float, float]:
+    """The (dirty, clean, obstacle) tile rewards: ``given`` where set, else the parent env's.
+
+    The env's ``rewards`` attribute is ``(dirty, clean, obstacle, per_turn)``; without a
+    parent env (a detached transform) the defaults of ``components.env.constants`` apply.
+    """
+    env = base_env_of(transform)
+    env_rewards = getattr(env, "rewards", None)
+    if env_rewards is not None:
+        defaults = tuple(float(v) for v in env_rewards[:3])
+    else:
+        defaults = (REWARD_DIRTY, REWARD_CLEAN, REWARD_OBSTACLE)
+    return tuple(float(d) if g is None else float(g) for g, d in zip(given, defaults))  # type: ignore[return-value]
+
+
+def use_numba(backend: str, device: torch.device) -> bool:
+    """Whether to run a numba kernel: ``"auto"`` picks numba on CPU, torch elsewhere."""
+    if backend == "numba":
+        if device.type != "cpu":
+            raise ValueError(f"backend: expected 'torch' or 'auto' on device {device}, got 'numba' (CPU only)")
+        return True
+    return backend == "auto" and device.type == "cpu"
+
+
+def block_corner_cutting_of(transform: Transform, given: bool | None) -> bool:
+    """The diagonal rule: ``given`` where set, else the parent env's (False when detached)."""
+    if given is not None:
+        return bool(given)
+    return bool(getattr(base_env_of(transform), "block_corner_cutting", False))
+
+
+def batch_rows(tensordict, key: str) -> torch.Tensor:
+    """The value of ``key`` in ``tensordict``; KeyError naming the transform input."""
+    value = tensordict.get(key, None)
+    if value is None:
+        raise KeyError(f"expected key {key!r} from the env, got keys {list(tensordict.keys())}")
+    return value

@@ -1,0 +1,214 @@
+"""Numba kernels of the observation transforms (the CPU path; ``_torch_ops`` is the rest).
+
+Like ``components.env.kernel_numba``: a parallel ``prange`` over envs, called on
+``tensor.numpy()`` views, writing into output arrays the caller allocated with torch.
+Move rules are those of SPEC section 2 (8-connected; a diagonal is blocked by its target
+tile, and also by a side tile when ``block_corner_cutting``); outside the map is wall.
+
+Nearest dirty tile: ties are broken by distance, then smallest row, then smallest col;
+the encoders write ``(d_row, d_col)`` (``mode`` 0) or ``(d_row/|v|, d_col/|v|,
+d/(d+scale))`` (``mode`` 1), zeros where no dirty tile is left.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from components.env.constants import DELTAS, DIRTY, OBSTACLE
+
+_DELTAS = np.array(DELTAS, dtype=np.int64)
+
+
+@numba.njit(inline="always")
+def _blocked(g, r, c, a, block_corner_cutting):
+    """Whether the move from ``(r, c)`` in heading ``a`` is blocked on the 2-D grid ``g``."""
+    h, w = g.shape
+    nr = r + _DELTAS[a, 0]
+    nc = c + _DELTAS[a, 1]
+    if nr < 0 or nr >= h or nc < 0 or nc >= w or g[nr, nc] == OBSTACLE:
+        return True
+    if block_corner_cutting and (a & 1) == 1:
+        return g[r, nc] == OBSTACLE or g[nr, c] == OBSTACLE
+    return False
+
+
+@numba.njit(inline="always")
+def _encode(out, i, dr, dc, d, found, mode, scale):
+    if not found:
+        for j in range(out.shape[1]):
+            out[i, j] = 0.0
+    elif mode == 0:
+        out[i, 0] = dr
+        out[i, 1] = dc
+    else:
+        norm = math.sqrt(dr * dr + dc * dc)
+        if norm > 0.0:
+            out[i, 0] = dr / norm
+            out[i, 1] = dc / norm
+        else:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+        out[i, 2] = d / (d + scale)
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def local_view_kernel(grid, pos, heading, values, block_corner_cutting, offsets, out_rewards, out_heading):
+    """Tile rewards at ``pos + offsets[k]`` into ``out_rewards [N, K]``; heading one-hot.
+
+    ``values`` float32 ``(dirty, clean, obstacle)``; walls read ``values[2]``. The first 8
+    offsets are the action neighbours: a diagonal the env would block (corner cutting)
+    reads ``values[2]`` too. ``out_heading`` is ``[N, 8]`` or ``[N, 0]`` (no heading).
+    """
+    n, h, w = grid.shape
+    k_total = offsets.shape[0]
+    with_heading = out_heading.shape[1] > 0
+    for i in numba.prange(n):
+        g = grid[i]
+        r = pos[i, 0]
+        c = pos[i, 1]
+        for k in range(k_total):
+            tr = r + offsets[k, 0]
+            tc = c + offsets[k, 1]
+            if tr < 0 or tr >= h or tc < 0 or tc >= w:
+                out_rewards[i, k] = values[2]
+            elif k < 8 and block_corner_cutting and _blocked(g, r, c, k, True):
+                out_rewards[i, k] = values[2]
+            else:
+                out_rewards[i, k] = values[g[tr, tc]]
+        if with_heading:
+            for a in range(8):
+                out_heading[i, a] = 0.0
+            out_heading[i, heading[i]] = 1.0
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def build_path_tables(bank_grid, block_corner_cutting, dist_out, order_out):
+    """All-pairs path distances of every map, and each source's tiles sorted by them.
+
+    ``dist_out [M, F, F]`` (int16, pre-filled with -1): moves from flat tile p to q, -1
+    when unreachable. ``order_out [M, F, F]`` (int16, pre-filled with -1): the tiles
+    reachable from p sorted by (distance, row, col), -1 past the last one.
+    """
+    m_count, h, w = bank_grid.shape
+    f = h * w
+    for job in numba.prange(m_count * f):
+        m = job // f
+        p = job % f
+        g = bank_grid[m]
+        if g[p // w, p % w] == OBSTACLE:
+            continue
+        d = np.full(f, -1, dtype=np.int32)
+        queue = np.empty(f, dtype=np.int32)
+        d[p] = 0
+        queue[0] = p
+        head, tail = 0, 1
+        while head < tail:
+            u = queue[head]
+            head += 1
+            r, c = u // w, u % w
+            for a in range(8):
+                if not _blocked(g, r, c, a, block_corner_cutting):
+                    v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
+                    if d[v] < 0:
+                        d[v] = d[u] + 1
+                        queue[tail] = v
+                        tail += 1
+        start = np.zeros(d[queue[tail - 1]] + 2, dtype=np.int64)
+        for q in range(f):
+            if d[q] >= 0:
+                start[d[q] + 1] += 1
+                dist_out[m, p, q] = d[q]
+        for level in range(1, start.shape[0]):
+            start[level] += start[level - 1]
+        for q in range(f):  # increasing flat index: (row, col) order within a level
+            if d[q] >= 0:
+                order_out[m, p, start[d[q]]] = q
+                start[d[q]] += 1
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def nearest_by_table(grid_flat, pos, map_id, order, dist, width, mode, scale, out):
+    """Nearest dirty tile by path distance: the first dirty entry of ``order[m, p]``."""
+    n, f = grid_flat.shape
+    for i in numba.prange(n):
+        r = pos[i, 0]
+        c = pos[i, 1]
+        p = r * width + c
+        m = map_id[i]
+        target = -1
+        for j in range(f):
+            q = order[m, p, j]
+            if q < 0:
+                break
+            if grid_flat[i, q] == DIRTY:
+                target = q
+                break
+        if target >= 0:
+            _encode(out, i, float(target // width - r), float(target % width - c),
+                    float(dist[m, p, target]), True, mode, scale)
+        else:
+            _encode(out, i, 0.0, 0.0, 0.0, False, mode, scale)
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def nearest_by_offsets(grid, pos, offsets, mode, scale, out):
+    """Nearest dirty tile by straight-line distance: scan ``offsets`` sorted by length."""
+    n, h, w = grid.shape
+    for i in numba.prange(n):
+        r = pos[i, 0]
+        c = pos[i, 1]
+        found = False
+        dr = 0
+        dc = 0
+        for k in range(offsets.shape[0]):
+            tr = r + offsets[k, 0]
+            tc = c + offsets[k, 1]
+            if 0 <= tr < h and 0 <= tc < w and grid[i, tr, tc] == DIRTY:
+                dr = offsets[k, 0]
+                dc = offsets[k, 1]
+                found = True
+                break
+        _encode(out, i, float(dr), float(dc), math.sqrt(dr * dr + dc * dc), found, mode, scale)
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
+    """Nearest dirty tile by path distance: a BFS per env that stops after the first level
+    holding a dirty tile (no tables; for banks too big to tabulate)."""
+    n, h, w = grid.shape
+    f = h * w
+    for i in numba.prange(n):
+        g = grid[i]
+        r0 = pos[i, 0]
+        c0 = pos[i, 1]
+        p = r0 * w + c0
+        d = np.full(f, -1, dtype=np.int32)
+        queue = np.empty(f, dtype=np.int32)
+        d[p] = 0
+        queue[0] = p
+        head, tail = 0, 1
+        best = p if g[r0, c0] == DIRTY else -1
+        best_d = 0
+        while head < tail:
+            u = queue[head]
+            head += 1
+            if best >= 0 and d[u] >= best_d:
+                break
+            r, c = u // w, u % w
+            for a in range(8):
+                if not _blocked(g, r, c, a, block_corner_cutting):
+                    v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
+                    if d[v] < 0:
+                        d[v] = d[u] + 1
+                        queue[tail] = v
+                        tail += 1
+                        if g[v // w, v % w] == DIRTY and (best < 0 or v < best):
+                            best = v
+                            best_d = d[v]
+        if best >= 0:
+            _encode(out, i, float(best // w - r0), float(best % w - c0), float(best_d), True, mode, scale)
+        else:
+            _encode(out, i, 0.0, 0.0, 0.0, False, mode, scale)

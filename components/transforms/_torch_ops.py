@@ -1,0 +1,130 @@
+"""The observation kernels in vectorised torch: the path for non-CPU devices.
+
+Same contracts as ``_kernels`` (and tested to agree with them): ties by distance, then
+row, then col; the same encodings; zeros where no dirty tile is left.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from components.env.constants import DELTAS, DIRTY, OBSTACLE
+
+
+def _tile_codes(grid: torch.Tensor, rows: torch.Tensor, cols: torch.Tensor) -> torch.Tensor:
+    """Codes at ``(rows, cols)`` ``[N, K]`` of ``grid [N, H, W]``; outside reads OBSTACLE."""
+    n, h, w = grid.shape
+    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    flat = rows.clamp(0, h - 1) * w + cols.clamp(0, w - 1)
+    codes = torch.gather(grid.reshape(n, h * w), 1, flat)
+    return torch.where(inside, codes, torch.full_like(codes, OBSTACLE))
+
+
+def local_view(grid: torch.Tensor, pos: torch.Tensor, heading: torch.Tensor, values: torch.Tensor,
+               block_corner_cutting: bool, offsets: torch.Tensor, with_heading: bool
+               ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """``_kernels.local_view_kernel`` in torch: ``([N, K] rewards, [N, 8] one-hot or None)``."""
+    rows = pos[:, :1] + offsets[:, 0]
+    cols = pos[:, 1:] + offsets[:, 1]
+    codes = _tile_codes(grid, rows, cols).long()
+    if block_corner_cutting:
+        side_a = _tile_codes(grid, pos[:, :1].expand(-1, 8), cols[:, :8])
+        side_b = _tile_codes(grid, rows[:, :8], pos[:, 1:].expand(-1, 8))
+        diagonal = torch.arange(8, device=grid.device) % 2 == 1
+        cut = diagonal & ((side_a == OBSTACLE) | (side_b == OBSTACLE))
+        codes[:, :8] = torch.where(cut, OBSTACLE, codes[:, :8])
+    rewards = values[codes]
+    onehot = None
+    if with_heading:
+        onehot = torch.nn.functional.one_hot(heading, 8).to(torch.float32)
+    return rewards, onehot
+
+
+def encode(target: torch.Tensor, dist: torch.Tensor, pos: torch.Tensor, width: int,
+           mode: int, scale: float) -> torch.Tensor:
+    """Offsets to flat ``target [N]`` (-1: none) as ``[N, 2]`` raw or ``[N, 3]`` bounded."""
+    found = (target >= 0).unsqueeze(-1)
+    t = target.clamp(min=0)
+    offset = torch.stack((t // width - pos[:, 0], t % width - pos[:, 1]), dim=-1).to(torch.float64)
+    if mode == 0:
+        out = offset
+    else:  # float64 then float32, as the numba kernel
+        norm = offset.square().sum(dim=-1, keepdim=True).sqrt()
+        unit = torch.where(norm > 0, offset / norm.clamp(min=1e-12), torch.zeros_like(offset))
+        d = dist.to(torch.float64).unsqueeze(-1)
+        out = torch.cat((unit, d / (d + scale)), dim=-1)
+    return torch.where(found, out, torch.zeros_like(out)).to(torch.float32)
+
+
+def _pick(key: torch.Tensor, big: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Row-wise argmin of ``key [N, F]``; -1 where the minimum is ``big`` (nothing)."""
+    best, idx = key.min(dim=1)
+    return torch.where(best < big, idx, torch.full_like(idx, -1)), best
+
+
+def nearest_by_table(grid: torch.Tensor, pos: torch.Tensor, map_id: torch.Tensor,
+                     dist_table: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Nearest dirty tile by path distance from an all-pairs table ``[M, F, F]``."""
+    n, h, w = grid.shape
+    f = h * w
+    p = pos[:, 0] * w + pos[:, 1]
+    dist = dist_table[map_id, p].long()
+    big = (f + 1) * f
+    flat = torch.arange(f, device=grid.device)
+    ok = (grid.reshape(n, f) == DIRTY) & (dist >= 0)
+    target, best = _pick(torch.where(ok, dist * f + flat, big), big)
+    return target, torch.div(best, f, rounding_mode="floor")
+
+
+def nearest_by_euclid(grid: torch.Tensor, pos: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Nearest dirty tile by straight-line distance (exact: squared integer lengths)."""
+    n, h, w = grid.shape
+    f = h * w
+    flat = torch.arange(f, device=grid.device)
+    d2 = (flat // w - pos[:, :1]) ** 2 + (flat % w - pos[:, 1:]) ** 2
+    big = (h * h + w * w + 1) * f
+    target, best = _pick(torch.where(grid.reshape(n, f) == DIRTY, d2 * f + flat, big), big)
+    return target, torch.div(best, f, rounding_mode="floor").to(torch.float64).sqrt()
+
+
+def _shift(x: torch.Tensor, dr: int, dc: int) -> torch.Tensor:
+    """``out[r, c] = x[r - dr, c - dc]`` (False outside): moves every True tile by (dr, dc)."""
+    out = torch.zeros_like(x)
+    h, w = x.shape[-2:]
+    out[:, max(dr, 0):h + min(dr, 0), max(dc, 0):w + min(dc, 0)] = \
+        x[:, max(-dr, 0):h + min(-dr, 0), max(-dc, 0):w + min(-dc, 0)]
+    return out
+
+
+def nearest_by_bfs(grid: torch.Tensor, pos: torch.Tensor, block_corner_cutting: bool
+                   ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Nearest dirty tile by path distance: a level-by-level wavefront over all envs."""
+    n, h, w = grid.shape
+    f = h * w
+    free = grid != OBSTACLE
+    dirty = grid == DIRTY
+    rows = torch.arange(n, device=grid.device)
+    seen = torch.zeros_like(free)
+    seen[rows, pos[:, 0], pos[:, 1]] = True
+    frontier = seen.clone()
+    target = torch.full((n,), -1, dtype=torch.long, device=grid.device)
+    dist = torch.zeros(n, dtype=torch.long, device=grid.device)
+    flat = torch.arange(f, device=grid.device)
+    for level in range(f):
+        hit = (frontier & dirty).reshape(n, f)
+        new = hit.any(dim=1) & (target < 0)
+        if new.any():
+            first = torch.where(hit, flat, f).min(dim=1).values
+            target = torch.where(new, first, target)
+            dist = torch.where(new, level, dist)
+        if bool((target >= 0).all()) or not bool(frontier.any()):
+            break
+        grown = torch.zeros_like(frontier)
+        for a, (dr, dc) in enumerate(DELTAS):
+            step = _shift(frontier, dr, dc)
+            if block_corner_cutting and a % 2 == 1:
+                step &= _shift(free, dr, 0) & _shift(free, 0, dc)  # both side tiles free
+            grown |= step
+        frontier = grown & free & ~seen & (target < 0).view(n, 1, 1)
+        seen |= frontier
+    return target, dist

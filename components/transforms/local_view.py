@@ -1,0 +1,151 @@
+"""``LocalTileRewards``: the paper's TL input, the tile rewards around the robot."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Bounded, Composite, Unbounded
+from torchrl.envs import Transform
+
+from components.env.constants import DELTAS, N_HEADINGS
+from components.transforms import _kernels, _torch_ops
+from components.transforms._common import (
+    BACKENDS,
+    batch_rows,
+    block_corner_cutting_of,
+    check_choice,
+    tile_values,
+    use_numba,
+)
+
+
+def window_offsets(window: int) -> np.ndarray:
+    """``(d_row, d_col)`` of every tile of a ``window x window`` square but the centre.
+
+    The 8 action neighbours come first, in action order (E, NE, N, NW, W, SW, S, SE);
+    then the rest of the window in reading order (top row first, left to right).
+    """
+    half = window // 2
+    ring = [tuple(d) for d in DELTAS]
+    rest = [(dr, dc) for dr in range(-half, half + 1) for dc in range(-half, half + 1)
+            if (dr, dc) != (0, 0) and (dr, dc) not in ring]
+    return np.array(ring + rest, dtype=np.int64)
+
+
+class LocalTileRewards(Transform):
+    """The tile reward of the tiles around the robot, plus its heading (paper Fig. 7).
+
+    Fixed size whatever the map: this is what lets a policy trained on 5x5 run on 20x20.
+    Each tile reads the reward the env would give for entering it: dirty ``reward_dirty``
+    (0), clean ``reward_clean`` (-1), obstacle, wall or outside ``reward_obstacle`` (-2).
+    A diagonal neighbour the env would block (``block_corner_cutting``) also reads the
+    obstacle reward, so entry ``a`` is exactly the tile reward of action ``a``.
+
+    Adds (observation, at reset and every step):
+        ``"local_rewards"`` float32 ``[N, k*k - 1]``: the 8 neighbours in action order
+        (E, NE, N, NW, W, SW, S, SE), then, for ``window > 3``, the other tiles of the
+        ``k x k`` window in reading order. ``"heading_onehot"`` float32 ``[N, 8]``: the
+        heading one-hot, so the turn cost of every action is known (``heading=False``
+        leaves it out).
+    Reads:
+        ``"grid"``, ``"position"``, ``"heading"`` of ``CleaningEnv``.
+
+    Args:
+        window: odd side ``k >= 3`` of the square around the robot (3: the paper's 8 tiles).
+        heading: also write the heading one-hot.
+        reward_dirty, reward_clean, reward_obstacle: tile values; None reads the parent
+            env's reward table (the constants' defaults when detached).
+        block_corner_cutting: the diagonal rule; None reads the parent env's.
+        in_keys: the grid, position and heading keys.
+        out_keys: the tile-reward key, then the heading key (when ``heading``).
+        backend: ``"auto"`` (numba on CPU, torch elsewhere), ``"numba"`` or ``"torch"``.
+    """
+
+    def __init__(self, window: int = 3, *, heading: bool = True, reward_dirty: float | None = None,
+                 reward_clean: float | None = None, reward_obstacle: float | None = None,
+                 block_corner_cutting: bool | None = None, in_keys: Sequence[str] | None = None,
+                 out_keys: Sequence[str] | None = None, backend: str = "auto") -> None:
+        if isinstance(window, bool) or not isinstance(window, int) or window < 3 or window % 2 == 0:
+            raise ValueError(f"window: expected an odd integer >= 3, got {window!r}")
+        in_keys = list(in_keys) if in_keys is not None else ["grid", "position", "heading"]
+        if len(in_keys) != 3:
+            raise ValueError(f"in_keys: expected 3 keys (grid, position, heading), got {in_keys}")
+        default_out = ["local_rewards", "heading_onehot"] if heading else ["local_rewards"]
+        out_keys = list(out_keys) if out_keys is not None else default_out
+        if len(out_keys) != len(default_out):
+            raise ValueError(f"out_keys: expected {len(default_out)} keys, got {out_keys}")
+        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.window = window
+        self.with_heading = bool(heading)
+        self.backend = check_choice("backend", backend, BACKENDS)
+        self._given = (reward_dirty, reward_clean, reward_obstacle)
+        self._block_given = block_corner_cutting
+        self._offsets = torch.from_numpy(window_offsets(window))
+        self._values_cache: tuple[tuple[float, ...], torch.Tensor] | None = None
+
+    @property
+    def policy_keys(self) -> list[str]:
+        """The keys a policy reads, in order (what ``make_transforms`` concatenates)."""
+        return list(self.out_keys)
+
+    @property
+    def size(self) -> int:
+        """Number of tile values per env, ``window**2 - 1``."""
+        return self.window * self.window - 1
+
+    def _values(self, device: torch.device) -> torch.Tensor:
+        key = tile_values(self, self._given)
+        cached = self._values_cache
+        if cached is None or cached[0] != key or cached[1].device != device:
+            cached = (key, torch.tensor(key, dtype=torch.float32, device=device))
+            self._values_cache = cached
+        return cached[1]
+
+    def _compute(self, grid: torch.Tensor, pos: torch.Tensor, heading: torch.Tensor
+                 ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        lead = grid.shape[:-2]
+        grid = grid.reshape(-1, *grid.shape[-2:])
+        pos, heading = pos.reshape(-1, 2), heading.reshape(-1)
+        values = self._values(grid.device)
+        block = block_corner_cutting_of(self, self._block_given)
+        n = grid.shape[0]
+        if use_numba(self.backend, grid.device):
+            rewards = torch.empty((n, self.size), dtype=torch.float32)
+            onehot = torch.empty((n, N_HEADINGS if self.with_heading else 0), dtype=torch.float32)
+            _kernels.local_view_kernel(grid.numpy(), pos.numpy(), heading.numpy(), values.numpy(), block,
+                                       self._offsets.numpy(), rewards.numpy(), onehot.numpy())
+            onehot = onehot if self.with_heading else None
+        else:
+            rewards, onehot = _torch_ops.local_view(grid, pos, heading.long(), values, block,
+                                                    self._offsets.to(grid.device), self.with_heading)
+        rewards = rewards.reshape(*lead, self.size)
+        return rewards, None if onehot is None else onehot.reshape(*lead, N_HEADINGS)
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        grid_key, pos_key, heading_key = self.in_keys
+        rewards, onehot = self._compute(batch_rows(next_tensordict, grid_key),
+                                        batch_rows(next_tensordict, pos_key),
+                                        batch_rows(next_tensordict, heading_key))
+        next_tensordict.set(self.out_keys[0], rewards)
+        if onehot is not None:
+            next_tensordict.set(self.out_keys[1], onehot)
+        return next_tensordict
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Adds the keys to a stored batch of any batch shape (e.g. ``[N, T]``)."""
+        return self._call(tensordict)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        shape, device = observation_spec.shape, observation_spec.device
+        observation_spec[self.out_keys[0]] = Unbounded(shape=(*shape, self.size), dtype=torch.float32,
+                                                       device=device)
+        if self.with_heading:
+            observation_spec[self.out_keys[1]] = Bounded(0.0, 1.0, shape=(*shape, N_HEADINGS),
+                                                         dtype=torch.float32, device=device)
+        return observation_spec
