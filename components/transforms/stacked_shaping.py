@@ -1,0 +1,127 @@
+"""``StackedValueShaping``: the paper's RS, a bonus ``R**k`` for a streak of ``k`` good steps."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Composite, Unbounded
+from torchrl.envs import Transform
+
+from components.transforms._common import batch_rows, check_choice
+
+STREAK_SOURCES = ("reward", "tile")
+_F32_MAX = float(torch.finfo(torch.float32).max)
+#: Headroom below float32's max left to the bonus: sums of up to 1000 capped steps stay finite.
+HEADROOM = 1e3
+
+
+def auto_cap(base: float) -> int | None:
+    """The largest ``k`` with ``base**k <= float32 max / HEADROOM``; None when ``base <= 1``."""
+    if base <= 1.0:
+        return None
+    k = int(math.floor(math.log(_F32_MAX / HEADROOM) / math.log(base)))
+    while k > 0 and base ** k > _F32_MAX / HEADROOM:  # guard the float rounding of log
+        k -= 1
+    return k
+
+
+class StackedValueShaping(Transform):
+    """Reward shaping with the stacked value (SPEC section 5, the paper's RS).
+
+    Keeps a streak ``k`` per env, 0 at every episode start (only the rows a partial reset
+    names are reset). After each step ``k = k + 1`` if the streak reward is ``>= 0``, else
+    ``k = 0``; then ``base**k`` is added to the reward. With ``base=1.5``: three +1 steps
+    give ``3 + 1.5 + 2.25 + 3.375 = 10.125``; three -1 steps give ``-3 + 3 * 1 = 0``.
+
+    Never a non-finite reward: ``k`` is capped at the largest value with
+    ``base**k <= float32 max / 1000`` (``k = 201`` for ``base = 1.5``; no cap is needed for
+    ``base <= 1``) or at ``max_streak``, whichever is smaller; the sum is formed in float64
+    and clamped to the float32 range before it is cast back.
+
+    Changes / adds (every step):
+        ``"reward"`` float32 ``[N, 1]``: the shaped reward, which training reads.
+        ``"env_reward"`` float32 ``[N, 1]`` (observation): the env's unshaped reward.
+        ``"stacked_value"`` int64 ``[N, 1]`` (observation): the streak ``k`` after the step.
+        At reset both observations are 0. Episode metrics (SPEC section 3) are untouched.
+
+    Args:
+        base: ``R``, > 0 (the paper: 1.5).
+        streak_source: what the streak reads: ``"reward"`` (the env's reward, tile + turn,
+            so a turn breaks a streak; the default) or ``"tile"`` (the tile reward alone).
+        max_streak: an optional cap on ``k`` (>= 0).
+        in_keys: the reward key, then the tile-reward key.
+        out_keys: the shaped-reward key, then the unshaped-reward and streak keys.
+    """
+
+    def __init__(self, base: float = 1.5, *, streak_source: str = "reward", max_streak: int | None = None,
+                 in_keys: list[str] | None = None, out_keys: list[str] | None = None) -> None:
+        if isinstance(base, bool) or not isinstance(base, (int, float)) or not math.isfinite(base) or base <= 0:
+            raise ValueError(f"base: expected a finite number > 0, got {base!r}")
+        if max_streak is not None and (isinstance(max_streak, bool) or not isinstance(max_streak, int)
+                                       or max_streak < 0):
+            raise ValueError(f"max_streak: expected None or an integer >= 0, got {max_streak!r}")
+        in_keys = list(in_keys) if in_keys is not None else ["reward", "tile_reward"]
+        out_keys = list(out_keys) if out_keys is not None else ["reward", "env_reward", "stacked_value"]
+        if len(in_keys) != 2 or len(out_keys) != 3:
+            raise ValueError(f"expected 2 in_keys (reward, tile reward) and 3 out_keys (shaped, unshaped, "
+                             f"streak), got in_keys={in_keys}, out_keys={out_keys}")
+        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.base = float(base)
+        self.streak_source = check_choice("streak_source", streak_source, STREAK_SOURCES)
+        caps = [c for c in (auto_cap(self.base), max_streak) if c is not None]
+        self.k_cap: int | None = min(caps) if caps else None
+        self.register_buffer("k", torch.zeros(0, 1, dtype=torch.int64))
+
+    def _streak_state(self, shape: torch.Size, device: torch.device) -> torch.Tensor:
+        if self.k.shape != shape or self.k.device != device:
+            self.k = torch.zeros(shape, dtype=torch.int64, device=device)
+        return self.k
+
+    def shape_reward(self, reward: torch.Tensor, streak_reward: torch.Tensor) -> torch.Tensor:
+        """Advance the streak by one step and return the shaped reward (same shape, dtype)."""
+        k = self._streak_state(reward.shape, reward.device)
+        k = torch.where(streak_reward >= 0, k + 1, 0)
+        if self.k_cap is not None:
+            k = k.clamp_(max=self.k_cap)
+        self.k = k
+        shaped = reward.to(torch.float64) + torch.pow(self.base, k.to(torch.float64))
+        return shaped.clamp_(-_F32_MAX, _F32_MAX).to(reward.dtype)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        reward_key, tile_key = self.in_keys
+        shaped_key, env_key, k_key = self.out_keys
+        reward = batch_rows(next_tensordict, reward_key)
+        streak = reward if self.streak_source == "reward" else batch_rows(next_tensordict, tile_key)
+        next_tensordict.set(env_key, reward)
+        next_tensordict.set(shaped_key, self.shape_reward(reward, streak))
+        next_tensordict.set(k_key, self.k.clone())
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        _, env_key, k_key = self.out_keys
+        shape = (*tensordict_reset.batch_size, 1)
+        k = self._streak_state(torch.Size(shape), tensordict_reset.device or self.k.device)
+        mask = tensordict.get("_reset", None) if tensordict is not None else None
+        if mask is None:
+            self.k = torch.zeros_like(k)
+        else:
+            self.k = torch.where(mask.reshape(shape), 0, k)
+        tensordict_reset.set(env_key, torch.zeros(shape, dtype=torch.float32, device=self.k.device))
+        tensordict_reset.set(k_key, self.k.clone())
+        return tensordict_reset
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        raise NotImplementedError("StackedValueShaping keeps a per-env streak: use it inside a TransformedEnv")
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        shape, device = (*observation_spec.shape, 1), observation_spec.device
+        _, env_key, k_key = self.out_keys
+        observation_spec[env_key] = Unbounded(shape=shape, dtype=torch.float32, device=device)
+        observation_spec[k_key] = Unbounded(shape=shape, dtype=torch.int64, device=device)
+        return observation_spec
+
+    def transform_reward_spec(self, reward_spec: Composite) -> Composite:
+        """The shaped reward keeps the env reward's key, shape and dtype."""
+        return reward_spec
