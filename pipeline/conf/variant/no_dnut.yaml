@@ -1,0 +1,9 @@
+# Ablation "without DNUT": TL + RS + ES.
+name: no_dnut
+elite: true
+transforms:
+  - _target_: components.transforms.local_view.LocalTileRewards
+    window: 3
+  - _target_: components.transforms.stacked_shaping.StackedValueShaping
+    base: ${shaping.base}
+  - _target_: components.transforms.elite_set.EliteSet
