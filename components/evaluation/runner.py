@@ -1,0 +1,185 @@
+"""Run planners and policies through the batched ``CleaningEnv``: one code path for all.
+
+A planner is any TorchRL-compatible policy: a callable that takes the env's tensordict
+``[N]`` and writes ``"action"``. :func:`run_episodes` plays one episode in every batch
+row (no auto-reset) and builds the episode metrics from the env's report keys;
+:func:`evaluate_planner` runs ``K`` episodes as ``N = K`` rows.
+
+Example:
+    >>> from components.env.env import CleaningEnv
+    >>> from components.env.maps.rooms import load_room
+    >>> from components.planners.zigzag import ZigzagPlanner
+    >>> room = load_room("empty5x5")
+    >>> result = evaluate_planner(ZigzagPlanner(), lambda n: CleaningEnv(room, n, max_steps=500), 1)
+    >>> result.summary()["distance_m"]
+    12.0
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from components.env.env import CleaningEnv
+from components.evaluation.metrics import EpisodeMetrics, PathState, summarize
+
+#: Builds the env for ``n`` episodes (its batch size), with the evaluation's cap and seed.
+EnvFactory = Callable[[int], EnvBase]
+Policy = Callable[[TensorDictBase], TensorDictBase]
+
+
+@dataclass(frozen=True)
+class PlannerResult:
+    """The episodes of one planner on one map.
+
+    Attributes:
+        planner: its name.
+        episodes: every episode's metrics.
+        path: the first episode's ``(row, col, heading)`` states, start first.
+        seconds: wall time of the run.
+    """
+
+    planner: str
+    episodes: tuple[EpisodeMetrics, ...]
+    path: tuple[PathState, ...]
+    seconds: float
+
+    def summary(self) -> dict[str, object]:
+        """The planner's entry of ``results.json``."""
+        return summarize(self.planner, self.episodes, self.path)
+
+
+class _Tally:
+    """Running per-row sums of the env's report keys while rows are alive."""
+
+    def __init__(self, n: int) -> None:
+        self.alive = np.ones(n, dtype=bool)
+        self.distance = np.zeros(n, dtype=np.float64)
+        self.turns = np.zeros(n, dtype=np.int64)
+        self.collisions = np.zeros(n, dtype=np.int64)
+        self.revisits = np.zeros(n, dtype=np.int64)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.dirty_left = np.zeros(n, dtype=np.int64)
+        self.terminated = np.zeros(n, dtype=bool)
+        self.truncated = np.zeros(n, dtype=bool)
+
+    def add(self, nxt: TensorDictBase) -> None:
+        col = lambda key: nxt.get(key).detach().cpu().numpy().reshape(-1)  # noqa: E731
+        a = self.alive
+        collision = col("collision")
+        self.distance += np.where(a, col("distance"), 0.0)
+        self.turns += np.where(a, col("turns"), 0)
+        self.collisions += a & collision
+        self.revisits += a & ~collision & ~col("new_tile")
+        done = col("done")
+        ended = a & done
+        if ended.any():
+            self.steps[ended] = col("step_count")[ended]
+            self.dirty_left[ended] = col("dirty_left")[ended]
+            self.terminated[ended] = col("terminated")[ended]
+            self.truncated[ended] = col("truncated")[ended]
+            self.alive = a & ~done
+
+    def episodes(self, reachable: np.ndarray) -> list[EpisodeMetrics]:
+        return [EpisodeMetrics(int(self.steps[i]), float(self.distance[i]), int(self.turns[i]),
+                               int(self.collisions[i]), int(self.revisits[i]),
+                               float((reachable[i] - self.dirty_left[i]) / reachable[i]),
+                               bool(self.terminated[i]), bool(self.truncated[i] and not self.terminated[i]))
+                for i in range(len(self.steps))]
+
+
+def _state(td: TensorDictBase, i: int) -> PathState:
+    pos = td.get("position")[i]
+    return (int(pos[0]), int(pos[1]), int(td.get("heading").reshape(-1)[i]))
+
+
+def base_env(env: EnvBase) -> CleaningEnv:
+    """The ``CleaningEnv`` under ``env`` (itself, or a ``TransformedEnv``'s base).
+
+    Raises:
+        TypeError: no ``CleaningEnv`` underneath.
+    """
+    base = env.base_env if isinstance(env, TransformedEnv) else env
+    if not isinstance(base, CleaningEnv):
+        raise TypeError(f"env: expected a CleaningEnv (or a TransformedEnv over one), got {type(env).__name__}")
+    return base
+
+
+def run_episodes(policy: Policy, env: EnvBase) -> tuple[list[EpisodeMetrics], list[PathState]]:
+    """Play one episode in every row of ``env`` with ``policy``; rows are not reset.
+
+    Args:
+        policy: reads the env's tensordict, writes ``"action"`` (a planner or a policy
+            module); its ``reset()`` is called first when it has one. Modules run
+            deterministically (``ExplorationType.DETERMINISTIC``) and without gradients.
+        env: a ``CleaningEnv``, or a ``TransformedEnv`` over one (transforms add
+            observations; the report keys the metrics are built from are the env's own).
+            Every episode ends at termination or at the env's ``max_steps``.
+
+    Returns:
+        Every row's metrics, and row 0's path (start state first, one state a step).
+    """
+    base = base_env(env)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    td = env.reset()
+    reachable = base.bank.reachable.cpu().numpy()[td.get("map_id").cpu().numpy()]
+    tally = _Tally(base.n_envs)
+    path = [_state(td, 0)]
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        _play(policy, env, td, tally, path)
+    return tally.episodes(reachable), path
+
+
+def _play(policy: Policy, env: CleaningEnv, td: TensorDictBase, tally: _Tally, path: list[PathState]) -> None:
+    while tally.alive.any():
+        first_alive = bool(tally.alive[0])
+        nxt = env.step(policy(td)).get("next")
+        tally.add(nxt)
+        if first_alive:
+            path.append(_state(nxt, 0))
+        td = nxt  # the next state, done flags included (what step_mdp keeps, without its copying)
+
+
+def evaluate_planner(planner: Policy, make_env: EnvFactory, episodes: int, *, name: str | None = None,
+                     replicate: bool = True) -> PlannerResult:
+    """Run ``episodes`` episodes of ``planner``, as ``N = episodes`` rows of one batched env.
+
+    A planner marked ``deterministic`` on a one-map env with fixed starts plays the same
+    episode in every row, so (with ``replicate``) it is played once and repeated. A planner
+    with a ``wrap_env(env)`` method (a learned policy) gets the env wrapped by it (its
+    observation transforms).
+
+    Args:
+        planner: a planner or policy (see :func:`run_episodes`).
+        make_env: builds the env for ``n`` rows.
+        episodes: K >= 1.
+        name: the planner's name in the result (default: its class name).
+        replicate: allow the one-episode shortcut for deterministic planners.
+
+    Raises:
+        ValueError: ``episodes`` is not a positive integer.
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes: expected a positive integer, got {episodes!r}")
+    t0 = time.perf_counter()
+    env = make_env(1)
+    base = base_env(env)
+    same = (replicate and getattr(planner, "deterministic", False) and base.start_mode == "fixed"
+            and len(base.bank) == 1)
+    if not same and episodes > 1:
+        env = make_env(episodes)
+    if hasattr(planner, "wrap_env"):
+        env = planner.wrap_env(env)
+    results, path = run_episodes(planner, env)
+    if same:
+        results = results * episodes
+    label = name or type(planner).__name__
+    return PlannerResult(label, tuple(results), tuple(path), time.perf_counter() - t0)
