@@ -5,6 +5,7 @@ defaults:
   - task: train
   - variant: all
   - algo: ppo
+  - planners: registry
   - _self_
 
 seed: 0
@@ -29,7 +30,9 @@ eval:
   planners: [random, zigzag, greedy, tour]
   episodes: 1
   checkpoint: null
-  # Evaluation episodes are capped at max_steps_per_tile x reachable tiles (at least env.max_steps).
+  # Episode cap of task=evaluate: null = auto, i.e. env.max_steps when given on the command
+  # line, else max(env.max_steps, max_steps_per_tile x reachable tiles) so large rooms fit.
+  max_steps: null
   max_steps_per_tile: 50
   pictures: true
 

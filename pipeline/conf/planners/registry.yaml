@@ -1,0 +1,24 @@
+# @package planners
+# The planners eval.planners may name. Each entry is a factory called with a
+# components.planners.base.PlannerContext (diagonal rule, seed, eval.checkpoint, ...);
+# the other keys are its keyword arguments. Add a planner: +planners.NAME._target_=...
+random:
+  _target_: components.planners.random.RandomPlanner.from_context
+zigzag:
+  _target_: components.planners.zigzag.ZigzagPlanner.from_context
+greedy:
+  _target_: components.planners.greedy.GreedyPlanner.from_context
+tour:
+  _target_: components.planners.tour.TourPlanner.from_context
+  # LKH settings (components/planners/tsp.py, LKHSettings): ~2.5 s for 590 tiles.
+  runs: 1
+  max_trials: 50
+  initial_period: 100
+  lkh_seed: 1
+  # Solver-only length added to each non east-west move (10000 = one tile): fewer turns.
+  row_bias: 100
+  # Solved tours are kept here (null: $CLEANING_ROBOTS_CACHE/tours or ~/.cache/cleaning-robots/tours).
+  cache_dir: null
+  disk_cache: true
+policy:
+  _target_: components.planners.policy.PolicyPlanner.from_context

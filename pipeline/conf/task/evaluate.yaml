@@ -1,0 +1,3 @@
+# task=evaluate: run eval.planners on env.map and write results.json, path_<planner>.png
+# and a table to the run folder (hydra.run.dir). See pipeline/evaluate.py.
+_target_: pipeline.evaluate.evaluate_task

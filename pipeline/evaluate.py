@@ -1,0 +1,190 @@
+"""``task=evaluate``: run planners (or a trained policy) on one map and write ``results.json``.
+
+``python -m pipeline.run task=evaluate env.map=living20 eval.planners=[random,zigzag,greedy,tour]
+eval.episodes=K seed=S`` (``eval.planners=[policy] eval.checkpoint=FILE`` for a trained
+policy; ``hydra.run.dir=DIR`` picks the output folder) writes ``DIR/results.json``,
+``DIR/path_<planner>.png`` and prints a table. Planner names resolve through the config
+registry ``planners`` (``pipeline/conf/planners/registry.yaml``: one ``_target_`` factory
+a name, called with a :class:`~components.planners.base.PlannerContext`).
+
+:func:`evaluate_map` is the same evaluation without Hydra (e.g. for the training task's
+zero-shot check on ``living20``).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+from hydra.utils import instantiate
+from omegaconf import DictConfig, ListConfig
+
+from components.env.maps.grid_map import GridMap
+from components.env.maps.loader import load_map
+from components.evaluation.report import format_table, results_document, write_pictures, write_results
+from components.evaluation.runner import Policy, evaluate_planner
+from components.planners.base import PlannerContext
+from pipeline.envs import make_base_env
+from pipeline.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+
+def _positive_int(value: object, key: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{key}: expected a positive integer, got {value!r}")
+    return value
+
+
+def planner_names(cfg: DictConfig) -> list[str]:
+    """The names in ``eval.planners``, checked against the ``planners`` registry.
+
+    Raises:
+        ConfigError: not a list of names, empty, repeated or unknown names.
+    """
+    raw = cfg.eval.planners
+    names = [raw] if isinstance(raw, str) else list(raw) if isinstance(raw, (ListConfig, list, tuple)) else None
+    allowed = sorted(cfg.get("planners") or {})
+    if not names or not all(isinstance(n, str) for n in names):
+        raise ConfigError(f"eval.planners: expected a list of planner names from {allowed}, got {raw!r}")
+    unknown = [n for n in names if n not in allowed]
+    if unknown:
+        raise ConfigError(f"eval.planners: unknown planner {unknown[0]!r}; expected names from {allowed}")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"eval.planners: expected each planner once, got {names}")
+    return names
+
+
+def planner_context(cfg: DictConfig) -> PlannerContext:
+    """The :class:`PlannerContext` of a run's config."""
+    checkpoint = cfg.eval.get("checkpoint")
+    return PlannerContext(block_corner_cutting=bool(cfg.env.block_corner_cutting), seed=int(cfg.seed),
+                          checkpoint=None if checkpoint is None else str(checkpoint), device=str(cfg.device),
+                          options={"env": cfg.env})
+
+
+def build_planners(cfg: DictConfig, names: Sequence[str] | None = None) -> dict[str, Policy]:
+    """Planners by name from the registry (default names: ``eval.planners``).
+
+    Raises:
+        ConfigError: an unknown name, or a planner that refuses its settings.
+    """
+    names = planner_names(cfg) if names is None else list(names)
+    ctx = planner_context(cfg)
+    planners: dict[str, Policy] = {}
+    for name in names:
+        entry = cfg.planners.get(name) if cfg.get("planners") else None
+        if entry is None:
+            raise ConfigError(f"eval.planners: unknown planner {name!r}; expected names from "
+                              f"{sorted(cfg.get('planners') or {})}")
+        try:
+            planners[name] = instantiate(entry, _partial_=True)(ctx)
+        except (ValueError, TypeError) as err:
+            raise ConfigError(f"planner {name!r}: {err}") from err
+    return planners
+
+
+def _env_max_steps_overridden() -> bool:
+    """Whether ``env.max_steps`` was given on the command line of this Hydra run."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return False
+    overrides = HydraConfig.get().overrides.task
+    return any(o.split("=", 1)[0].lstrip("+~") == "env.max_steps" for o in overrides)
+
+
+def eval_max_steps(cfg: DictConfig, gmap: GridMap) -> int:
+    """The evaluation's episode cap.
+
+    ``eval.max_steps`` when set; else ``env.max_steps`` when it was given on the command
+    line; else ``max(env.max_steps, eval.max_steps_per_tile * reachable tiles)``, so
+    large rooms are not cut short.
+    """
+    explicit = cfg.eval.get("max_steps")
+    if explicit is not None:
+        return _positive_int(explicit, "eval.max_steps")
+    env_cap = _positive_int(cfg.env.max_steps, "env.max_steps")
+    if _env_max_steps_overridden():
+        return env_cap
+    per_tile = _positive_int(cfg.eval.max_steps_per_tile, "eval.max_steps_per_tile")
+    return max(env_cap, per_tile * gmap.reachable_tiles)
+
+
+def _tour_notes(planners: Mapping[str, Policy], gmap: GridMap) -> list[str]:
+    notes = []
+    for name, planner in planners.items():
+        for plan in getattr(planner, "plans", {}).values():
+            how = "from the cache" if plan.cached else f"solved in {plan.solve_s:.2f} s"
+            notes.append(f"{name}: LKH tour {how}: {plan.tour_distance_m:.1f} m, "
+                         f"{100 * (plan.tour_distance_m - plan.lower_bound_m) / max(plan.lower_bound_m, 1e-9):+.1f}% "
+                         f"over the lower bound {plan.lower_bound_m:.1f} m; greedy {plan.greedy_distance_m:.1f} m; "
+                         f"followed: {plan.source}")
+            break
+    return notes
+
+
+def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env_cfg: DictConfig, episodes: int,
+                 max_steps: int, seed: int = 0, out_dir: str | Path | None = None, pictures: bool = True,
+                 label: str | None = None, device: str = "cpu",
+                 echo: Callable[[str], None] | None = print) -> dict[str, object]:
+    """Evaluate ``planners`` on ``gmap``: the ``results.json`` document (also written when asked).
+
+    Args:
+        gmap: the room.
+        planners: name -> planner or policy (reads the env's tensordict, writes "action").
+        env_cfg: the ``env`` config section (start, diagonal rule, rewards).
+        episodes: episodes per planner (run as batch rows).
+        max_steps: the episode cap (see :func:`eval_max_steps`).
+        seed: the env's seed (random starts).
+        out_dir: where to write ``results.json`` and, with ``pictures``, ``path_<name>.png``.
+        label: the map's name in the document (default ``gmap.name``).
+        device: torch device of the env.
+        echo: prints the table (``None``: silent).
+    """
+    episodes = _positive_int(episodes, "eval.episodes")
+    make_env = lambda n: make_base_env(env_cfg, gmap, n_envs=n, max_steps=max_steps, seed=seed,  # noqa: E731
+                                       device=device)
+    results = []
+    for name, planner in planners.items():
+        result = evaluate_planner(planner, make_env, episodes, name=name)
+        log.info("%s: %d episodes in %.1f s", name, episodes, result.seconds)
+        results.append(result)
+    doc = results_document(gmap, results, label)
+    if out_dir is not None:
+        path = write_results(doc, out_dir)
+        log.info("wrote %s", path)
+        if pictures:
+            write_pictures(gmap, doc, out_dir)
+    if echo is not None:
+        echo("\n".join([format_table(doc), *_tour_notes(planners, gmap),
+                        f"episodes capped at {max_steps} steps"]))
+    return doc
+
+
+def _output_dir() -> Path:
+    from hydra.core.hydra_config import HydraConfig
+
+    return Path(HydraConfig.get().runtime.output_dir) if HydraConfig.initialized() else Path.cwd()
+
+
+def evaluate_task(cfg: DictConfig) -> dict[str, object]:
+    """The ``task=evaluate`` entry point (``pipeline/conf/task/evaluate.yaml``)."""
+    names = planner_names(cfg)
+    spec = cfg.env.map
+    if not isinstance(spec, str) or not spec:
+        raise ConfigError(f"env.map: expected a built-in room name or a map file, got {spec!r}")
+    gmap = load_map(spec)
+    if bool(cfg.env.block_corner_cutting) != gmap.block_corner_cutting:
+        gmap = GridMap(gmap.obstacles, gmap.start, gmap.heading, gmap.name, bool(cfg.env.block_corner_cutting))
+    episodes = _positive_int(cfg.eval.episodes, "eval.episodes")
+    max_steps = eval_max_steps(cfg, gmap)
+    planners = build_planners(cfg, names)
+    log.info("evaluate %s on %s: %d episodes, cap %d steps", names, spec, episodes, max_steps)
+    return evaluate_map(gmap, planners, env_cfg=cfg.env, episodes=episodes, max_steps=max_steps,
+                        seed=int(cfg.seed), out_dir=_output_dir(), pictures=bool(cfg.eval.get("pictures", True)),
+                        label=spec, device=str(cfg.device))
+
+
+__all__ = ["build_planners", "eval_max_steps", "evaluate_map", "evaluate_task", "planner_names"]
