@@ -12,8 +12,9 @@ seed: 0
 device: cpu
 
 env:
+  # A built-in room, a map file, or `generated` (a bank of generated rooms, one drawn per reset).
   map: empty5x5
-  n_envs: 256
+  n_envs: 512
   max_steps: 500
   start: fixed
   block_corner_cutting: false
@@ -22,9 +23,32 @@ env:
     clean: -1.0
     obstacle: -2.0
     per_turn: -0.5
+  # Used when env.map=generated.
+  generator:
+    _target_: components.env.maps.generator.RoomGenerator
+    height: [5, 12]
+    width: [5, 12]
+    furniture_density: 0.08
+  generator_bank: 256
 
 shaping:
   base: 1.5
+
+train:
+  frames: 400000
+  # Stop early once a greedy evaluation on the training map cleans it within this many
+  # steps on average (null: use the whole budget).
+  target_steps: null
+  max_seconds: 240
+  resume: false
+  init_from: null
+  checkpoint_dir: checkpoints
+  checkpoint_every: 10
+  eval_every: 2
+  progress: true
+  # Zero-shot evaluation after training: these maps, the policy beside these planners.
+  eval_maps: [living20]
+  eval_planners: [random, zigzag]
 
 eval:
   planners: [random, zigzag, greedy, tour]

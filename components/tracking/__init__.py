@@ -1,0 +1,1 @@
+"""Experiment tracking: MLflow runs that resume, deduplicate and compare cleanly."""

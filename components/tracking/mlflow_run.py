@@ -1,0 +1,132 @@
+"""An MLflow run built on TorchRL's ``MLFlowLogger``, that a resumed training continues.
+
+TorchRL's logger always starts a new run; ``TrackedRun`` starts one with a name and tags
+(variant, algo, map, seed) for the MLflow UI's compare view, or reattaches to an existing
+run by id. After a crash, metrics logged past the last checkpoint are already in the
+store: a resumed run skips every step at or below the last one stored, so nothing is
+logged twice and nothing logged is lost.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import mlflow
+from mlflow.tracking import MlflowClient
+from torchrl.record.loggers.mlflow import MLFlowLogger
+
+#: MLflow 3.18 refuses file stores unless told; SQLite is the embedded default.
+DEFAULT_URI = "sqlite:///mlflow.db"
+#: Metric whose history tells how far a run got (every iteration logs it).
+PROGRESS_METRIC = "perf/frames_per_s"
+
+
+class _RunLogger(MLFlowLogger):
+    """``MLFlowLogger`` that starts a named, tagged run or reattaches to one by id."""
+
+    def __init__(self, exp_name: str, tracking_uri: str, run_name: str, tags: dict[str, str],
+                 run_id: str | None) -> None:
+        self._run_name, self._run_tags, self._run_id = run_name, tags, run_id
+        super().__init__(exp_name, tracking_uri)
+
+    def _create_experiment(self) -> mlflow.ActiveRun:
+        if mlflow.active_run() is not None:
+            mlflow.end_run()
+        if self._run_id is not None:
+            run = mlflow.start_run(run_id=self._run_id)
+            self.id = run.info.experiment_id
+            return run
+        experiment = mlflow.get_experiment_by_name(self._mlflow_kwargs["name"])
+        self.id = experiment.experiment_id if experiment else mlflow.create_experiment(self._mlflow_kwargs["name"])
+        return mlflow.start_run(experiment_id=self.id, run_name=self._run_name, tags=self._run_tags)
+
+
+def flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """``{"a": {"b": 1}}`` -> ``{"a.b": "1"}``; lists become their string form."""
+    out: dict[str, str] = {}
+    for key, value in params.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(flatten(value, f"{name}."))
+        else:
+            out[name] = str(value)[:6000]
+    return out
+
+
+class TrackedRun:
+    """One MLflow run: params, per-step metrics, artefacts, the model, and resume.
+
+    Args:
+        uri: tracking URI (``sqlite:///mlflow.db`` by default; a server's http URI).
+        experiment: experiment name.
+        run_name: human-readable run name (e.g. ``ppo-all-empty5x5-s0``).
+        tags: tags for filtering and comparing (variant, algo, map, seed).
+        run_id: reattach to this run (resume) instead of starting a new one.
+    """
+
+    def __init__(self, uri: str, experiment: str, run_name: str, tags: Mapping[str, Any] | None = None,
+                 run_id: str | None = None) -> None:
+        if not uri:
+            raise ValueError(f"tracking.uri: expected a tracking URI such as {DEFAULT_URI!r}, got {uri!r}")
+        self.uri = uri
+        self.logger = _RunLogger(experiment, uri, run_name, {k: str(v) for k, v in (tags or {}).items()}, run_id)
+        self.run_id: str = self.logger.experiment.info.run_id
+        self.client = MlflowClient(tracking_uri=uri)
+        self.resumed_after = self._last_logged_step() if run_id is not None else -1
+
+    def _last_logged_step(self) -> int:
+        history = self.client.get_metric_history(self.run_id, PROGRESS_METRIC)
+        return max((m.step for m in history), default=-1)
+
+    def log_params(self, params: Mapping[str, Any]) -> None:
+        """Log flattened params; on resume, params already stored are not sent again."""
+        flat = flatten(params)
+        if self.resumed_after >= 0:
+            stored = self.client.get_run(self.run_id).data.params
+            flat = {k: v for k, v in flat.items() if k not in stored}
+        if flat:
+            self.logger.log_hparams(flat)
+
+    def log_metrics(self, metrics: Mapping[str, float], step: int) -> None:
+        """Log metrics at ``step`` unless a crashed attempt already logged that step."""
+        if step <= self.resumed_after or not metrics:
+            return
+        self.logger.log_metrics(dict(metrics), step=step)
+
+    def log_summary(self, metrics: Mapping[str, float]) -> None:
+        """Final metrics (evaluation results), logged once without a step."""
+        if metrics:
+            mlflow.log_metrics(dict(metrics))
+
+    def log_artifact(self, path: str | Path, folder: str | None = None) -> None:
+        if Path(path).exists():
+            mlflow.log_artifact(str(path), artifact_path=folder)
+
+    def log_model(self, model: Any, obs_dim: int, name: str = "policy") -> None:
+        """Log a plain torch network ``[B, obs_dim] -> [B, 8]`` that ``mlflow.pytorch.load_model``
+        brings back (exported as a traced graph, with its input signature)."""
+        import mlflow.pytorch
+        import numpy as np
+
+        import torch
+
+        # Two rows, so the exported graph keeps the batch dimension dynamic.
+        example = np.zeros((2, obs_dim), dtype=np.float32)
+        # Pinned requirements: inferring them costs seconds and gets the +cpu label wrong.
+        mlflow.pytorch.log_model(model.eval(), name=name, input_example=example,
+                                 pip_requirements=[f"torch=={torch.__version__.split('+')[0]}"])
+
+    def set_tags(self, tags: Mapping[str, Any]) -> None:
+        mlflow.set_tags({k: str(v) for k, v in tags.items()})
+
+    def finish(self, status: str = "FINISHED") -> None:
+        if mlflow.active_run() is not None:
+            mlflow.end_run(status=status)
+
+
+def default_uri(uri: str | None) -> str:
+    """The tracking URI to use: the given one, ``MLFLOW_TRACKING_URI``, or local SQLite."""
+    return uri or os.environ.get("MLFLOW_TRACKING_URI") or DEFAULT_URI

@@ -1,0 +1,167 @@
+"""The training loop every algorithm shares: collect, mark the elite set, update, report."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import torch
+from tensordict import TensorDictBase
+from torch import nn
+from torchrl.collectors import Collector
+from torchrl.envs import EnvBase
+from tqdm.auto import tqdm
+
+from components.training.episode_stats import EpisodeTracker, finite
+from components.training.greedy_eval import greedy_episodes
+
+
+class Trainer(Protocol):
+    """What the loop needs of an algorithm (``PPOTrainer``, ``DQNTrainer``)."""
+
+    algo: str
+    frames_per_batch: int
+    collect_policy: nn.Module
+    policy: nn.Module
+
+    def step_schedules(self, frames: int) -> None: ...
+    def update(self, batch: TensorDictBase, keep: torch.Tensor | None = None) -> dict[str, float]: ...
+    def state_dict(self) -> dict: ...
+    def load_state_dict(self, state: dict, weights_only: bool = False) -> None: ...
+    def policy_spec(self) -> dict: ...
+
+
+@dataclass
+class LoopConfig:
+    """When to stop, evaluate and checkpoint.
+
+    Args:
+        frames: the frame budget (all envs together).
+        max_seconds: stop after this much wall time (``None``: no limit).
+        eval_every: greedy evaluation every this many iterations (0: never).
+        eval_max_steps: cap of a greedy evaluation episode.
+        target_steps: stop once a greedy evaluation cleans every row within this many
+            steps on average (``None``: train the whole budget).
+        checkpoint_every: write a checkpoint every this many iterations (and at the end).
+        progress: show a progress bar.
+    """
+
+    frames: int
+    max_seconds: float | None = None
+    eval_every: int = 2
+    eval_max_steps: int = 100
+    target_steps: float | None = None
+    checkpoint_every: int = 10
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if isinstance(self.frames, bool) or not isinstance(self.frames, int) or self.frames < 1:
+            raise ValueError(f"train.frames: expected a positive integer, got {self.frames!r}")
+
+
+@dataclass
+class LoopState:
+    """Counters that a checkpoint carries, so a resumed run continues the step count."""
+
+    iteration: int = 0
+    frames: int = 0
+    wall_s: float = 0.0
+    solved_at_s: float | None = None
+    solved_at_frames: int | None = None
+    last_metrics: dict[str, float] = field(default_factory=dict)
+
+
+def _iteration_metrics(stats: dict[str, float], losses: dict[str, float], dropped: int, kept_share: float,
+                       fps: float) -> dict[str, float]:
+    out = {f"train/{k}": v for k, v in stats.items()}
+    out.update({f"losses/{k}": v for k, v in losses.items()})
+    out["train/elite_dropped"] = float(dropped)
+    out["train/elite_kept_share"] = kept_share
+    out["perf/frames_per_s"] = fps
+    return finite(out)
+
+
+def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: LoopState | None = None,
+               eval_env: EnvBase | None = None, elite: Callable[[TensorDictBase], TensorDictBase] | None = None,
+               on_metrics: Callable[[dict[str, float], int], None] | None = None,
+               on_checkpoint: Callable[[dict[str, Any]], None] | None = None) -> LoopState:
+    """Train ``trainer`` on ``env`` until the budget, the time limit or the target is reached.
+
+    Args:
+        env: the (transformed) training env; writes ``"observation"``.
+        trainer: the algorithm.
+        config: budget, evaluation and checkpoint cadence.
+        state: counters to continue from (resume); a new run starts from zero.
+        eval_env: env for greedy evaluation (default: no evaluation).
+        elite: marks ``"elite"`` on a batch (the ES transform's ``mark``); ``None`` learns from all.
+        on_metrics: called with ``(metrics, frames)`` after every iteration.
+        on_checkpoint: called with the loop's part of a checkpoint (trainer, counters).
+    """
+    state = state or LoopState()
+    collector = Collector(env, trainer.collect_policy, frames_per_batch=trainer.frames_per_batch,
+                          total_frames=-1, auto_register_policy_transforms=False)
+    tracker = EpisodeTracker(env.batch_size[0], env.base_env.bank.reachable)
+    bar = tqdm(total=config.frames, initial=state.frames, unit="frames", disable=not config.progress,
+               dynamic_ncols=True, desc=trainer.algo)
+    start = time.perf_counter() - state.wall_s
+    try:
+        for batch in collector:
+            keep, dropped = None, 0
+            if elite is not None:
+                batch = elite(batch)
+                keep = batch["elite"].squeeze(-1)
+                dropped = int((batch["next", "done"].squeeze(-1) & ~keep).sum())
+            stats = tracker.update(batch)
+            losses = trainer.update(batch, keep)
+            state.iteration += 1
+            state.frames += batch.numel()
+            trainer.step_schedules(state.frames)
+            state.wall_s = time.perf_counter() - start
+            kept = 1.0 if keep is None else keep.float().mean().item()
+            metrics = _iteration_metrics(stats, losses, dropped, kept, state.frames / max(state.wall_s, 1e-9))
+            if _solved(eval_env, trainer, config, state, metrics):
+                state.solved_at_s, state.solved_at_frames = state.wall_s, state.frames
+            state.last_metrics = metrics
+            if on_metrics is not None:
+                on_metrics(metrics, state.frames)
+            bar.update(batch.numel())
+            bar.set_postfix(steps=f"{stats.get('episode_steps', float('nan')):.1f}",
+                            cleaned=f"{stats.get('cleaned_all', float('nan')):.2f}", refresh=False)
+            stop = _should_stop(config, state)
+            if on_checkpoint is not None and (stop or state.iteration % config.checkpoint_every == 0):
+                on_checkpoint(loop_checkpoint(trainer, state))
+            if stop:
+                break
+    finally:
+        collector.shutdown()
+        bar.close()
+    return state
+
+
+def _solved(eval_env: EnvBase | None, trainer: Trainer, config: LoopConfig, state: LoopState,
+            metrics: dict[str, float]) -> bool:
+    if eval_env is None or config.eval_every <= 0 or state.iteration % config.eval_every:
+        return False
+    result = greedy_episodes(eval_env, trainer.policy, config.eval_max_steps)
+    metrics["eval/cleaned_all"] = result["cleaned_all"]
+    metrics["eval/steps"] = result["steps"]
+    target = config.target_steps
+    return (state.solved_at_s is None and target is not None and result["cleaned_all"] == 1.0
+            and result["steps"] <= target)
+
+
+def _should_stop(config: LoopConfig, state: LoopState) -> bool:
+    if state.frames >= config.frames:
+        return True
+    if config.max_seconds is not None and state.wall_s >= config.max_seconds:
+        return True
+    return state.solved_at_s is not None and config.target_steps is not None
+
+
+def loop_checkpoint(trainer: Trainer, state: LoopState) -> dict[str, Any]:
+    """The loop's part of a checkpoint: trainer weights and optimiser, counters."""
+    loop = asdict(state)
+    return {"trainer": trainer.state_dict(), "loop": loop, "algo": trainer.algo,
+            "policy_spec": trainer.policy_spec()}

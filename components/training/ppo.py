@@ -1,0 +1,155 @@
+"""PPO (the paper's choice) from TorchRL parts: ``ClipPPOLoss``, ``GAE``, tensordict modules."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import torch
+from tensordict import TensorDictBase
+from torch import nn
+from torchrl.data import TensorSpec
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from components.training.networks import ExportedPolicy, make_actor, make_critic
+
+#: ClipPPOLoss outputs logged (as ``losses/<name>``).
+_LOGGED = {"loss_objective": "objective", "loss_critic": "critic", "loss_entropy": "entropy_bonus",
+           "entropy": "entropy", "kl_approx": "kl_approx", "clip_fraction": "clip_fraction"}
+
+
+@dataclass
+class PPOConfig:
+    """PPO hyper-parameters (defaults measured to solve empty5x5 in seconds on 2 cores).
+
+    Args:
+        frames_per_batch: frames collected per iteration (all envs together).
+        minibatch_size: samples per gradient step; large minibatches keep the CPU busy in
+            few, big matrix products, which is what makes the update fast here.
+        epochs: passes over each batch.
+        lr: Adam learning rate.
+        gamma, lmbda: discount and GAE lambda.
+        clip_epsilon: PPO ratio clip.
+        entropy_coeff, critic_coeff: loss weights.
+        max_grad_norm: gradient clipping.
+        hidden: hidden layer sizes of actor and critic.
+        activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
+    """
+
+    frames_per_batch: int = 8192
+    minibatch_size: int = 4096
+    epochs: int = 3
+    lr: float = 3e-3
+    gamma: float = 0.99
+    lmbda: float = 0.95
+    clip_epsilon: float = 0.2
+    entropy_coeff: float = 0.01
+    critic_coeff: float = 0.5
+    max_grad_norm: float = 1.0
+    hidden: Sequence[int] = field(default_factory=lambda: (64, 64))
+    activation: str = "tanh"
+
+    def __post_init__(self) -> None:
+        for name in ("frames_per_batch", "minibatch_size", "epochs"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"ppo.{name}: expected a positive integer, got {value!r}")
+        if not 0.0 < self.lr < 1.0:
+            raise ValueError(f"ppo.lr: expected a value in (0, 1), got {self.lr!r}")
+        if not (0.0 <= self.gamma <= 1.0 and 0.0 <= self.lmbda <= 1.0):
+            raise ValueError(f"ppo.gamma/lmbda: expected values in [0, 1], got {self.gamma!r}, {self.lmbda!r}")
+        self.hidden = tuple(int(h) for h in self.hidden)
+
+
+class PPOTrainer:
+    """Clipped PPO on a batched env; episodes outside the elite set are left out of updates.
+
+    Args:
+        obs_dim: size of the ``"observation"`` vector.
+        action_spec: the env's action spec (8 headings).
+        config: hyper-parameters.
+        device: where the networks live.
+    """
+
+    algo = "ppo"
+
+    def __init__(self, obs_dim: int, action_spec: TensorSpec, config: PPOConfig,
+                 device: torch.device | str = "cpu") -> None:
+        self.config = config
+        self.obs_dim = obs_dim
+        n_actions = int(action_spec.space.n)
+        self.actor = make_actor(obs_dim, n_actions, config.hidden, action_spec, config.activation).to(device)
+        self.critic = make_critic(obs_dim, config.hidden, config.activation).to(device)
+        self.loss = ClipPPOLoss(self.actor, self.critic, clip_epsilon=config.clip_epsilon,
+                                entropy_coeff=config.entropy_coeff, critic_coeff=config.critic_coeff,
+                                normalize_advantage=True)
+        self.gae = GAE(gamma=config.gamma, lmbda=config.lmbda, value_network=self.critic,
+                       average_gae=False)
+        self.optim = torch.optim.Adam(self.loss.parameters(), lr=config.lr)
+
+    @property
+    def frames_per_batch(self) -> int:
+        return self.config.frames_per_batch
+
+    @property
+    def collect_policy(self) -> nn.Module:
+        return self.actor
+
+    @property
+    def policy(self) -> nn.Module:
+        """The actor; act greedily under ``set_exploration_type(DETERMINISTIC)``."""
+        return self.actor
+
+    @property
+    def network(self) -> nn.Module:
+        """The plain network ``observation [B, D] -> logits [B, 8]`` (logged to MLflow)."""
+        return ExportedPolicy(self.actor[0].module)
+
+    def step_schedules(self, frames: int) -> None:
+        """Nothing is annealed in PPO."""
+
+    def update(self, batch: TensorDictBase, keep: torch.Tensor | None = None) -> dict[str, float]:
+        """One PPO update on a ``[N, T]`` batch; ``keep`` ``[N, T]`` selects transitions to learn."""
+        with torch.no_grad():
+            self.gae(batch)
+        flat = batch.reshape(-1)
+        if keep is not None:
+            flat = flat[keep.reshape(-1)]
+        size = flat.numel()
+        if size == 0:
+            return {}
+        mb = min(self.config.minibatch_size, size)
+        sums: dict[str, float] = {}
+        count = 0
+        params = list(self.loss.parameters())
+        for _ in range(self.config.epochs):
+            perm = torch.randperm(size, device=flat.device)
+            for start in range(0, size - mb + 1, mb):
+                out = self.loss(flat[perm[start:start + mb]])
+                total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                self.optim.zero_grad(set_to_none=True)
+                total.backward()
+                nn.utils.clip_grad_norm_(params, self.config.max_grad_norm)
+                self.optim.step()
+                for key, name in _LOGGED.items():
+                    if key in out.keys():
+                        sums[name] = sums.get(name, 0.0) + float(out[key].detach())
+                count += 1
+        return {k: v / count for k, v in sums.items()}
+
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+                "optim": self.optim.state_dict()}
+
+    def load_state_dict(self, state: dict, weights_only: bool = False) -> None:
+        """Load networks (and, unless ``weights_only``, the optimiser) from ``state``."""
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        if not weights_only and "optim" in state:
+            self.optim.load_state_dict(state["optim"])
+
+    def policy_spec(self) -> dict:
+        """What it takes to rebuild the acting network from a checkpoint."""
+        return {"kind": "actor", "obs_dim": self.obs_dim, "hidden": list(self.config.hidden),
+                "activation": self.config.activation, "n_actions": 8}

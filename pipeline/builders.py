@@ -1,0 +1,85 @@
+"""Turn the Hydra config into components: maps, the transformed env, the trainer.
+
+``DictConfig`` stops here: everything below receives plain, typed arguments.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from hydra.errors import InstantiationException
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+from torchrl.envs import EnvBase, TransformedEnv
+
+from components.env.maps.grid_map import GridMap
+from components.env.maps.loader import load_map
+from components.transforms.compose import find_transform, make_transforms
+from components.transforms.elite_set import EliteSet
+from pipeline.envs import make_base_env
+from pipeline.errors import ConfigError
+
+#: ``env.map`` value that trains on generated rooms (a new bank of rooms drawn by seed).
+GENERATED = "generated"
+
+
+def _instantiate(node: Any, key: str) -> Any:
+    try:
+        return instantiate(node)
+    except InstantiationException as err:
+        cause = err.__cause__ or err
+        raise ConfigError(f"{key}: {cause}") from err
+
+
+def training_maps(cfg: DictConfig) -> list[GridMap]:
+    """The maps training rows hold: a built-in name, a file, or ``generated`` rooms."""
+    spec = str(cfg.env.map)
+    if spec != GENERATED:
+        return [load_map(spec)]
+    generator = _instantiate(cfg.env.generator, "env.generator")
+    rng = np.random.default_rng(int(cfg.seed))
+    return [generator(rng) for _ in range(int(cfg.env.generator_bank))]
+
+
+def check_shaping(cfg: DictConfig) -> None:
+    base = cfg.shaping.base
+    if isinstance(base, bool) or not isinstance(base, (int, float)) or base <= 0:
+        raise ConfigError(f"shaping.base: expected a positive number (the paper's R = 1.5), got {base!r}")
+
+
+def make_env(cfg: DictConfig, maps: list[GridMap], *, n_envs: int | None = None, max_steps: int | None = None,
+             seed: int = 0) -> TransformedEnv:
+    """The variant's transform stack over a ``CleaningEnv`` of ``maps``."""
+    check_shaping(cfg)
+    base = make_base_env(cfg.env, maps, n_envs=n_envs, max_steps=max_steps, seed=seed, device=str(cfg.device))
+    if len(maps) > 1:
+        base.map_sampling = "random"
+    transforms = _instantiate(cfg.variant.transforms, f"variant={cfg.variant.name}")
+    try:
+        return TransformedEnv(base, make_transforms(list(transforms)))
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"variant={cfg.variant.name}: {err}") from err
+
+
+def elite_marker(cfg: DictConfig, env: EnvBase):
+    """The ES transform's ``mark`` when the variant learns only from finished episodes."""
+    if not bool(cfg.variant.elite):
+        return None
+    es = find_transform(env, EliteSet)
+    if es is None:
+        raise ConfigError(f"variant={cfg.variant.name}: elite is true but the stack has no EliteSet transform")
+    return es.mark
+
+
+def make_trainer(cfg: DictConfig, env: EnvBase):
+    """The algorithm named by ``algo`` (its ``trainer`` and ``config`` ``_target_`` entries)."""
+    config = _instantiate(cfg.algo.config, f"algo={cfg.algo.name}")
+    factory = _instantiate(cfg.algo.trainer, f"algo={cfg.algo.name}")
+    obs_dim = int(env.observation_spec["observation"].shape[-1])
+    return factory(obs_dim, env.action_spec, config, device=str(cfg.device))
+
+
+def plain(cfg: DictConfig) -> dict:
+    """The resolved config as plain containers (for checkpoints, params, results)."""
+    return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]

@@ -1,0 +1,19 @@
+# PPO (the paper's choice). `trainer` is called as trainer(obs_dim, action_spec, config, device=...).
+name: ppo
+trainer:
+  _target_: components.training.ppo.PPOTrainer
+  _partial_: true
+config:
+  _target_: components.training.ppo.PPOConfig
+  frames_per_batch: 8192
+  minibatch_size: 4096
+  epochs: 3
+  lr: 0.003
+  gamma: 0.99
+  lmbda: 0.95
+  clip_epsilon: 0.2
+  entropy_coeff: 0.01
+  critic_coeff: 0.5
+  max_grad_norm: 1.0
+  hidden: [64, 64]
+  activation: tanh
