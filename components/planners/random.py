@@ -24,11 +24,18 @@ class RandomPlanner(TensorDictModuleBase):
     It sees only the tile ahead (known from the grid), not which tiles are dirty, so it
     does not know when to stop: the env ends the episode when the room is clean.
 
-    Vectorised over the batch; draws come from the planner's own seeded generator, one per
-    blocked row in row order, so a seed and a batch size give the same episodes.
+    ``wander``: on an 8-heading grid a pure bounce can be trapped on a few lines for
+    ever: on an empty 5x5 from a corner it only runs along the walls and the diagonals,
+    and 4 tiles never get clean. So with probability ``wander`` a step also draws a new
+    heading while the way ahead is free (default 2 %: every built-in room then gets clean
+    within 100 steps a tile). ``wander=0`` is the pure bounce.
+
+    Vectorised over the batch; draws come from the planner's own seeded generator, in row
+    order, so a seed and a batch size give the same episodes.
 
     Args:
         seed: seed of the generator.
+        wander: probability per step of a new heading with the way ahead free, in [0, 1].
         block_corner_cutting: the env's diagonal rule (a diagonal past an obstacle corner
             counts as blocked when True).
     """
@@ -37,11 +44,14 @@ class RandomPlanner(TensorDictModuleBase):
     out_keys = ["action"]
     deterministic = False
 
-    def __init__(self, seed: int = 0, block_corner_cutting: bool = False) -> None:
+    def __init__(self, seed: int = 0, wander: float = 0.02, block_corner_cutting: bool = False) -> None:
         super().__init__()
         if isinstance(seed, bool) or not isinstance(seed, int):
             raise TypeError(f"seed: expected an int, got {seed!r}")
+        if isinstance(wander, bool) or not isinstance(wander, (int, float)) or not 0.0 <= wander <= 1.0:
+            raise ValueError(f"wander: expected a probability in [0, 1], got {wander!r}")
         self.seed = seed
+        self.wander = float(wander)
         self.block_corner_cutting = bool(block_corner_cutting)
         self.generator = torch.Generator()
         self.generator.manual_seed(seed)
@@ -76,11 +86,13 @@ class RandomPlanner(TensorDictModuleBase):
         grid = tensordict.get("grid")
         position = tensordict.get("position")
         heading = tensordict.get("heading").reshape(-1).long()
-        blocked = self.blocked(grid, position, heading).cpu()
+        turn = self.blocked(grid, position, heading).cpu()
+        if self.wander > 0:
+            turn = turn | (torch.rand(turn.shape, generator=self.generator) < self.wander)
         action = heading.cpu().clone()
-        k = int(blocked.sum())
+        k = int(turn.sum())
         if k:
             offset = torch.randint(1, N_HEADINGS, (k,), generator=self.generator)
-            action[blocked] = (action[blocked] + offset) % N_HEADINGS
+            action[turn] = (action[turn] + offset) % N_HEADINGS
         tensordict.set("action", action.to(tensordict.device))
         return tensordict
