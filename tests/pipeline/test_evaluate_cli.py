@@ -1,0 +1,121 @@
+"""``python -m pipeline.run task=evaluate``: results.json and pictures; user errors in one line."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from components.env.maps.rooms import load_room
+from components.planners.greedy import GreedyPlanner
+from components.planners.tour import TourPlanner
+from pipeline.errors import ConfigError
+from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map, planner_names
+
+ROOT = Path(__file__).resolve().parents[2]
+CONF = ROOT / "pipeline" / "conf"
+PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
+                  "collisions", "revisits", "capped", "path"]
+
+
+def _cli(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, CLEANING_ROBOTS_CACHE=str(tmp_path / "cache"))
+    return subprocess.run([sys.executable, "-m", "pipeline.run", "task=evaluate", f"hydra.run.dir={tmp_path / 'run'}",
+                           *overrides], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+
+
+def _cfg(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        return compose(config_name="config", overrides=["task=evaluate", *overrides])
+
+
+def test_cli__writes_results_json_pictures_and_a_table(tmp_path):
+    proc = _cli(tmp_path, "env.map=kitchen12x8", "eval.planners=[random,zigzag,greedy,tour]", "eval.episodes=2",
+                "seed=3")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert doc["map"] == "kitchen12x8" and doc["reachable_tiles"] == load_room("kitchen12x8").reachable_tiles
+    assert [p["planner"] for p in doc["planners"]] == ["random", "zigzag", "greedy", "tour"]
+    for p in doc["planners"]:
+        assert list(p) == PLANNER_FIELDS and p["episodes"] == 2
+        assert (tmp_path / "run" / f"path_{p['planner']}.png").is_file()
+    tour = doc["planners"][3]
+    assert tour["cleaned_all"] == 1.0 and tour["distance_m"] >= doc["lower_bound_m"]
+    assert "zigzag" in proc.stdout and "lower bound" in proc.stdout
+    assert list((tmp_path / "cache" / "tours").glob("*.json"))
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["env.map=kitchen12x8", "eval.planners=[zigzag,astar]"], "unknown planner 'astar'"),
+    (["env.map=BAD", "eval.planners=[zigzag]"], "unknown tile character 'x'"),
+], ids=["bad-planner", "unreadable-map"])
+def test_cli__user_errors_are_one_line_and_exit_non_zero(tmp_path, overrides, message):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("....\n..x.\n")
+    overrides = [o.replace("BAD", str(bad)) for o in overrides]
+    proc = _cli(tmp_path, *overrides)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip().startswith("error:") and message in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "run" / "results.json").exists()
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["env.map=no/such/room.txt"], "unknown map 'no/such/room.txt'"),
+    (["env.map=kitchen12x8", "eval.planners=[policy]"], "eval.checkpoint: expected a checkpoint file"),
+    (["env.map=kitchen12x8", "eval.planners=[policy]", "eval.checkpoint=no/such.pt"], "no such file"),
+    (["env.map=kitchen12x8", "eval.episodes=0"], "eval.episodes: expected a positive integer"),
+], ids=["missing-map", "policy-without-checkpoint", "missing-checkpoint", "bad-episodes"])
+def test_evaluate_task__other_user_errors_are_the_kinds_run_reports_in_one_line(overrides, message):
+    from pipeline.evaluate import evaluate_task
+    from pipeline.run import USER_ERRORS
+
+    with pytest.raises(USER_ERRORS, match=message):
+        evaluate_task(_cfg(*overrides))
+
+
+def test_planner_names__checked_against_the_registry():
+    assert planner_names(_cfg()) == ["random", "zigzag", "greedy", "tour"]
+    assert planner_names(_cfg("eval.planners=greedy")) == ["greedy"]
+    with pytest.raises(ConfigError, match=r"expected names from \['greedy', 'policy', 'random', 'tour', 'zigzag'\]"):
+        planner_names(_cfg("eval.planners=[greedy,nope]"))
+    with pytest.raises(ConfigError, match="expected each planner once"):
+        planner_names(_cfg("eval.planners=[greedy,greedy]"))
+    with pytest.raises(ConfigError, match="expected a list of planner names"):
+        planner_names(_cfg("eval.planners=[]"))
+
+
+def test_build_planners__from_the_registry_with_the_run_settings(tmp_path):
+    cfg = _cfg("env.block_corner_cutting=true", "seed=9", f"planners.tour.cache_dir={tmp_path}")
+    planners = build_planners(cfg, ["random", "greedy", "tour"])
+    assert planners["random"].seed == 9 and planners["greedy"].block_corner_cutting
+    assert isinstance(planners["tour"], TourPlanner) and planners["tour"].cache.directory == tmp_path
+    with pytest.raises(ConfigError, match="planner 'tour': LKH max_trials"):
+        build_planners(_cfg("planners.tour.max_trials=0"), ["tour"])
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        build_planners(_cfg(f"eval.checkpoint={tmp_path / 'missing.pt'}"), ["policy"])
+
+
+def test_eval_max_steps__auto_grows_with_the_room_unless_set():
+    room = load_room("living20")
+    assert eval_max_steps(_cfg(), room) == 50 * room.reachable_tiles
+    assert eval_max_steps(_cfg("eval.max_steps_per_tile=1"), room) == 500  # at least env.max_steps
+    assert eval_max_steps(_cfg("eval.max_steps=123"), room) == 123
+    with pytest.raises(ConfigError, match="eval.max_steps: expected a positive integer"):
+        eval_max_steps(_cfg("eval.max_steps=0"), room)
+
+
+def test_evaluate_map__importable_without_hydra(tmp_path):
+    room = load_room("corridor4x30")
+    lines = []
+    doc = evaluate_map(room, {"greedy": GreedyPlanner()}, env_cfg=_cfg().env, episodes=1, max_steps=1000,
+                       out_dir=tmp_path, pictures=False, echo=lines.append)
+    assert doc["planners"][0]["cleaned_all"] == 1.0
+    assert (tmp_path / "results.json").is_file() and not list(tmp_path.glob("*.png"))
+    assert "greedy" in lines[0]
