@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
+from tensordict import TensorDictBase
 from torchrl.envs import EnvBase, Transform, TransformedEnv
 
 from components.env.constants import REWARD_CLEAN, REWARD_DIRTY, REWARD_OBSTACLE
@@ -19,13 +20,6 @@ def check_choice(name: str, value: str, allowed: Sequence[str]) -> str:
     return value
 
 
-def check_positive_int(name: str, value: object, minimum: int = 1) -> int:
-    """``value`` as an int if it is an integer >= ``minimum``; else ValueError."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ValueError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def base_env_of(transform: Transform) -> EnvBase | None:
     """The innermost env under ``transform`` (a ``CleaningEnv``), or None when detached."""
     env = transform.container
@@ -34,14 +28,14 @@ def base_env_of(transform: Transform) -> EnvBase | None:
     return env
 
 
-def tile_values(transform: Transform, given: tuple[float | None, float | None, float | None]
-                ) -> tuple[float, float, float]:
+def tile_values(transform: Transform, given: tuple[float | None, float | None, float | None],
+                env: EnvBase | None = None) -> tuple[float, float, float]:
     """The (dirty, clean, obstacle) tile rewards: ``given`` where set, else the parent env's.
 
     The env's ``rewards`` attribute is ``(dirty, clean, obstacle, per_turn)``; without a
     parent env (a detached transform) the defaults of ``components.env.constants`` apply.
     """
-    env = base_env_of(transform)
+    env = base_env_of(transform) if env is None else env
     env_rewards = getattr(env, "rewards", None)
     if env_rewards is not None:
         defaults = tuple(float(v) for v in env_rewards[:3])
@@ -59,14 +53,15 @@ def use_numba(backend: str, device: torch.device) -> bool:
     return backend == "auto" and device.type == "cpu"
 
 
-def block_corner_cutting_of(transform: Transform, given: bool | None) -> bool:
+def block_corner_cutting_of(transform: Transform, given: bool | None, env: EnvBase | None = None) -> bool:
     """The diagonal rule: ``given`` where set, else the parent env's (False when detached)."""
     if given is not None:
         return bool(given)
-    return bool(getattr(base_env_of(transform), "block_corner_cutting", False))
+    env = base_env_of(transform) if env is None else env
+    return bool(getattr(env, "block_corner_cutting", False))
 
 
-def batch_rows(tensordict, key: str) -> torch.Tensor:
+def batch_rows(tensordict: TensorDictBase, key: str) -> torch.Tensor:
     """The value of ``key`` in ``tensordict``; KeyError naming the transform input."""
     value = tensordict.get(key, None)
     if value is None:

@@ -20,6 +20,22 @@ import numpy as np
 from components.env.constants import DELTAS, DIRTY, OBSTACLE
 
 _DELTAS = np.array(DELTAS, dtype=np.int64)
+#: Below this many envs a kernel runs serial: a parallel region costs more than the work,
+#: and on a busy machine its threads wait for a core (the env's kernels do the same).
+PARALLEL_MIN_ENVS = 256
+
+
+def _serial_or_parallel(fn):
+    """``fn`` compiled twice; the call picks by the batch size (first argument's rows)."""
+    parallel = numba.njit(parallel=True, cache=True, nogil=True)(fn)
+    serial = numba.njit(cache=True, nogil=True)(fn)
+
+    def call(*args):
+        return (parallel if args[0].shape[0] >= PARALLEL_MIN_ENVS else serial)(*args)
+
+    call.__doc__, call.__name__ = fn.__doc__, fn.__name__
+    call.parallel, call.serial = parallel, serial
+    return call
 
 
 @numba.njit(inline="always")
@@ -54,7 +70,7 @@ def _encode(out, i, dr, dc, d, found, mode, scale):
         out[i, 2] = d / (d + scale)
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@_serial_or_parallel
 def local_view_kernel(grid, pos, heading, values, block_corner_cutting, offsets, out_rewards, out_heading):
     """Tile rewards at ``pos + offsets[k]`` into ``out_rewards [N, K]``; heading one-hot.
 
@@ -129,7 +145,7 @@ def build_path_tables(bank_grid, block_corner_cutting, dist_out, order_out):
                 start[d[q]] += 1
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@_serial_or_parallel
 def nearest_by_table(grid_flat, pos, map_id, order, dist, width, mode, scale, out):
     """Nearest dirty tile by path distance: the first dirty entry of ``order[m, p]``."""
     n, f = grid_flat.shape
@@ -153,7 +169,7 @@ def nearest_by_table(grid_flat, pos, map_id, order, dist, width, mode, scale, ou
             _encode(out, i, 0.0, 0.0, 0.0, False, mode, scale)
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@_serial_or_parallel
 def nearest_by_offsets(grid, pos, offsets, mode, scale, out):
     """Nearest dirty tile by straight-line distance: scan ``offsets`` sorted by length."""
     n, h, w = grid.shape
@@ -174,7 +190,7 @@ def nearest_by_offsets(grid, pos, offsets, mode, scale, out):
         _encode(out, i, float(dr), float(dc), math.sqrt(dr * dr + dc * dc), found, mode, scale)
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@_serial_or_parallel
 def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
     """Nearest dirty tile by path distance: a BFS per env that stops after the first level
     holding a dirty tile (no tables; for banks too big to tabulate)."""

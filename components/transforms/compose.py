@@ -129,6 +129,16 @@ def make_transforms(variant: str | VariantSpec | Sequence[Transform] = "all", *,
     return Compose(*transforms, cat)
 
 
+def benchmark_env(gmap, n_envs: int, variant: str = "all", seed: int = 0) -> TransformedEnv:
+    """The benchmark case ``batched+tl+dnut``: ``variant``'s full stack over a ``CleaningEnv``.
+
+    For ``"all"``: TL + path-distance DNUT + RS + ES, concatenated into ``"observation"``.
+    """
+    from components.env.env import CleaningEnv
+
+    return TransformedEnv(CleaningEnv(gmap, n_envs, seed=seed), make_transforms(variant))
+
+
 def find_transform(env: EnvBase, cls: type[T]) -> T | None:
     """The first transform of type ``cls`` in ``env``'s stack (e.g. the ``EliteSet``), or None."""
     while isinstance(env, TransformedEnv):

@@ -14,6 +14,7 @@ from components.env.constants import DELTAS, N_HEADINGS
 from components.transforms import _kernels, _torch_ops
 from components.transforms._common import (
     BACKENDS,
+    base_env_of,
     batch_rows,
     block_corner_cutting_of,
     check_choice,
@@ -84,7 +85,8 @@ class LocalTileRewards(Transform):
         self._given = (reward_dirty, reward_clean, reward_obstacle)
         self._block_given = block_corner_cutting
         self._offsets = torch.from_numpy(window_offsets(window))
-        self._values_cache: tuple[tuple[float, ...], torch.Tensor] | None = None
+        self._offsets_np = self._offsets.numpy()
+        self._settings_cache: tuple[tuple, torch.Tensor] | None = None
 
     @property
     def policy_keys(self) -> list[str]:
@@ -96,33 +98,39 @@ class LocalTileRewards(Transform):
         """Number of tile values per env, ``window**2 - 1``."""
         return self.window * self.window - 1
 
-    def _values(self, device: torch.device) -> torch.Tensor:
-        key = tile_values(self, self._given)
-        cached = self._values_cache
-        if cached is None or cached[0] != key or cached[1].device != device:
-            cached = (key, torch.tensor(key, dtype=torch.float32, device=device))
-            self._values_cache = cached
-        return cached[1]
+    def _settings(self, device: torch.device) -> tuple[torch.Tensor, bool]:
+        """The tile values (float32 on ``device``) and the diagonal rule, cached per env."""
+        env = base_env_of(self)
+        key = (tile_values(self, self._given, env), block_corner_cutting_of(self, self._block_given, env), device)
+        cached = self._settings_cache
+        if cached is None or cached[0] != key:
+            cached = (key, torch.tensor(key[0], dtype=torch.float32, device=device))
+            self._settings_cache = cached
+        return cached[1], key[1]
 
     def _compute(self, grid: torch.Tensor, pos: torch.Tensor, heading: torch.Tensor
                  ) -> tuple[torch.Tensor, torch.Tensor | None]:
         lead = grid.shape[:-2]
-        grid = grid.reshape(-1, *grid.shape[-2:])
-        pos, heading = pos.reshape(-1, 2), heading.reshape(-1)
-        values = self._values(grid.device)
-        block = block_corner_cutting_of(self, self._block_given)
+        if grid.ndim != 3:
+            grid = grid.reshape(-1, *grid.shape[-2:])
+            pos, heading = pos.reshape(-1, 2), heading.reshape(-1)
+        values, block = self._settings(grid.device)
         n = grid.shape[0]
         if use_numba(self.backend, grid.device):
             rewards = torch.empty((n, self.size), dtype=torch.float32)
             onehot = torch.empty((n, N_HEADINGS if self.with_heading else 0), dtype=torch.float32)
             _kernels.local_view_kernel(grid.numpy(), pos.numpy(), heading.numpy(), values.numpy(), block,
-                                       self._offsets.numpy(), rewards.numpy(), onehot.numpy())
+                                       self._offsets_np, rewards.numpy(), onehot.numpy())
             onehot = onehot if self.with_heading else None
         else:
-            rewards, onehot = _torch_ops.local_view(grid, pos, heading.long(), values, block,
-                                                    self._offsets.to(grid.device), self.with_heading)
-        rewards = rewards.reshape(*lead, self.size)
-        return rewards, None if onehot is None else onehot.reshape(*lead, N_HEADINGS)
+            if self._offsets.device != grid.device:
+                self._offsets = self._offsets.to(grid.device)
+            rewards, onehot = _torch_ops.local_view(grid, pos, heading.long(), values, block, self._offsets,
+                                                    self.with_heading)
+        if len(lead) != 1:
+            rewards = rewards.reshape(*lead, self.size)
+            onehot = None if onehot is None else onehot.reshape(*lead, N_HEADINGS)
+        return rewards, onehot
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         grid_key, pos_key, heading_key = self.in_keys

@@ -131,7 +131,7 @@ class NearestDirty(Transform):
         bank = getattr(env, "bank", None)
         if bank is None:
             return None
-        block = block_corner_cutting_of(self, self._block_given)
+        block = block_corner_cutting_of(self, self._block_given, env)
         tables = self._tables
         if tables is not None and tables.bank is bank and tables.block == block:
             return tables
@@ -179,13 +179,14 @@ class NearestDirty(Transform):
 
     def _compute(self, grid: torch.Tensor, pos: torch.Tensor, map_id: torch.Tensor) -> torch.Tensor:
         lead = grid.shape[:-2]
-        grid = grid.reshape(-1, *grid.shape[-2:])
-        pos, map_id = pos.reshape(-1, 2), map_id.reshape(-1)
+        if grid.ndim != 3:
+            grid = grid.reshape(-1, *grid.shape[-2:])
+            pos, map_id = pos.reshape(-1, 2), map_id.reshape(-1)
         if use_numba(self.backend, grid.device):
             out = self._compute_numba(grid, pos, map_id)
         else:
             out = self._compute_torch(grid, pos, map_id)
-        return out.reshape(*lead, self.size)
+        return out if len(lead) == 1 else out.reshape(*lead, self.size)
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         grid_key, pos_key, map_key = self.in_keys

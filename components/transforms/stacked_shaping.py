@@ -73,20 +73,31 @@ class StackedValueShaping(Transform):
         caps = [c for c in (auto_cap(self.base), max_streak) if c is not None]
         self.k_cap: int | None = min(caps) if caps else None
         self.register_buffer("k", torch.zeros(0, 1, dtype=torch.int64))
+        self._powers: torch.Tensor | None = None
 
     def _streak_state(self, shape: torch.Size, device: torch.device) -> torch.Tensor:
         if self.k.shape != shape or self.k.device != device:
             self.k = torch.zeros(shape, dtype=torch.int64, device=device)
         return self.k
 
+    def _bonus(self, k: torch.Tensor) -> torch.Tensor:
+        """``base**k`` in float64: a lookup table up to the cap (``index_select`` beats ``pow``
+        and, unlike ``table[k]``, opens no parallel region for a small batch)."""
+        if self.k_cap is None:
+            return torch.pow(self.base, k.to(torch.float64))
+        table = self._powers
+        if table is None or table.device != k.device:
+            table = torch.pow(self.base, torch.arange(self.k_cap + 1, dtype=torch.float64)).to(k.device)
+            self._powers = table
+        return table.index_select(0, k.reshape(-1)).reshape(k.shape)
+
     def shape_reward(self, reward: torch.Tensor, streak_reward: torch.Tensor) -> torch.Tensor:
         """Advance the streak by one step and return the shaped reward (same shape, dtype)."""
-        k = self._streak_state(reward.shape, reward.device)
-        k = torch.where(streak_reward >= 0, k + 1, 0)
+        k = (self._streak_state(reward.shape, reward.device) + 1) * (streak_reward >= 0)
         if self.k_cap is not None:
             k = k.clamp_(max=self.k_cap)
         self.k = k
-        shaped = reward.to(torch.float64) + torch.pow(self.base, k.to(torch.float64))
+        shaped = reward.to(torch.float64) + self._bonus(k)
         return shaped.clamp_(-_F32_MAX, _F32_MAX).to(reward.dtype)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
