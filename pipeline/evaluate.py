@@ -95,18 +95,20 @@ def _env_max_steps_overridden() -> bool:
     return any(o.split("=", 1)[0].lstrip("+~") == "env.max_steps" for o in overrides)
 
 
-def eval_max_steps(cfg: DictConfig, gmap: GridMap) -> int:
+def eval_max_steps(cfg: DictConfig, gmap: GridMap, *, env_override: bool = True) -> int:
     """The evaluation's episode cap.
 
     ``eval.max_steps`` when set; else ``env.max_steps`` when it was given on the command
-    line; else ``max(env.max_steps, eval.max_steps_per_tile * reachable tiles)``, so
-    large rooms are not cut short.
+    line (and ``env_override``; the training task's zero-shot evaluation passes False, as
+    its ``env.max_steps`` is the training cap); else
+    ``max(env.max_steps, eval.max_steps_per_tile * reachable tiles)``, so large rooms are
+    not cut short.
     """
     explicit = cfg.eval.get("max_steps")
     if explicit is not None:
         return _positive_int(explicit, "eval.max_steps")
     env_cap = _positive_int(cfg.env.max_steps, "env.max_steps")
-    if _env_max_steps_overridden():
+    if env_override and _env_max_steps_overridden():
         return env_cap
     per_tile = _positive_int(cfg.eval.max_steps_per_tile, "eval.max_steps_per_tile")
     return max(env_cap, per_tile * gmap.reachable_tiles)

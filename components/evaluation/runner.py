@@ -33,6 +33,10 @@ from components.evaluation.metrics import EpisodeMetrics, PathState, summarize
 #: Builds the env for ``n`` episodes (its batch size), with the evaluation's cap and seed.
 EnvFactory = Callable[[int], EnvBase]
 Policy = Callable[[TensorDictBase], TensorDictBase]
+#: Up to this many rows an evaluation runs torch on one thread: a policy network on a few
+#: rows gains nothing from threads, and on a busy machine each parallel op waited for a
+#: core (a 3-row policy episode ran 7-10x slower with 2 threads than with 1).
+SERIAL_ROWS = 256
 
 
 @dataclass(frozen=True)
@@ -133,8 +137,14 @@ def run_episodes(policy: Policy, env: EnvBase) -> tuple[list[EpisodeMetrics], li
     reachable = base.bank.reachable.cpu().numpy()[td.get("map_id").cpu().numpy()]
     tally = _Tally(base.n_envs)
     path = [_state(td, 0)]
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        _play(policy, env, td, tally, path)
+    threads = torch.get_num_threads()
+    if base.n_envs <= SERIAL_ROWS:
+        torch.set_num_threads(1)
+    try:
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            _play(policy, env, td, tally, path)
+    finally:
+        torch.set_num_threads(threads)
     return tally.episodes(reachable), path
 
 

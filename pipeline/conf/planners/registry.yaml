@@ -4,6 +4,9 @@
 # the other keys are its keyword arguments. Add a planner: +planners.NAME._target_=...
 random:
   _target_: components.planners.random.RandomPlanner.from_context
+  # Chance per step of a new heading with the way ahead free (0: the paper's pure bounce,
+  # which can be trapped for ever on an empty square; see RandomPlanner).
+  wander: 0.02
 zigzag:
   _target_: components.planners.zigzag.ZigzagPlanner.from_context
 greedy:
