@@ -81,5 +81,9 @@ def make_trainer(cfg: DictConfig, env: EnvBase):
 
 
 def plain(cfg: DictConfig) -> dict:
-    """The resolved config as plain containers (for checkpoints, params, results)."""
-    return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
+    """The resolved config as plain containers (for checkpoints, params, results).
+
+    The ``hydra`` node (present under the compose API) is left out: it is Hydra's, not the run's.
+    """
+    own = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
+    return OmegaConf.to_container(own, resolve=True)  # type: ignore[return-value]

@@ -15,6 +15,7 @@ from hydra.utils import get_method
 from omegaconf import DictConfig
 
 from components.env.maps.errors import MapError
+from pipeline.cli_checks import check_group_choices
 from pipeline.errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -36,5 +37,14 @@ def main(cfg: DictConfig) -> None:
         sys.exit(2)
 
 
-if __name__ == "__main__":
+def cli() -> None:
+    """Entry point: refuse unknown group options in one line, then hand over to Hydra."""
+    problem = check_group_choices(sys.argv[1:])
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
+        sys.exit(2)
     main()
+
+
+if __name__ == "__main__":
+    cli()

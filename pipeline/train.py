@@ -118,7 +118,7 @@ def train_task(cfg: DictConfig) -> dict[str, Any]:
         document = {"train": summary, "evaluations": evaluations}
         results = out_dir / "results.json"
         results.write_text(json.dumps(document, indent=2))
-        (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(plain(cfg)))
         for path in [results, out_dir / "config.yaml", Path(summary["checkpoint"])]:
             tracker.log_artifact(path)
         for picture in sorted(out_dir.rglob("*.png")) + sorted(out_dir.rglob("*.gif")):

@@ -10,7 +10,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torch import nn
-from torchrl.data import LazyTensorStorage, ReplayBuffer, TensorSpec
+from torchrl.data import Categorical, LazyTensorStorage, ReplayBuffer, TensorSpec
 from torchrl.data.replay_buffers.samplers import RandomSampler
 from torchrl.modules import EGreedyModule
 from torchrl.objectives import DQNLoss, SoftUpdate
@@ -82,6 +82,8 @@ class DQNTrainer:
         self.obs_dim = obs_dim
         self.algo = "dueling_dqn" if config.dueling else "dqn"
         n_actions = int(action_spec.space.n)
+        # Per-sample spec: the networks then serve any batch size (training and evaluation).
+        action_spec = Categorical(n_actions, shape=(), dtype=torch.int64)
         self.qnet = make_qnet(obs_dim, n_actions, config.hidden, action_spec, config.dueling,
                               config.activation).to(device)
         self.explore = EGreedyModule(action_spec, eps_init=float(config.eps_start), eps_end=float(config.eps_end),
@@ -124,7 +126,7 @@ class DQNTrainer:
         """Store the kept transitions of a ``[N, T]`` batch, then take gradient steps."""
         flat = batch.reshape(-1)
         if keep is not None:
-            flat = flat[keep.reshape(-1)]
+            flat = flat[keep.reshape(-1)] if keep.any() else flat[:0]
         flat = flat.select("observation", "action", ("next", "observation"), ("next", "reward"),
                            ("next", "done"), ("next", "terminated"))
         if flat.numel():

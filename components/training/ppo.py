@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import torch
 from tensordict import TensorDictBase
 from torch import nn
-from torchrl.data import TensorSpec
+from torchrl.data import Categorical, TensorSpec
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
@@ -79,6 +79,8 @@ class PPOTrainer:
         self.config = config
         self.obs_dim = obs_dim
         n_actions = int(action_spec.space.n)
+        # Per-sample spec: the networks then serve any batch size (training and evaluation).
+        action_spec = Categorical(n_actions, shape=(), dtype=torch.int64)
         self.actor = make_actor(obs_dim, n_actions, config.hidden, action_spec, config.activation).to(device)
         self.critic = make_critic(obs_dim, config.hidden, config.activation).to(device)
         self.loss = ClipPPOLoss(self.actor, self.critic, clip_epsilon=config.clip_epsilon,
@@ -111,14 +113,14 @@ class PPOTrainer:
 
     def update(self, batch: TensorDictBase, keep: torch.Tensor | None = None) -> dict[str, float]:
         """One PPO update on a ``[N, T]`` batch; ``keep`` ``[N, T]`` selects transitions to learn."""
+        if keep is not None and not keep.any():
+            return {}
         with torch.no_grad():
             self.gae(batch)
         flat = batch.reshape(-1)
         if keep is not None:
             flat = flat[keep.reshape(-1)]
         size = flat.numel()
-        if size == 0:
-            return {}
         mb = min(self.config.minibatch_size, size)
         sums: dict[str, float] = {}
         count = 0

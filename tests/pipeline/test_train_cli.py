@@ -1,0 +1,146 @@
+"""``task=train`` end to end through the real command line and Hydra's compose API."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import mlflow
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from mlflow.tracking import MlflowClient
+
+from components.training.checkpoint import load_checkpoint
+from pipeline.run import run_task
+
+ROOT = Path(__file__).resolve().parents[2]
+CONF = ROOT / "pipeline" / "conf"
+
+
+def tiny(tmp: Path, **extra: str) -> list[str]:
+    args = {
+        "env.n_envs": "8", "env.max_steps": "60", "train.frames": "2048", "algo.config.frames_per_batch": "1024",
+        "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_every": "1",
+        "train.progress": "false", "tracking.uri": f"sqlite:///{tmp}/mlflow.db",
+        "train.checkpoint_dir": str(tmp / "ckpt"), "hydra.run.dir": str(tmp / "run"),
+    }
+    args.update(extra)
+    return [f"{k}={v}" for k, v in args.items()]
+
+
+def cli(args: list[str], cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pipeline.run", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def only_run(tmp: Path):
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db")
+    runs = client.search_runs([client.get_experiment_by_name("cleaning-robot").experiment_id])
+    assert len(runs) == 1
+    return client, runs[0]
+
+
+def check_run(tmp: Path, algo: str) -> None:
+    client, run = only_run(tmp)
+    assert run.info.status == "FINISHED"
+    assert run.info.run_name == f"{algo}-all-empty5x5-s0"
+    assert run.data.tags["algo"] == algo and run.data.tags["variant"] == "all"
+    assert run.data.params["algo.name"] == algo and run.data.params["shaping.base"] == "1.5"
+    metrics = run.data.metrics
+    for key in ("train/episode_steps", "train/cleaned_all", "train/coverage", "train/return",
+                "train/elite_dropped", "perf/frames_per_s", "eval/empty5x5/policy/coverage"):
+        assert key in metrics, key
+    assert any(k.startswith("losses/") for k in metrics)
+    artefacts = {a.path for a in client.list_artifacts(run.info.run_id)}
+    assert {"results.json", "config.yaml", "last.pt", "pictures"} <= artefacts
+    pictures = {a.path for a in client.list_artifacts(run.info.run_id, "pictures")}
+    assert {"pictures/path_policy.png", "pictures/episode_policy.gif"} <= pictures
+    doc = json.loads((tmp / "run" / "results.json").read_text())
+    assert doc["train"]["frames"] >= 2048 and Path(doc["train"]["checkpoint"]).is_file()
+    [evaluation] = doc["evaluations"]
+    assert evaluation["map"] == "empty5x5" and evaluation["reachable_tiles"] == 25
+    assert [p["planner"] for p in evaluation["planners"]] == ["policy", "zigzag"]
+
+
+def test_train_cli__ppo_end_to_end_logs_params_metrics_artefacts(tmp_path):
+    result = cli(tiny(tmp_path), tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    check_run(tmp_path, "ppo")
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    _, run = only_run(tmp_path)
+    model = mlflow.pytorch.load_model(f"runs:/{run.info.run_id}/policy")
+    import torch
+
+    assert model(torch.zeros(3, 18)).shape == (3, 8)
+
+
+@pytest.mark.parametrize("algo", ["dqn", "dueling_dqn"])
+def test_train_compose__dqn_family_end_to_end(tmp_path, algo, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    overrides = tiny(tmp_path, **{"algo": algo, "algo.config.warmup_frames": "512",
+                                  "algo.config.batch_size": "256"})
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        cfg = compose("config", overrides=overrides, return_hydra_config=True)
+    HydraConfig.instance().set_config(cfg)
+    try:
+        run_task(cfg)
+    finally:
+        mlflow.end_run()
+    check_run(tmp_path, algo)
+
+
+@pytest.mark.parametrize("arg, message", [
+    ("variant=foo", "variant: expected one of ['all', 'no_dnut', 'no_es', 'no_rs', 'original'], got 'foo'"),
+    ("shaping.base=-1", "shaping.base: expected a positive number"),
+    ("env.n_envs=0", "env.n_envs: expected a positive integer, got 0"),
+])
+def test_train_cli__config_error_is_one_line_without_traceback(tmp_path, arg, message):
+    result = cli(tiny(tmp_path) + [arg], tmp_path, timeout=120)
+    assert result.returncode != 0
+    assert "Traceback" not in result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1 and message in lines[0]
+
+
+def test_train_cli__resume_after_kill_continues_the_same_run(tmp_path):
+    args = tiny(tmp_path, **{"train.frames": "10240", "train.checkpoint_every": "1", "train.eval_every": "0"})
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.run", *args], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    ckpt = tmp_path / "ckpt" / "ppo-all-empty5x5-s0" / "last.pt"
+    deadline = time.time() + 240
+    while time.time() < deadline and proc.poll() is None and _checkpoint_frames(ckpt) < 3072:
+        time.sleep(0.3)
+    assert proc.poll() is None, "training ended before it could be interrupted"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    _, before = only_run(tmp_path)
+    steps_before = _steps(tmp_path, before.info.run_id)
+    assert 3072 <= steps_before[-1] < 10240
+    result = cli(args + ["train.resume=true"], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    client, after = only_run(tmp_path)  # the same run, not a second one
+    assert after.info.run_id == before.info.run_id and after.info.status == "FINISHED"
+    steps = _steps(tmp_path, after.info.run_id)
+    assert steps[: len(steps_before)] == steps_before  # nothing logged is lost
+    assert steps == list(range(1024, 10240 + 1, 1024))  # the count goes on, nothing twice
+
+
+def _checkpoint_frames(path: Path) -> int:
+    if not path.is_file():
+        return 0
+    try:
+        return int(load_checkpoint(path)["loop"]["frames"])
+    except (ValueError, OSError, RuntimeError):
+        return 0
+
+
+def _steps(tmp: Path, run_id: str) -> list[int]:
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db")
+    return sorted(m.step for m in client.get_metric_history(run_id, "perf/frames_per_s"))

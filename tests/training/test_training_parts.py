@@ -1,0 +1,119 @@
+"""PPO/DQN updates, the episode tracker, checkpoints and the shared loop on tiny maps."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs import TransformedEnv
+
+from components.env.env import CleaningEnv
+from components.training.checkpoint import load_checkpoint, save_checkpoint
+from components.training.dqn import DQNConfig, DQNTrainer
+from components.training.episode_stats import EpisodeTracker
+from components.training.loop import LoopConfig, LoopState, train_loop
+from components.training.ppo import PPOConfig, PPOTrainer
+from components.transforms.compose import make_transforms
+from conftest import draw
+
+
+def tiny_env(n: int = 8) -> TransformedEnv:
+    return TransformedEnv(CleaningEnv(draw("....", "..#."), n, seed=0, max_steps=20), make_transforms("all"))
+
+
+def params(module: torch.nn.Module) -> torch.Tensor:
+    return torch.cat([p.detach().flatten().clone() for p in module.parameters()])
+
+
+@torch.no_grad()
+def collect(env: TransformedEnv, policy, steps: int = 16):
+    return env.rollout(steps, policy, break_when_any_done=False)
+
+
+def test_ppo__update_moves_the_actor_and_reports_losses():
+    env = tiny_env()
+    trainer = PPOTrainer(18, env.action_spec, PPOConfig(frames_per_batch=128, minibatch_size=64, epochs=1))
+    before = params(trainer.actor)
+    losses = trainer.update(collect(env, trainer.actor))
+    assert not torch.equal(before, params(trainer.actor))
+    assert {"objective", "critic", "entropy"} <= set(losses)
+
+
+def test_ppo__nothing_kept_means_no_update():
+    env = tiny_env()
+    trainer = PPOTrainer(18, env.action_spec, PPOConfig(frames_per_batch=128, minibatch_size=64))
+    batch = collect(env, trainer.actor)
+    before = params(trainer.actor)
+    assert trainer.update(batch, keep=torch.zeros(batch.shape, dtype=torch.bool)) == {}
+    assert torch.equal(before, params(trainer.actor))
+
+
+def test_dqn__learns_only_after_warmup_and_anneals_epsilon():
+    env = tiny_env()
+    cfg = DQNConfig(frames_per_batch=128, batch_size=32, warmup_frames=200, eps_frames=1000, updates_per_batch=2)
+    trainer = DQNTrainer(18, env.action_spec, cfg)
+    before = params(trainer.qnet)
+    trainer.update(collect(env, trainer.collect_policy))
+    assert torch.equal(before, params(trainer.qnet))  # 128 frames < warm-up
+    out = trainer.update(collect(env, trainer.collect_policy))
+    assert "td" in out and not torch.equal(before, params(trainer.qnet))
+    trainer.step_schedules(500)
+    assert float(trainer.explore.eps) == pytest.approx(1.0 + 0.5 * (0.05 - 1.0))
+
+
+def test_dqn__dueling_head_is_used():
+    env = tiny_env()
+    trainer = DQNTrainer(18, env.action_spec, DQNConfig(dueling=True))
+    assert trainer.algo == "dueling_dqn"
+    assert any("advantage" in name for name, _ in trainer.qnet.named_parameters())
+
+
+def _batch(rewards, dones, terminated, steps, left):
+    """A hand-made [1, T] batch of the keys the tracker reads."""
+    t = len(rewards)
+    col = lambda v, dt: torch.tensor(v, dtype=dt).reshape(1, t, 1)  # noqa: E731
+    return TensorDict({
+        "map_id": torch.zeros(1, t, dtype=torch.long),
+        "next": {"reward": col(rewards, torch.float32), "done": col(dones, torch.bool),
+                 "terminated": col(terminated, torch.bool), "step_count": col(steps, torch.long),
+                 "dirty_left": col(left, torch.long)},
+    }, batch_size=[1, t])
+
+
+def test_episode_tracker__returns_span_batches():
+    tracker = EpisodeTracker(1, torch.tensor([5]))
+    first = tracker.update(_batch([-1.0, 0.0], [False, False], [False, False], [1, 2], [4, 3]))
+    assert first == {"episodes": 0.0}
+    second = tracker.update(_batch([-2.0, 0.0], [True, False], [False, False], [3, 1], [2, 4]))
+    assert second["episodes"] == 1.0
+    assert second["return"] == pytest.approx(-3.0)
+    assert second["episode_steps"] == 3.0
+    assert second["coverage"] == pytest.approx(3 / 5)
+    assert second["cleaned_all"] == 0.0
+
+
+def test_checkpoint__round_trip_and_refuses_foreign_files(tmp_path):
+    path = save_checkpoint(tmp_path / "a" / "last.pt", {"trainer": {"w": torch.ones(2)}, "loop": {"frames": 3}})
+    state = load_checkpoint(path)
+    assert state["loop"]["frames"] == 3 and torch.equal(state["trainer"]["w"], torch.ones(2))
+    torch.save({"something": 1}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="expected format"):
+        load_checkpoint(tmp_path / "other.pt")
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+def test_loop__budget_stops_and_a_resumed_state_continues_counting():
+    env = tiny_env(16)
+    trainer = PPOTrainer(18, env.action_spec, PPOConfig(frames_per_batch=256, minibatch_size=128, epochs=1))
+    seen: list[int] = []
+    checkpoints: list[dict] = []
+    cfg = LoopConfig(frames=512, checkpoint_every=1, progress=False)
+    state = train_loop(env, trainer, cfg, on_metrics=lambda m, step: seen.append(step),
+                       on_checkpoint=checkpoints.append)
+    assert state.frames == 512 and state.iteration == 2 and seen == [256, 512]
+    assert checkpoints[-1]["loop"]["frames"] == 512
+    resumed = LoopState(**checkpoints[-1]["loop"])
+    state = train_loop(env, trainer, LoopConfig(frames=1024, progress=False), state=resumed,
+                       on_metrics=lambda m, step: seen.append(step))
+    assert seen == [256, 512, 768, 1024] and state.iteration == 4
