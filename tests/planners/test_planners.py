@@ -200,3 +200,12 @@ def test_planners__from_context_and_bad_arguments():
         TourPlanner(max_trials=0)
     with pytest.raises(ValueError, match="expected a tensordict of batch shape"):
         GreedyPlanner()(CleaningEnv(load_room("empty5x5"), 1).reset()[0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gmap", [load_room(n) for n in BUILTIN_ROOMS] + [_generated(s, b) for s, b in GENERATED],
+                         ids=list(BUILTIN_ROOMS) + [f"generated{s}" for s, _ in GENERATED])
+def test_random__cleans_every_room_given_enough_steps(gmap):
+    (ep,) = _run(RandomPlanner(seed=0, block_corner_cutting=gmap.block_corner_cutting), gmap,
+                 cap_per_tile=200).episodes
+    assert ep.cleaned_all, (gmap.name, ep.steps, ep.coverage)
