@@ -23,9 +23,10 @@ log = logging.getLogger(__name__)
 
 
 def run_name(cfg: DictConfig) -> str:
-    """``<algo>-<variant>-<map>-s<seed>``: the MLflow run name and the checkpoint folder."""
+    """``<algo>-<variant>-<map>-s<seed>[<tracking.run_suffix>]``: MLflow run name, checkpoint folder."""
     map_name = Path(str(cfg.env.map)).stem
-    return f"{cfg.algo.name}-{cfg.variant.name}-{map_name}-s{cfg.seed}"
+    suffix = cfg.tracking.get("run_suffix") or ""
+    return f"{cfg.algo.name}-{cfg.variant.name}-{map_name}-s{cfg.seed}{suffix}"
 
 
 def run_tags(cfg: DictConfig) -> dict[str, Any]:

@@ -60,9 +60,22 @@ eval:
   max_steps_per_tile: 50
   pictures: true
 
+study:
+  name: shaping
+  # SQLite locally; postgresql://user:pass@host/db lets many workers share one study.
+  storage: sqlite:///optuna.db
+  n_trials: 8
+  base_low: 1.0
+  base_high: 3.0
+  metric: frames_to_solve
+  # A trial is solved once the greedy policy cleans the training map within this many steps.
+  target_steps: 26
+
 tracking:
   uri: sqlite:///mlflow.db
   experiment: cleaning-robot
+  # Appended to the run name <algo>-<variant>-<map>-s<seed> (studies add their trial number).
+  run_suffix: ""
 
 hydra:
   job:
