@@ -71,10 +71,11 @@ def write_pictures(gmap: GridMap, doc: Mapping[str, object], out_dir: str | Path
 
     files = []
     for p in doc["planners"]:
-        metrics = {"steps": round(p["steps"], 1), "distance_m": round(p["distance_m"], 1),
-                   "rotations": round(p["rotations"], 1), "coverage": f"{100 * p['coverage']:.1f}%"}
-        if p["episodes"] > 1:  # the picture is the first episode; the numbers are means
-            metrics = {"first of episodes": p["episodes"], **{f"mean {k}": v for k, v in metrics.items()}}
+        steps = "steps" if p["episodes"] == 1 else f"mean of {p['episodes']} episodes, steps"
+        metrics = {steps: round(p["steps"], 1), "distance_m": round(p["distance_m"], 1),
+                   "rotations": round(p["rotations"], 1)}
+        if p["coverage"] < 1:
+            metrics["coverage"] = f"{100 * p['coverage']:.1f}%"
         title = f"{p['planner']} on {doc['map']} ({gmap.height}x{gmap.width})"
         files.append(render_path_png(gmap, p["path"], Path(out_dir) / f"path_{p['planner']}.png",
                                      title=title, metrics=metrics))
