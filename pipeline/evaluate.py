@@ -27,6 +27,7 @@ from components.evaluation.runner import Policy, evaluate_planner
 from components.planners.base import PlannerContext
 from pipeline.envs import make_base_env
 from pipeline.errors import ConfigError
+from pipeline.outputs import output_dir
 
 log = logging.getLogger(__name__)
 
@@ -165,12 +166,6 @@ def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env_cfg: Dict
     return doc
 
 
-def _output_dir() -> Path:
-    from hydra.core.hydra_config import HydraConfig
-
-    return Path(HydraConfig.get().runtime.output_dir) if HydraConfig.initialized() else Path.cwd()
-
-
 def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     """The ``task=evaluate`` entry point (``pipeline/conf/task/evaluate.yaml``)."""
     names = planner_names(cfg)
@@ -185,7 +180,7 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     planners = build_planners(cfg, names)
     log.info("evaluate %s on %s: %d episodes, cap %d steps", names, spec, episodes, max_steps)
     return evaluate_map(gmap, planners, env_cfg=cfg.env, episodes=episodes, max_steps=max_steps,
-                        seed=int(cfg.seed), out_dir=_output_dir(), pictures=bool(cfg.eval.get("pictures", True)),
+                        seed=int(cfg.seed), out_dir=output_dir(), pictures=bool(cfg.eval.get("pictures", True)),
                         label=spec, device=str(cfg.device))
 
 
