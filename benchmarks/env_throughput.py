@@ -15,9 +15,10 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import torch
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
+import torch  # noqa: E402
 
 from benchmarks.reference_env import ReferenceCleaningEnv  # noqa: E402
 from components.env.env import CleaningEnv  # noqa: E402
