@@ -68,11 +68,17 @@ class NearestDirty(Transform):
     Reads:
         ``"grid"``, ``"position"``, ``"map_id"`` of ``CleaningEnv``.
 
-    Defaults, and why: ``metric="path"``, ``encoding="raw"``. Path distance never points
-    the robot at a tile behind a wall when a reachable one is as close, which matters in
-    furnished rooms (20x20) and is free on an empty 5x5; the raw offset is the paper's
-    input. Which combination transfers best from 5x5 to 20x20 is to be measured once the
-    training pipeline exists (every combination is one option away).
+    Defaults, and why: ``metric="path"``, ``encoding="raw"`` (the paper's offset), because
+    that combination transferred best from 5x5 to 20x20 when measured: PPO ``variant=all``
+    trained on ``empty5x5`` (300k frames, seeds 0 and 1, every combination solving 5x5 in
+    30-47 steps), then run zero-shot on ``living20`` from 32 random starts, sampling
+    actions, 3000-step cap. Episodes that cleaned the whole room, mean of both seeds:
+    path/raw 92% (in 765 and 1455 steps), euclidean/raw 80%, path/bounded 53%,
+    euclidean/bounded 48% (two seeds: a ranking, not a significance test). Path distance
+    points at the tile fewest moves away, never at one behind furniture; the bounded
+    encoding, presumably because ``d / (d + c)`` is nearly flat beyond a few tiles, did
+    worse than the raw offset. Acting greedily (argmax) got stuck in every combination
+    (10-48% coverage), so that measure could not rank them.
 
     Speed: ``"path"`` precomputes, per map of ``env.bank`` (rebuilt when the env's bank
     object changes), every tile's reachable tiles sorted by (distance, row, col); a step
