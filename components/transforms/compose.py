@@ -129,14 +129,19 @@ def make_transforms(variant: str | VariantSpec | Sequence[Transform] = "all", *,
     return Compose(*transforms, cat)
 
 
-def benchmark_env(gmap, n_envs: int, variant: str = "all", seed: int = 0) -> TransformedEnv:
-    """The benchmark case ``batched+tl+dnut``: ``variant``'s full stack over a ``CleaningEnv``.
+def benchmark_env(gmap, n_envs: int, variant: str = "all", *, observation_only: bool = True,
+                  seed: int = 0) -> TransformedEnv:
+    """The benchmark case ``batched+tl+dnut``: a ``CleaningEnv`` under ``variant``'s stack.
 
-    For ``"all"``: TL + path-distance DNUT + RS + ES, concatenated into ``"observation"``.
+    ``observation_only`` (the case): the observation transforms and ``CatTensors`` alone,
+    for ``"all"`` TL + path-distance DNUT; False adds RS and ES (the training stack).
     """
     from components.env.env import CleaningEnv
 
-    return TransformedEnv(CleaningEnv(gmap, n_envs, seed=seed), make_transforms(variant))
+    transforms = variant_transforms(variant)
+    if observation_only:
+        transforms = [t for t in transforms if policy_keys([t])]
+    return TransformedEnv(CleaningEnv(gmap, n_envs, seed=seed), make_transforms(transforms))
 
 
 def find_transform(env: EnvBase, cls: type[T]) -> T | None:

@@ -102,3 +102,13 @@ def test_compose__cuda_matches_cpu(drawn_map):
     cpu_run, cuda_run = _rollout(gmap, "numba", "auto"), _rollout(gmap, "auto", "auto", "cuda")
     for key in (("next", "observation"), ("next", "reward")):
         assert torch.equal(cpu_run[key], cuda_run[key])
+
+
+def test_compose__benchmark_env_is_the_observation_stack(drawn_map):
+    from components.transforms.compose import benchmark_env
+
+    env = benchmark_env(drawn_map(*EMPTY_5X5), 4)
+    assert [type(t).__name__ for t in env.transform] == ["LocalTileRewards", "NearestDirty", "CatTensors"]
+    full = benchmark_env(drawn_map(*EMPTY_5X5), 4, observation_only=False)
+    assert find_transform(full, EliteSet) is not None and find_transform(full, StackedValueShaping) is not None
+    assert env.reset()["observation"].shape == (4, 18)
