@@ -1,6 +1,9 @@
 """Training speed of ALL(PPO) on empty5x5: seconds and frames until solved, frames/s, and the
 zero-shot living20 coverage of the policy. One JSON line per seed, then the medians.
 
+``frames_per_s`` is end to end (collection, update, MLflow logging) over a fixed budget
+of 400k frames without greedy checks, so start-up does not dominate it.
+
 Solved = a greedy evaluation (checked every iteration) cleans the map within 26 steps on
 average (the optimum is 24). Usage: ``python benchmarks/train_speed.py [--seeds 0 1 2]``.
 """
@@ -26,22 +29,28 @@ from pipeline.train import train  # noqa: E402
 CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
 
 
-def run_seed(seed: int, tmp: Path, extra: list[str]) -> dict:
-    overrides = [f"seed={seed}", "train.target_steps=26", "train.eval_every=1", "train.frames=1000000",
-                 "train.max_seconds=120", "train.progress=false", f"tracking.uri=sqlite:///{tmp}/mlflow.db",
-                 f"train.checkpoint_dir={tmp}/ckpt", *extra]
+def _train(seed: int, tmp: Path, overrides: list[str]) -> tuple[dict, object]:
+    base = [f"seed={seed}", "train.max_seconds=120", "train.progress=false", f"tracking.uri=sqlite:///{tmp}/mlflow.db",
+            f"train.checkpoint_dir={tmp}/ckpt"]
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        cfg = compose("config", overrides=overrides)
+        cfg = compose("config", overrides=base + overrides)
     result = train(cfg)
     result["tracker"].finish()
-    s = result["summary"]
+    return result["summary"], cfg
+
+
+def run_seed(seed: int, tmp: Path, extra: list[str]) -> dict:
+    """Time to solve (greedy check every iteration), then a fixed budget for frames/s."""
+    s, cfg = _train(seed, tmp, ["train.target_steps=26", "train.eval_every=1", "train.frames=1000000", *extra])
+    steady, _ = _train(seed, tmp, ["train.frames=400000", "train.eval_every=0", "tracking.run_suffix=-steady",
+                                   *extra])
     gmap = load_map("living20")
     doc = evaluate_map(gmap, {"policy": PolicyPlanner.from_checkpoint(s["checkpoint"])}, env_cfg=cfg.env,
                        episodes=1, max_steps=50 * gmap.reachable_tiles, echo=None)
     policy = doc["planners"][0]
     return {"bench": "train_speed", "seed": seed, "solved": s["solved_at_s"] is not None,
             "seconds_to_solve": s["solved_at_s"], "frames_to_solve": s["solved_at_frames"],
-            "frames_per_s": round(s["frames"] / s["wall_s"], 1), "living20_coverage": policy["coverage"],
+            "frames_per_s": round(steady["frames"] / steady["wall_s"], 1), "living20_coverage": policy["coverage"],
             "living20_cleaned_all": policy["cleaned_all"]}
 
 

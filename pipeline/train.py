@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -34,11 +35,21 @@ def run_tags(cfg: DictConfig) -> dict[str, Any]:
             "task": "train", "shaping_base": cfg.shaping.base}
 
 
-def loop_config(cfg: DictConfig) -> LoopConfig:
+def greedy_cap(cfg: DictConfig, maps: list) -> int:
+    """Cap of the greedy checks during training: ``train.eval_max_steps``, or just past the target
+    (a longer episode cannot count as solved), or four steps a tile; never past ``env.max_steps``."""
+    t = cfg.train
+    if t.eval_max_steps is not None:
+        return int(t.eval_max_steps)
+    auto = math.floor(t.target_steps) + 1 if t.target_steps is not None else 4 * max(m.reachable_tiles for m in maps)
+    return min(int(cfg.env.max_steps), auto)
+
+
+def loop_config(cfg: DictConfig, maps: list) -> LoopConfig:
     t = cfg.train
     try:
         return LoopConfig(frames=t.frames, max_seconds=t.max_seconds, eval_every=int(t.eval_every),
-                          eval_max_steps=int(cfg.env.max_steps), target_steps=t.target_steps,
+                          eval_max_steps=greedy_cap(cfg, maps), target_steps=t.target_steps,
                           checkpoint_every=int(t.checkpoint_every), progress=bool(t.progress))
     except ValueError as err:
         raise ConfigError(str(err)) from err
@@ -96,7 +107,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
 
     start = time.perf_counter()
     try:
-        state = train_loop(env, trainer, loop_config(cfg), state=state, eval_env=eval_env,
+        state = train_loop(env, trainer, loop_config(cfg, maps), state=state, eval_env=eval_env,
                            elite=elite_marker(cfg, env), on_metrics=tracker.log_metrics,
                            on_checkpoint=on_checkpoint)
     except BaseException:

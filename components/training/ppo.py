@@ -48,7 +48,7 @@ class PPOConfig:
     critic_coeff: float = 0.5
     max_grad_norm: float = 1.0
     hidden: Sequence[int] = field(default_factory=lambda: (64, 64))
-    activation: str = "tanh"
+    activation: str = "relu"
 
     def __post_init__(self) -> None:
         for name in ("frames_per_batch", "minibatch_size", "epochs"):

@@ -45,6 +45,8 @@ train:
   checkpoint_dir: checkpoints
   checkpoint_every: 10
   eval_every: 2
+  # Cap of those greedy checks (null: just past target_steps, else 4 steps a tile).
+  eval_max_steps: null
   progress: true
   # Zero-shot evaluation after training: these maps, the policy beside these planners.
   eval_maps: [living20]
