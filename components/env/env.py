@@ -68,7 +68,7 @@ class CleaningEnv(EnvBase):
         map_sampling: ``"cycle"`` (row i holds map i mod M) or ``"random"`` (draw at reset).
         block_corner_cutting: also block a diagonal move past an obstacle side tile.
         reward_dirty, reward_clean, reward_obstacle, reward_per_turn: the reward table.
-        pad_to: padded ``(H, W)``, to swap in other maps of that size later (``set_maps``).
+        pad_to: padded ``(H, W)`` (default: the largest map's size).
         device: torch device of every tensor.
         backend: ``"auto"`` (numba on CPU, torch elsewhere), ``"numba"`` or ``"torch"``.
         seed: seed of the env's own generator (starts and map draws).
@@ -113,12 +113,6 @@ class CleaningEnv(EnvBase):
     @property
     def grid_shape(self) -> tuple[int, int]:
         return self.bank.shape
-
-    def set_maps(self, maps: Sequence[GridMap]) -> None:
-        """Swap in another bank of maps of the same padded size; rows pick them up at reset."""
-        bank = MapBank.build(tuple(maps), self.block_corner_cutting, self.bank.shape, self.device)
-        self.bank = bank
-        self._map_id = self._map_id % len(bank)
 
     def _make_specs(self) -> None:
         n, (h, w), dev = self.n_envs, self.bank.shape, self.device

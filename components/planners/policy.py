@@ -27,6 +27,7 @@ from tensordict.nn import TensorDictModuleBase
 from torch import nn
 from torchrl.data import Categorical
 from torchrl.envs import EnvBase, Transform, TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from components.env.constants import N_HEADINGS
 from components.planners.base import PlannerContext
@@ -85,26 +86,41 @@ def build_network(spec: Mapping[str, Any], trainer_state: Mapping[str, Any]) -> 
     return net.eval()
 
 
+#: How a policy acts: its most likely action, or a draw from its action distribution.
+MODES = ("greedy", "sample")
+
+
 class PolicyPlanner(TensorDictModuleBase):
-    """A policy network acting greedily (argmax), with the observation transforms it was trained on.
+    """A policy network with the observation transforms it was trained on.
+
+    ``mode="greedy"`` takes the argmax; ``mode="sample"`` draws from the policy's action
+    distribution (seeded by the global torch seed). A reactive policy that sees only its
+    neighbourhood can fall into a loop when greedy; sampling walks out of it. Measured on
+    living20 zero-shot after 300k frames on empty5x5: greedy stalled at 10-48% coverage,
+    sampling cleaned the whole room in 92% of episodes. Q-networks are always greedy.
 
     Args:
         net: reads ``obs_key`` (and whatever else), writes ``"action"`` (an index or one-hot).
         make_transforms: builds a fresh list of observation transforms for an env (None:
             the net reads the env's own keys).
         obs_key: the key the transforms' ``CatTensors`` writes.
+        mode: ``"greedy"`` or ``"sample"``.
     """
 
     in_keys = ["observation"]
     out_keys = ["action"]
-    deterministic = True
 
     def __init__(self, net: nn.Module, make_transforms: Callable[[], list[Transform]] | None = None,
-                 obs_key: str = "observation") -> None:
+                 obs_key: str = "observation", mode: str = "greedy") -> None:
         super().__init__()
+        if mode not in MODES:
+            raise ValueError(f"policy mode: expected one of {list(MODES)}, got {mode!r}")
         self.net = net
         self.make_transforms = make_transforms
         self.obs_key = obs_key
+        self.mode = mode
+        # The runner repeats one episode K times for deterministic planners.
+        self.deterministic = mode == "greedy"
 
     def wrap_env(self, env: EnvBase) -> EnvBase:
         """``env`` with the observation transforms (``CatTensors`` into ``obs_key`` last)."""
@@ -115,7 +131,11 @@ class PolicyPlanner(TensorDictModuleBase):
         return TransformedEnv(env, make_transforms(self.make_transforms(), observation_key=self.obs_key))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        out = self.net(tensordict)
+        if self.mode == "sample":
+            with set_exploration_type(ExplorationType.RANDOM):
+                out = self.net(tensordict)
+        else:
+            out = self.net(tensordict)
         action = out.get("action")
         if action.shape[-1:] == (N_HEADINGS,) and action.dim() == tensordict.batch_dims + 1:
             action = action.argmax(-1)  # one-hot actions
@@ -123,7 +143,8 @@ class PolicyPlanner(TensorDictModuleBase):
         return tensordict
 
     @classmethod
-    def from_checkpoint(cls, path: str | os.PathLike[str], device: str = "cpu") -> "PolicyPlanner":
+    def from_checkpoint(cls, path: str | os.PathLike[str], device: str = "cpu", mode: str = "greedy",
+                        ) -> "PolicyPlanner":
         """The policy of a training checkpoint.
 
         Raises:
@@ -138,7 +159,7 @@ class PolicyPlanner(TensorDictModuleBase):
             raise ValueError(f"checkpoint {str(path)!r}: expected 'policy_spec' and 'trainer' entries")
         observation_transforms(variant)  # fail now, not in the middle of an evaluation
         net = build_network(spec, state["trainer"]).to(device)
-        return cls(net, lambda: observation_transforms(variant))
+        return cls(net, lambda: observation_transforms(variant), mode=mode)
 
     @classmethod
     def from_context(cls, ctx: PlannerContext, **params: Any) -> "PolicyPlanner":
@@ -149,4 +170,6 @@ class PolicyPlanner(TensorDictModuleBase):
         """
         if not ctx.checkpoint:
             raise ValueError(f"eval.checkpoint: expected a checkpoint file of a trained policy, got {ctx.checkpoint!r}")
+        if params.get("mode") == "sample":
+            torch.manual_seed(ctx.seed)
         return cls.from_checkpoint(ctx.checkpoint, device=params.pop("device", ctx.device), **params)

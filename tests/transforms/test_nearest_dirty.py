@@ -130,17 +130,6 @@ def test_nearest_dirty__path_goes_around_a_wall_where_euclidean_does_not(drawn_m
         assert out.tolist() == [expected]
 
 
-def test_nearest_dirty__tables_follow_a_new_bank(drawn_map):
-    env = CleaningEnv(drawn_map("....", "...."), 2)
-    t = NearestDirty()
-    tenv = TransformedEnv(env, t)
-    tenv.reset()
-    first = t.path_tables()
-    assert first is not None and t.path_tables() is first
-    env.set_maps([drawn_map("..#.", "..#.")])
-    assert t.path_tables() is not first
-
-
 def test_nearest_dirty__batch_shape_n_t_via_forward(drawn_map):
     env = TransformedEnv(CleaningEnv(drawn_map("....", ".#.."), 3), NearestDirty())
     rollout = env.rollout(5)

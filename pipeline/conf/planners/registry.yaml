@@ -25,3 +25,5 @@ tour:
   disk_cache: true
 policy:
   _target_: components.planners.policy.PolicyPlanner.from_context
+  # sample: draw from the policy (seeded); greedy: argmax, which can loop in unseen rooms.
+  mode: sample
