@@ -67,3 +67,15 @@ def batch_rows(tensordict: TensorDictBase, key: str) -> torch.Tensor:
     if value is None:
         raise KeyError(f"expected key {key!r} from the env, got keys {list(tensordict.keys())}")
     return value
+
+
+class StateObservation(Transform):
+    """Base of the observation transforms: a pure function of the env's state (``_call``),
+    computed at every reset and step, and on stored batches of any shape via ``forward``."""
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Adds the keys to a stored batch of any batch shape (e.g. ``[N, T]``)."""
+        return self._call(tensordict)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._call(tensordict_reset)

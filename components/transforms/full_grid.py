@@ -7,12 +7,11 @@ from collections.abc import Sequence
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
-from torchrl.envs import Transform
 
-from components.transforms._common import batch_rows, tile_values
+from components.transforms._common import StateObservation, batch_rows, tile_values
 
 
-class FullGridObservation(Transform):
+class FullGridObservation(StateObservation):
     """Per tile its coordinates and tile reward, the robot's tile marked (paper Fig. 6).
 
     The size grows with the map: ``3 * H * W`` values (75 on 5x5, 147 on 7x7, as the
@@ -94,13 +93,6 @@ class FullGridObservation(Transform):
         out = self._compute(batch_rows(next_tensordict, grid_key), batch_rows(next_tensordict, pos_key))
         next_tensordict.set(self.out_keys[0], out)
         return next_tensordict
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Adds the key to a stored batch of any batch shape (e.g. ``[N, T]``)."""
-        return self._call(tensordict)
-
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return self._call(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         h, w = observation_spec[self.in_keys[0]].shape[-2:]

@@ -8,12 +8,12 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
-from torchrl.envs import Transform
 
 from components.env.constants import DELTAS, N_HEADINGS
 from components.transforms import _kernels, _torch_ops
 from components.transforms._common import (
     BACKENDS,
+    StateObservation,
     base_env_of,
     batch_rows,
     block_corner_cutting_of,
@@ -36,7 +36,7 @@ def window_offsets(window: int) -> np.ndarray:
     return np.array(ring + rest, dtype=np.int64)
 
 
-class LocalTileRewards(Transform):
+class LocalTileRewards(StateObservation):
     """The tile reward of the tiles around the robot, plus its heading (paper Fig. 7).
 
     Fixed size whatever the map: this is what lets a policy trained on 5x5 run on 20x20.
@@ -141,13 +141,6 @@ class LocalTileRewards(Transform):
         if onehot is not None:
             next_tensordict.set(self.out_keys[1], onehot)
         return next_tensordict
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Adds the keys to a stored batch of any batch shape (e.g. ``[N, T]``)."""
-        return self._call(tensordict)
-
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return self._call(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         shape, device = observation_spec.shape, observation_spec.device

@@ -8,11 +8,11 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
-from torchrl.envs import Transform
 
 from components.transforms import _kernels, _torch_ops
 from components.transforms._common import (
     BACKENDS,
+    StateObservation,
     base_env_of,
     batch_rows,
     block_corner_cutting_of,
@@ -52,7 +52,7 @@ class _PathTables:
         return self._on_device[device]
 
 
-class NearestDirty(Transform):
+class NearestDirty(StateObservation):
     """The position of the nearest dirty tile relative to the robot (paper Fig. 8).
 
     Nearest by ``metric``: ``"path"``, the number of moves under the env's rules (8-connected
@@ -200,13 +200,6 @@ class NearestDirty(Transform):
                             batch_rows(next_tensordict, map_key))
         next_tensordict.set(self.out_keys[0], out)
         return next_tensordict
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Adds the key to a stored batch of any batch shape (e.g. ``[N, T]``)."""
-        return self._call(tensordict)
-
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return self._call(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         shape, device = (*observation_spec.shape, self.size), observation_spec.device
