@@ -52,9 +52,8 @@ def make_env(cfg: DictConfig, maps: list[GridMap], *, n_envs: int | None = None,
              seed: int = 0) -> TransformedEnv:
     """The variant's transform stack over a ``CleaningEnv`` of ``maps``."""
     check_shaping(cfg)
-    base = make_base_env(cfg.env, maps, n_envs=n_envs, max_steps=max_steps, seed=seed, device=str(cfg.device))
-    if len(maps) > 1:
-        base.map_sampling = "random"
+    base = make_base_env(cfg.env, maps, n_envs=n_envs, max_steps=max_steps, seed=seed, device=str(cfg.device),
+                         map_sampling="random" if len(maps) > 1 else "cycle")
     transforms = _instantiate(cfg.variant.transforms, f"variant={cfg.variant.name}")
     try:
         return TransformedEnv(base, make_transforms(list(transforms)))

@@ -16,7 +16,8 @@ def _positive_int(value: object, key: str) -> int:
 
 
 def make_base_env(env_cfg: DictConfig, maps: GridMap | list[GridMap], *, n_envs: int | None = None,
-                  max_steps: int | None = None, seed: int = 0, device: str = "cpu") -> CleaningEnv:
+                  max_steps: int | None = None, seed: int = 0, device: str = "cpu",
+                  map_sampling: str = "cycle") -> CleaningEnv:
     """A ``CleaningEnv`` over ``maps`` with the rules of ``env_cfg``.
 
     Args:
@@ -25,13 +26,14 @@ def make_base_env(env_cfg: DictConfig, maps: GridMap | list[GridMap], *, n_envs:
         n_envs, max_steps: override the config's values (evaluation uses its own).
         seed: the env's seed.
         device: torch device.
+        map_sampling: ``"cycle"`` or ``"random"`` (a map drawn at every reset).
     """
     n = _positive_int(env_cfg.n_envs if n_envs is None else n_envs, "env.n_envs")
     cap = _positive_int(env_cfg.max_steps if max_steps is None else max_steps, "env.max_steps")
     rewards = env_cfg.rewards
     try:
         return CleaningEnv(
-            maps, n, max_steps=cap, start=str(env_cfg.start),
+            maps, n, max_steps=cap, start=str(env_cfg.start), map_sampling=map_sampling,
             block_corner_cutting=bool(env_cfg.block_corner_cutting),
             reward_dirty=float(rewards.dirty), reward_clean=float(rewards.clean),
             reward_obstacle=float(rewards.obstacle), reward_per_turn=float(rewards.per_turn),

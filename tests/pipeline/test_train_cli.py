@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import mlflow
+import torch
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
@@ -75,8 +76,6 @@ def test_train_cli__ppo_end_to_end_logs_params_metrics_artefacts(tmp_path):
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
     _, run = only_run(tmp_path)
     model = mlflow.pytorch.load_model(f"runs:/{run.info.run_id}/policy")
-    import torch
-
     assert model(torch.zeros(3, 18)).shape == (3, 8)
 
 
@@ -144,3 +143,22 @@ def _checkpoint_frames(path: Path) -> int:
 def _steps(tmp: Path, run_id: str) -> list[int]:
     client = MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db")
     return sorted(m.step for m in client.get_metric_history(run_id, "perf/frames_per_s"))
+
+
+def test_train_compose__generated_rooms_draw_a_room_per_reset(tmp_path, monkeypatch):
+    from pipeline.builders import make_env, training_maps
+
+    overrides = tiny(tmp_path, **{"env.map": "generated", "env.generator_bank": "6"})
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        cfg = compose("config", overrides=overrides)
+    maps = training_maps(cfg)
+    assert len(maps) == 6 and len({m.shape for m in maps}) > 1
+    assert all(m.reachable_tiles == m.free_tiles for m in maps)  # generated rooms are connected
+    env = make_env(cfg, maps, seed=0)
+    seen = set()
+    td = env.reset()
+    for _ in range(40):
+        seen.update(td["map_id"].tolist())
+        td["_reset"] = torch.ones(8, 1, dtype=torch.bool)
+        td = env.reset(td)
+    assert seen == set(range(6))
