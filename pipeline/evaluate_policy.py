@@ -38,7 +38,8 @@ def evaluate_trained(cfg: DictConfig, checkpoint: Path, out_dir: Path,
     documents = []
     for name in cfg.train.eval_maps:
         gmap = load_map(str(name))
-        doc = evaluate_map(gmap, _planners(cfg, checkpoint), env_cfg=cfg.env, episodes=int(cfg.eval.episodes),
+        doc = evaluate_map(gmap, _planners(cfg, checkpoint), env_cfg=cfg.env,
+                           episodes=int(cfg.train.eval_episodes),
                            max_steps=eval_max_steps(cfg, gmap, env_override=False), seed=int(cfg.seed),
                            label=str(name), device=str(cfg.device))
         folder = out_dir / Path(str(name)).stem

@@ -51,6 +51,8 @@ train:
   # Zero-shot evaluation after training: these maps, the policy beside these planners.
   eval_maps: [living20]
   eval_planners: [random, zigzag]
+  # Episodes per planner in that evaluation (a sampling policy differs from episode to episode).
+  eval_episodes: 3
 
 eval:
   planners: [random, zigzag, greedy, tour]
