@@ -1,7 +1,7 @@
 """Env throughput: steps per second through the EnvBase API, one JSON line per case.
 
 Usage: ``python benchmarks/env_throughput.py [--quick]``. Random actions, a
-``step_and_maybe_reset`` loop, median of three repeats; every case in one run so the
+``step_and_maybe_reset`` loop, median of five repeats; every case in one run so the
 ratios compare like with like on a shared, noisy machine.
 """
 
@@ -28,7 +28,7 @@ MAPS = ("empty5x5", "living20")
 N_ENVS = (1, 64, 1024, 4096)
 
 
-def steps_per_s(env, n_envs: int, seconds: float, repeats: int = 3) -> float:
+def steps_per_s(env, n_envs: int, seconds: float, repeats: int = 5) -> float:
     """Median steps/s of a random-action ``step_and_maybe_reset`` loop."""
     shape = env.batch_size
     actions = torch.randint(8, (256, *shape))

@@ -1,5 +1,6 @@
 """Training speed of ALL(PPO) on empty5x5: seconds and frames until solved, frames/s, and the
-zero-shot living20 coverage of the policy. One JSON line per seed, then the medians.
+zero-shot living20 coverage of the policy (3 sampled episodes; greedy beside it). One JSON
+line per seed, then the medians.
 
 ``frames_per_s`` is end to end (collection, update, MLflow logging) over a fixed budget
 of 400k frames without greedy checks, so start-up does not dominate it.
@@ -19,6 +20,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
+import torch  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 
 from components.env.maps.loader import load_map  # noqa: E402
@@ -45,13 +48,18 @@ def run_seed(seed: int, tmp: Path, extra: list[str]) -> dict:
     steady, _ = _train(seed, tmp, ["train.frames=400000", "train.eval_every=0", "tracking.run_suffix=-steady",
                                    *extra])
     gmap = load_map("living20")
-    doc = evaluate_map(gmap, {"policy": PolicyPlanner.from_checkpoint(s["checkpoint"])}, env_cfg=cfg.env,
-                       episodes=1, max_steps=50 * gmap.reachable_tiles, echo=None)
-    policy = doc["planners"][0]
+    zero_shot = {}
+    for mode in ("sample", "greedy"):
+        torch.manual_seed(seed)
+        doc = evaluate_map(gmap, {"policy": PolicyPlanner.from_checkpoint(s["checkpoint"], mode=mode)},
+                           env_cfg=cfg.env, episodes=3, max_steps=50 * gmap.reachable_tiles, echo=None)
+        zero_shot[mode] = doc["planners"][0]
+    policy = zero_shot["sample"]
     return {"bench": "train_speed", "seed": seed, "solved": s["solved_at_s"] is not None,
             "seconds_to_solve": s["solved_at_s"], "frames_to_solve": s["solved_at_frames"],
             "frames_per_s": round(steady["frames"] / steady["wall_s"], 1), "living20_coverage": policy["coverage"],
-            "living20_cleaned_all": policy["cleaned_all"]}
+            "living20_cleaned_all": policy["cleaned_all"], "living20_distance_m": round(policy["distance_m"], 1),
+            "living20_coverage_greedy": zero_shot["greedy"]["coverage"]}
 
 
 def main() -> None:

@@ -64,7 +64,7 @@ def _resume_state(cfg: DictConfig, path: Path) -> dict | None:
     return load_checkpoint(path)
 
 
-def _init_weights(cfg: DictConfig, trainer) -> None:
+def init_weights(cfg: DictConfig, trainer) -> None:
     """``train.init_from``: start from another run's weights (transfer learning)."""
     source = cfg.train.init_from
     if source is None:
@@ -95,7 +95,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         restore_rng(resumed["rng"], env.base_env._rng)
         log.info("resuming %s at %d frames", run_name(cfg), state.frames)
     else:
-        _init_weights(cfg, trainer)
+        init_weights(cfg, trainer)
     tracker = TrackedRun(default_uri(cfg.tracking.uri), str(cfg.tracking.experiment), run_name(cfg),
                          run_tags(cfg), run_id=resumed["run_id"] if resumed else None)
     resolved = plain(cfg)

@@ -18,6 +18,7 @@ from hydra.core.hydra_config import HydraConfig
 from mlflow.tracking import MlflowClient
 
 from components.training.checkpoint import load_checkpoint
+from pipeline.errors import ConfigError
 from pipeline.run import run_task
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -162,3 +163,29 @@ def test_train_compose__generated_rooms_draw_a_room_per_reset(tmp_path, monkeypa
         td["_reset"] = torch.ones(8, 1, dtype=torch.bool)
         td = env.reset(td)
     assert seen == set(range(6))
+
+
+def test_train_compose__init_from_starts_from_another_runs_weights(tmp_path, monkeypatch):
+    from pipeline.train import train
+
+    monkeypatch.chdir(tmp_path)
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        first = compose("config", overrides=tiny(tmp_path))
+        result = train(first)
+        result["tracker"].finish()
+        source = result["summary"]["checkpoint"]
+        weights = load_checkpoint(source)["trainer"]["actor"]
+        second = compose("config", overrides=tiny(tmp_path, **{
+            "env.map": "kitchen12x8", "train.init_from": source, "train.frames": "1"}))
+    from pipeline.builders import make_env, make_trainer, training_maps
+    from pipeline.train import init_weights
+
+    trainer = make_trainer(second, make_env(second, training_maps(second)))
+    init_weights(second, trainer)
+    for key, value in trainer.actor.state_dict().items():
+        assert torch.equal(value, weights[key]), key
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        other = compose("config", overrides=tiny(tmp_path, **{"algo": "dqn", "train.init_from": source}))
+    dqn = make_trainer(other, make_env(other, training_maps(other)))
+    with pytest.raises(ConfigError, match="expected a 'dqn' checkpoint, got 'ppo'"):
+        init_weights(other, dqn)

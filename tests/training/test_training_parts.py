@@ -117,3 +117,19 @@ def test_loop__budget_stops_and_a_resumed_state_continues_counting():
     state = train_loop(env, trainer, LoopConfig(frames=1024, progress=False), state=resumed,
                        on_metrics=lambda m, step: seen.append(step))
     assert seen == [256, 512, 768, 1024] and state.iteration == 4
+
+
+def test_ppo__truncation_bootstraps_and_termination_does_not():
+    env = tiny_env(2)
+    trainer = PPOTrainer(18, env.action_spec, PPOConfig(gamma=0.5, lmbda=1.0))
+    batch = collect(env, trainer.actor, steps=1)
+    batch["next", "reward"].zero_()
+    batch["next", "done"][:] = True
+    batch["next", "terminated"][:] = torch.tensor([[[True]], [[False]]])
+    batch["next", "truncated"][:] = torch.tensor([[[False]], [[True]]])
+    with torch.no_grad():
+        trainer.gae(batch)
+        next_value = trainer.critic(batch["next"].clone())["state_value"]
+    target = batch["value_target"]
+    assert target[0, 0].item() == pytest.approx(0.0)  # terminated: nothing after it
+    assert target[1, 0].item() == pytest.approx(0.5 * next_value[1, 0].item(), abs=1e-5)  # truncated: bootstrap
