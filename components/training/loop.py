@@ -108,19 +108,7 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
     start = time.perf_counter() - state.wall_s
     try:
         for batch in collector:
-            keep, dropped = None, 0
-            if elite is not None:
-                batch = elite(batch)
-                keep = batch["elite"].squeeze(-1)
-                dropped = int((batch["next", "done"].squeeze(-1) & ~keep).sum())
-            stats = tracker.update(batch)
-            losses = trainer.update(batch, keep)
-            state.iteration += 1
-            state.frames += batch.numel()
-            trainer.step_schedules(state.frames)
-            state.wall_s = time.perf_counter() - start
-            kept = 1.0 if keep is None else keep.float().mean().item()
-            metrics = _iteration_metrics(stats, losses, dropped, kept, state.frames / max(state.wall_s, 1e-9))
+            metrics, stats = _learn(batch, trainer, tracker, elite, state, start)
             if _solved(eval_env, trainer, config, state, metrics):
                 state.solved_at_s, state.solved_at_frames = state.wall_s, state.frames
             state.last_metrics = metrics
@@ -138,6 +126,26 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
         collector.shutdown()
         bar.close()
     return state
+
+
+def _learn(batch: TensorDictBase, trainer: Trainer, tracker: EpisodeTracker,
+           elite: Callable[[TensorDictBase], TensorDictBase] | None, state: LoopState,
+           start: float) -> tuple[dict[str, float], dict[str, float]]:
+    """One iteration's learning: mark the elite set, update, advance the counters."""
+    keep, dropped = None, 0
+    if elite is not None:
+        batch = elite(batch)
+        keep = batch["elite"].squeeze(-1)
+        dropped = int((batch["next", "done"].squeeze(-1) & ~keep).sum())
+    stats = tracker.update(batch)
+    losses = trainer.update(batch, keep)
+    state.iteration += 1
+    state.frames += batch.numel()
+    trainer.step_schedules(state.frames)
+    state.wall_s = time.perf_counter() - start
+    kept = 1.0 if keep is None else keep.float().mean().item()
+    fps = state.frames / max(state.wall_s, 1e-9)
+    return _iteration_metrics(stats, losses, dropped, kept, fps), stats
 
 
 def _solved(eval_env: EnvBase | None, trainer: Trainer, config: LoopConfig, state: LoopState,
