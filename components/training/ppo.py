@@ -39,7 +39,7 @@ class PPOConfig:
 
     frames_per_batch: int = 8192
     minibatch_size: int = 4096
-    epochs: int = 3
+    epochs: int = 2
     lr: float = 3e-3
     gamma: float = 0.99
     lmbda: float = 0.95

@@ -7,7 +7,7 @@ config:
   _target_: components.training.ppo.PPOConfig
   frames_per_batch: 8192
   minibatch_size: 4096
-  epochs: 3
+  epochs: 2
   lr: 0.003
   gamma: 0.99
   lmbda: 0.95
