@@ -22,6 +22,21 @@ _DIAG_M = STRAIGHT_M * math.sqrt(2.0)
 PARALLEL_MIN_ENVS = 256
 
 
+@numba.njit(inline="always", cache=True)
+def move_blocked(g, r, c, a, block_corner_cutting):
+    """Whether the move from ``(r, c)`` in heading ``a`` is blocked on the 2-D grid ``g``:
+    by the map edge, an obstacle target, or (``block_corner_cutting``) an obstacle side
+    tile of a diagonal. The one statement of this rule; the transforms' kernels use it too."""
+    h, w = g.shape
+    nr = r + _DELTAS[a, 0]
+    nc = c + _DELTAS[a, 1]
+    if nr < 0 or nr >= h or nc < 0 or nc >= w or g[nr, nc] == OBSTACLE:
+        return True
+    if block_corner_cutting and (a & 1) == 1:
+        return g[r, nc] == OBSTACLE or g[nr, c] == OBSTACLE
+    return False
+
+
 def _step(grid, pos, heading, steps, dirty, action, max_steps, rewards, block_corner_cutting,
                 grid_out, pos_out, heading_out, steps_out, dirty_out,
                 reward, tile_reward, turns, distance, collision, new_tile, terminated, truncated):
@@ -49,11 +64,7 @@ def _step(grid, pos, heading, steps, dirty, action, max_steps, rewards, block_co
         nr = r + _DELTAS[a, 0]
         nc = c + _DELTAS[a, 1]
         diagonal = (a & 1) == 1
-        blocked = nr < 0 or nr >= h or nc < 0 or nc >= w
-        if not blocked:
-            blocked = grid[i, nr, nc] == OBSTACLE
-        if not blocked and diagonal and block_corner_cutting:
-            blocked = grid[i, r, nc] == OBSTACLE or grid[i, nr, c] == OBSTACLE
+        blocked = move_blocked(grid[i], r, c, a, block_corner_cutting)
         left = dirty[i]
         if blocked:
             tr = rewards[2]

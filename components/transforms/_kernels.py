@@ -18,6 +18,7 @@ import numba
 import numpy as np
 
 from components.env.constants import DELTAS, DIRTY, OBSTACLE
+from components.env.kernel_numba import move_blocked
 
 _DELTAS = np.array(DELTAS, dtype=np.int64)
 #: Below this many envs a kernel runs serial: a parallel region costs more than the work,
@@ -36,19 +37,6 @@ def _serial_or_parallel(fn):
     call.__doc__, call.__name__ = fn.__doc__, fn.__name__
     call.parallel, call.serial = parallel, serial
     return call
-
-
-@numba.njit(inline="always")
-def _blocked(g, r, c, a, block_corner_cutting):
-    """Whether the move from ``(r, c)`` in heading ``a`` is blocked on the 2-D grid ``g``."""
-    h, w = g.shape
-    nr = r + _DELTAS[a, 0]
-    nc = c + _DELTAS[a, 1]
-    if nr < 0 or nr >= h or nc < 0 or nc >= w or g[nr, nc] == OBSTACLE:
-        return True
-    if block_corner_cutting and (a & 1) == 1:
-        return g[r, nc] == OBSTACLE or g[nr, c] == OBSTACLE
-    return False
 
 
 @numba.njit(inline="always")
@@ -90,7 +78,7 @@ def local_view_kernel(grid, pos, heading, values, block_corner_cutting, offsets,
             tc = c + offsets[k, 1]
             if tr < 0 or tr >= h or tc < 0 or tc >= w:
                 out_rewards[i, k] = values[2]
-            elif k < 8 and block_corner_cutting and _blocked(g, r, c, k, True):
+            elif k < 8 and block_corner_cutting and move_blocked(g, r, c, k, True):
                 out_rewards[i, k] = values[2]
             else:
                 out_rewards[i, k] = values[g[tr, tc]]
@@ -126,7 +114,7 @@ def build_path_tables(bank_grid, block_corner_cutting, dist_out, order_out):
             head += 1
             r, c = u // w, u % w
             for a in range(8):
-                if not _blocked(g, r, c, a, block_corner_cutting):
+                if not move_blocked(g, r, c, a, block_corner_cutting):
                     v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
                     if d[v] < 0:
                         d[v] = d[u] + 1
@@ -215,7 +203,7 @@ def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
                 break
             r, c = u // w, u % w
             for a in range(8):
-                if not _blocked(g, r, c, a, block_corner_cutting):
+                if not move_blocked(g, r, c, a, block_corner_cutting):
                     v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
                     if d[v] < 0:
                         d[v] = d[u] + 1
