@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import components  # noqa: F401  (first: the OpenMP wait policy must be set before torch loads)
 import numpy as np
 import pytest
 
