@@ -61,8 +61,7 @@ def planner_context(cfg: DictConfig) -> PlannerContext:
     """The :class:`PlannerContext` of a run's config."""
     checkpoint = cfg.eval.get("checkpoint")
     return PlannerContext(block_corner_cutting=bool(cfg.env.block_corner_cutting), seed=int(cfg.seed),
-                          checkpoint=None if checkpoint is None else str(checkpoint), device=str(cfg.device),
-                          options={"env": cfg.env})
+                          checkpoint=None if checkpoint is None else str(checkpoint), device=str(cfg.device))
 
 
 def build_planners(cfg: DictConfig, names: Sequence[str] | None = None) -> dict[str, Policy]:

@@ -40,7 +40,7 @@ class PlannerContext:
         seed: seed of a planner's own random draws.
         checkpoint: a trained policy's checkpoint file (``eval.checkpoint``), if any.
         device: torch device of the env.
-        options: anything else (e.g. the env config section, for the policy planner).
+        options: anything else a planner of your own needs (plain values).
     """
 
     block_corner_cutting: bool = False
