@@ -37,8 +37,10 @@ shaping:
 train:
   frames: 400000
   # Stop early once a greedy evaluation on the training map cleans it within this many
-  # steps on average (null: use the whole budget).
-  target_steps: null
+  # steps on average (null: use the whole budget). 26 suits empty5x5 (optimum 24); a policy
+  # stopped there still explores and cleans living20 zero-shot (3/3 seeds), while training
+  # on to 200k-1.2M frames collapses it into loops (benchmarks/RESULTS.md).
+  target_steps: 26
   max_seconds: 240
   resume: false
   init_from: null

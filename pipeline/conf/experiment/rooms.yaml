@@ -15,3 +15,4 @@ env:
   generator_bank: 256
 train:
   frames: 400000
+  target_steps: null
