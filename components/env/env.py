@@ -101,7 +101,7 @@ class CleaningEnv(EnvBase):
         maps = (maps,) if isinstance(maps, GridMap) else tuple(maps)
         self.bank = MapBank.build(maps, self.block_corner_cutting, pad_to, device)
         self._rng = torch.Generator()
-        self._rng.manual_seed(torch.seed() if seed is None else seed)
+        self._set_seed(seed)
         self._make_specs()
         self._alloc_state()
 
@@ -150,7 +150,12 @@ class CleaningEnv(EnvBase):
         self._map_id = torch.arange(n, device=dev) % len(self.bank)
 
     def _set_seed(self, seed: int | None) -> None:
-        self._rng.manual_seed(torch.seed() if seed is None else int(seed))
+        # Generator.seed() draws a fresh seed for this generator only (torch.seed() would
+        # also reseed the global generator behind the user's back).
+        if seed is None:
+            self._rng.seed()
+        else:
+            self._rng.manual_seed(int(seed))
 
     # ----------------------------------------------------------------- reset
     def _draw_starts(self, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -225,3 +225,11 @@ def test_env__set_seed_replays_the_same_random_starts(backend):
     first = env.reset()["position"].clone()
     env.set_seed(3)
     assert torch.equal(env.reset()["position"], first)
+
+
+def test_env__unseeded_env_leaves_the_global_torch_generator_alone():
+    torch.manual_seed(5)
+    expected = torch.rand(3)
+    torch.manual_seed(5)
+    CleaningEnv(draw("..."), 2, start="random").reset()
+    assert torch.equal(torch.rand(3), expected)
