@@ -6,13 +6,7 @@ from omegaconf import DictConfig
 
 from components.env.env import CleaningEnv
 from components.env.maps.grid_map import GridMap
-from pipeline.errors import ConfigError
-
-
-def _positive_int(value: object, key: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ConfigError(f"{key}: expected a positive integer, got {value!r}")
-    return value
+from pipeline.errors import ConfigError, positive_int
 
 
 def make_base_env(env_cfg: DictConfig, maps: GridMap | list[GridMap], *, n_envs: int | None = None,
@@ -28,8 +22,8 @@ def make_base_env(env_cfg: DictConfig, maps: GridMap | list[GridMap], *, n_envs:
         device: torch device.
         map_sampling: ``"cycle"`` or ``"random"`` (a map drawn at every reset).
     """
-    n = _positive_int(env_cfg.n_envs if n_envs is None else n_envs, "env.n_envs")
-    cap = _positive_int(env_cfg.max_steps if max_steps is None else max_steps, "env.max_steps")
+    n = positive_int(env_cfg.n_envs if n_envs is None else n_envs, "env.n_envs")
+    cap = positive_int(env_cfg.max_steps if max_steps is None else max_steps, "env.max_steps")
     rewards = env_cfg.rewards
     try:
         return CleaningEnv(

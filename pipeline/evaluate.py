@@ -13,6 +13,7 @@ zero-shot check on ``living20``).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -26,16 +27,10 @@ from components.evaluation.report import format_table, results_document, write_p
 from components.evaluation.runner import Policy, evaluate_planner
 from components.planners.base import PlannerContext
 from pipeline.envs import make_base_env
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, positive_int
 from pipeline.outputs import output_dir
 
 log = logging.getLogger(__name__)
-
-
-def _positive_int(value: object, key: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ConfigError(f"{key}: expected a positive integer, got {value!r}")
-    return value
 
 
 def planner_names(cfg: DictConfig) -> list[str]:
@@ -64,14 +59,19 @@ def planner_context(cfg: DictConfig) -> PlannerContext:
                           checkpoint=None if checkpoint is None else str(checkpoint), device=str(cfg.device))
 
 
-def build_planners(cfg: DictConfig, names: Sequence[str] | None = None) -> dict[str, Policy]:
+def build_planners(cfg: DictConfig, names: Sequence[str] | None = None,
+                   checkpoint: str | Path | None = None) -> dict[str, Policy]:
     """Planners by name from the registry (default names: ``eval.planners``).
+
+    ``checkpoint`` stands in for ``eval.checkpoint`` (the training task's fresh policy).
 
     Raises:
         ConfigError: an unknown name, or a planner that refuses its settings.
     """
     names = planner_names(cfg) if names is None else list(names)
     ctx = planner_context(cfg)
+    if checkpoint is not None:
+        ctx = dataclasses.replace(ctx, checkpoint=str(checkpoint))
     planners: dict[str, Policy] = {}
     for name in names:
         entry = cfg.planners.get(name) if cfg.get("planners") else None
@@ -106,11 +106,11 @@ def eval_max_steps(cfg: DictConfig, gmap: GridMap, *, env_override: bool = True)
     """
     explicit = cfg.eval.get("max_steps")
     if explicit is not None:
-        return _positive_int(explicit, "eval.max_steps")
-    env_cap = _positive_int(cfg.env.max_steps, "env.max_steps")
+        return positive_int(explicit, "eval.max_steps")
+    env_cap = positive_int(cfg.env.max_steps, "env.max_steps")
     if env_override and _env_max_steps_overridden():
         return env_cap
-    per_tile = _positive_int(cfg.eval.max_steps_per_tile, "eval.max_steps_per_tile")
+    per_tile = positive_int(cfg.eval.max_steps_per_tile, "eval.max_steps_per_tile")
     return max(env_cap, per_tile * gmap.reachable_tiles)
 
 
@@ -145,7 +145,7 @@ def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env_cfg: Dict
         device: torch device of the env.
         echo: prints the table (``None``: silent).
     """
-    episodes = _positive_int(episodes, "eval.episodes")
+    episodes = positive_int(episodes, "eval.episodes")
     make_env = lambda n: make_base_env(env_cfg, gmap, n_envs=n, max_steps=max_steps, seed=seed,  # noqa: E731
                                        device=device)
     results = []
@@ -174,7 +174,7 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     gmap = load_map(spec)
     if bool(cfg.env.block_corner_cutting) != gmap.block_corner_cutting:
         gmap = GridMap(gmap.obstacles, gmap.start, gmap.heading, gmap.name, bool(cfg.env.block_corner_cutting))
-    episodes = _positive_int(cfg.eval.episodes, "eval.episodes")
+    episodes = positive_int(cfg.eval.episodes, "eval.episodes")
     max_steps = eval_max_steps(cfg, gmap)
     planners = build_planners(cfg, names)
     log.info("evaluate %s on %s: %d episodes, cap %d steps", names, spec, episodes, max_steps)

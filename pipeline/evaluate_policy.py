@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 from pathlib import Path
 from typing import Any
@@ -13,19 +12,11 @@ from components.env.maps.loader import load_map
 from components.env.viewer import render_episode_gif
 from components.evaluation.report import write_pictures
 from components.tracking.mlflow_run import TrackedRun
-from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map, planner_context
+from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map
 
 log = logging.getLogger(__name__)
 #: Per-planner numbers logged to MLflow as ``eval/<map>/<planner>/<metric>``.
 LOGGED = ("cleaned_all", "coverage", "steps", "distance_m", "rotations", "collisions", "revisits")
-
-
-def _planners(cfg: DictConfig, checkpoint: Path) -> dict[str, Any]:
-    planners = build_planners(cfg, list(cfg.train.eval_planners))
-    ctx = dataclasses.replace(planner_context(cfg), checkpoint=str(checkpoint))
-    from hydra.utils import instantiate
-
-    return {"policy": instantiate(cfg.planners.policy, _partial_=True)(ctx), **planners}
 
 
 def evaluate_trained(cfg: DictConfig, checkpoint: Path, out_dir: Path,
@@ -38,7 +29,8 @@ def evaluate_trained(cfg: DictConfig, checkpoint: Path, out_dir: Path,
     documents = []
     for name in cfg.train.eval_maps:
         gmap = load_map(str(name))
-        doc = evaluate_map(gmap, _planners(cfg, checkpoint), env_cfg=cfg.env,
+        planners = build_planners(cfg, ["policy", *cfg.train.eval_planners], checkpoint=checkpoint)
+        doc = evaluate_map(gmap, planners, env_cfg=cfg.env,
                            episodes=int(cfg.train.eval_episodes),
                            max_steps=eval_max_steps(cfg, gmap, env_override=False), seed=int(cfg.seed),
                            label=str(name), device=str(cfg.device))

@@ -83,8 +83,10 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     torch.manual_seed(int(cfg.seed))
     maps = training_maps(cfg)
     env = make_env(cfg, maps, seed=int(cfg.seed))
-    eval_env = make_env(cfg, maps, n_envs=1 if cfg.env.start == "fixed" and len(maps) == 1 else 32,
-                        seed=int(cfg.seed) + 1)
+    eval_env = None
+    if int(cfg.train.eval_every) > 0:  # its transforms build path tables: only when checks run
+        eval_env = make_env(cfg, maps, n_envs=1 if cfg.env.start == "fixed" and len(maps) == 1 else 32,
+                            seed=int(cfg.seed) + 1)
     trainer = make_trainer(cfg, env)
     ckpt_path = Path(str(cfg.train.checkpoint_dir)) / run_name(cfg) / "last.pt"
     resumed = _resume_state(cfg, ckpt_path)
