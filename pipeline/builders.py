@@ -15,6 +15,7 @@ from torchrl.envs import EnvBase, TransformedEnv
 
 from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
+from components.env.maps.suites import is_suite, training_room_seeds
 from components.transforms.compose import find_transform, make_transforms
 from components.transforms.elite_set import EliteSet
 from pipeline.envs import make_base_env
@@ -33,13 +34,24 @@ def _instantiate(node: Any, key: str) -> Any:
 
 
 def training_maps(cfg: DictConfig) -> list[GridMap]:
-    """The maps training rows hold: a built-in name, a file, or ``generated`` rooms."""
+    """The maps training rows hold: a built-in name, a file, or ``generated`` rooms.
+
+    Generated room ``i`` is drawn from its own seed ``seed * 100_000 + i``
+    (:func:`~components.env.maps.suites.training_room_seeds`), which never reaches the
+    seeds of the evaluation suites (``env.map=suite:<name>``).
+    """
     spec = str(cfg.env.map)
+    if is_suite(spec):
+        raise ConfigError(f"env.map: {spec!r} is an evaluation suite (task=evaluate); train on a room, "
+                          f"a map file or {GENERATED!r}")
     if spec != GENERATED:
         return [load_map(spec)]
     generator = _instantiate(cfg.env.generator, "env.generator")
-    rng = np.random.default_rng(int(cfg.seed))
-    return [generator(rng) for _ in range(int(cfg.env.generator_bank))]
+    try:
+        seeds = training_room_seeds(cfg.seed, cfg.env.generator_bank)
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+    return [generator(np.random.default_rng(s)) for s in seeds]
 
 
 def check_shaping(cfg: DictConfig) -> None:

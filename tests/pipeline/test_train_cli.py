@@ -11,12 +11,14 @@ import time
 from pathlib import Path
 
 import mlflow
+import numpy as np
 import torch
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from mlflow.tracking import MlflowClient
 
+from components.env.maps.generator import RoomGenerator
 from components.training.checkpoint import load_checkpoint
 from pipeline.errors import ConfigError
 from pipeline.run import run_task
@@ -189,3 +191,35 @@ def test_train_compose__init_from_starts_from_another_runs_weights(tmp_path, mon
     dqn = make_trainer(other, make_env(other, training_maps(other)))
     with pytest.raises(ConfigError, match="expected a 'dqn' checkpoint, got 'ppo'"):
         init_weights(other, dqn)
+
+
+@pytest.mark.parametrize("experiment", [None, *sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))])
+def test_training_maps__generated_rooms_never_use_a_suite_seed(tmp_path, experiment):
+    from components.env.maps.suites import SUITES, training_room_seeds
+    from pipeline.builders import training_maps
+
+    overrides = ["env.map=generated"] if experiment is None else [f"+experiment={experiment}"]
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        cfg = compose("config", overrides=overrides)
+    if cfg.env.map != "generated":
+        pytest.skip(f"+experiment={experiment} trains on {cfg.env.map}, not on generated rooms")
+    seeds = training_room_seeds(cfg.seed, cfg.env.generator_bank)
+    assert all(set(seeds).isdisjoint(suite.seeds) for suite in SUITES.values())
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        small = compose("config", overrides=[*overrides, "env.generator_bank=4", "seed=7"])
+    maps = training_maps(small)
+    generator = RoomGenerator(**{k: v for k, v in small.env.generator.items() if k != "_target_"})
+    assert maps[3] == generator(np.random.default_rng(7 * 100_000 + 3))  # room i from its own seed
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["env.map=generated", "seed=10000"], "would reach the evaluation suites' room seeds"),
+    (["env.map=suite:smoke"], "'suite:smoke' is an evaluation suite"),
+])
+def test_training_maps__settings_that_touch_the_suites_are_refused(overrides, message):
+    from pipeline.builders import training_maps
+
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        cfg = compose("config", overrides=overrides)
+    with pytest.raises(ConfigError, match=message):
+        training_maps(cfg)
