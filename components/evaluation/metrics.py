@@ -69,5 +69,5 @@ def summarize(planner: str, episodes: Sequence[EpisodeMetrics], path: Sequence[P
         "collisions": fmean(e.collisions for e in episodes),
         "revisits": fmean(e.revisits for e in episodes),
         "capped": sum(int(e.capped) for e in episodes),
-        "path": [[int(r), int(c), int(h)] for r, c, h in path],
+        "path": path.tolist() if hasattr(path, "tolist") else [[int(r), int(c), int(h)] for r, c, h in path],
     }

@@ -28,7 +28,8 @@ from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from components.env.env import CleaningEnv
-from components.evaluation.metrics import EpisodeMetrics, PathState, summarize
+from components.evaluation.metrics import EpisodeMetrics, summarize
+from components.evaluation.path_array import PathArray, PathRecorder
 
 #: Builds the env for ``n`` episodes (its batch size), with the evaluation's cap and seed.
 EnvFactory = Callable[[int], EnvBase]
@@ -46,13 +47,14 @@ class PlannerResult:
     Attributes:
         planner: its name.
         episodes: every episode's metrics.
-        path: the first episode's ``(row, col, heading)`` states, start first.
+        path: the first episode's ``(row, col, heading)`` states, start first (a compact
+            :class:`PathArray`, read like a tuple of states).
         seconds: wall time of the run.
     """
 
     planner: str
     episodes: tuple[EpisodeMetrics, ...]
-    path: tuple[PathState, ...]
+    path: PathArray
     seconds: float
 
     def summary(self) -> dict[str, object]:
@@ -73,6 +75,12 @@ class _Tally:
         self.dirty_left = np.zeros(n, dtype=np.int64)
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
+
+    def start(self, td: TensorDictBase) -> None:
+        """Rows with nothing left to clean at reset (a one-tile room) end there, after 0 steps."""
+        clean = td.get("dirty_left").detach().cpu().numpy().reshape(-1) == 0
+        self.terminated |= clean
+        self.alive &= ~clean
 
     def add(self, nxt: TensorDictBase) -> None:
         col = lambda key: nxt.get(key).detach().cpu().numpy().reshape(-1)  # noqa: E731
@@ -99,9 +107,9 @@ class _Tally:
                 for i in range(len(self.steps))]
 
 
-def _state(td: TensorDictBase, i: int) -> PathState:
-    pos = td.get("position")[i]
-    return (int(pos[0]), int(pos[1]), int(td.get("heading").reshape(-1)[i]))
+def _record(path: PathRecorder, td: TensorDictBase) -> None:
+    pos = td.get("position")[0]
+    path.append(int(pos[0]), int(pos[1]), int(td.get("heading").reshape(-1)[0]))
 
 
 def base_env(env: EnvBase) -> CleaningEnv:
@@ -116,7 +124,7 @@ def base_env(env: EnvBase) -> CleaningEnv:
     return base
 
 
-def run_episodes(policy: Policy, env: EnvBase) -> tuple[list[EpisodeMetrics], list[PathState]]:
+def run_episodes(policy: Policy, env: EnvBase) -> tuple[list[EpisodeMetrics], PathArray]:
     """Play one episode in every row of ``env`` with ``policy``; rows are not reset.
 
     Args:
@@ -127,35 +135,44 @@ def run_episodes(policy: Policy, env: EnvBase) -> tuple[list[EpisodeMetrics], li
             observations; the report keys the metrics are built from are the env's own).
             Every episode ends at termination or at the env's ``max_steps``.
 
+    Memory is bounded by the room, not by the episode: only the current step's tensordict
+    is alive at a time, and row 0's path is kept as a compact array (12 bytes a state).
+
     Returns:
         Every row's metrics, and row 0's path (start state first, one state a step).
     """
     base = base_env(env)
     if hasattr(policy, "reset"):
         policy.reset()
-    td = env.reset()
-    reachable = base.bank.reachable.cpu().numpy()[td.get("map_id").cpu().numpy()]
     tally = _Tally(base.n_envs)
-    path = [_state(td, 0)]
+    path = PathRecorder()
     threads = torch.get_num_threads()
     if base.n_envs <= SERIAL_ROWS:
         torch.set_num_threads(1)
     try:
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            _play(policy, env, td, tally, path)
+            reachable = _play(policy, env, tally, path)
     finally:
         torch.set_num_threads(threads)
-    return tally.episodes(reachable), path
+    return tally.episodes(reachable), path.freeze()
 
 
-def _play(policy: Policy, env: CleaningEnv, td: TensorDictBase, tally: _Tally, path: list[PathState]) -> None:
+def _play(policy: Policy, env: EnvBase, tally: _Tally, path: PathRecorder) -> np.ndarray:
+    """Play every row to its end; returns each row's reachable tile count."""
+    td = env.reset()
+    reachable = base_env(env).bank.reachable.cpu().numpy()[td.get("map_id").cpu().numpy()]
+    tally.start(td)
+    _record(path, td)
     while tally.alive.any():
         first_alive = bool(tally.alive[0])
-        nxt = env.step(policy(td)).get("next")
+        # pop, not get: a "next" left inside the previous tensordict would chain every
+        # step's state (a full grid each) to the reset one for the whole episode.
+        nxt = env.step(policy(td)).pop("next")
         tally.add(nxt)
         if first_alive:
-            path.append(_state(nxt, 0))
+            _record(path, nxt)
         td = nxt  # the next state, done flags included (what step_mdp keeps, without its copying)
+    return reachable
 
 
 def evaluate_planner(planner: Policy, make_env: EnvFactory, episodes: int, *, name: str | None = None,
@@ -192,4 +209,4 @@ def evaluate_planner(planner: Policy, make_env: EnvFactory, episodes: int, *, na
     if same:
         results = results * episodes
     label = name or type(planner).__name__
-    return PlannerResult(label, tuple(results), tuple(path), time.perf_counter() - t0)
+    return PlannerResult(label, tuple(results), path, time.perf_counter() - t0)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import gc
 import math
+import weakref
 
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ from components.env.maps.generator import generate_room
 from components.env.maps.grid_map import GridMap
 from components.env.maps.rooms import load_room
 from components.evaluation.metrics import EpisodeMetrics, summarize
+from components.evaluation.path_array import PathArray
 from components.evaluation.runner import evaluate_planner, run_episodes
 from components.planners.greedy import GreedyPlanner
 from components.planners.random import RandomPlanner
@@ -139,3 +142,37 @@ def test_summarize_means_and_bad_input():
     with pytest.raises(ValueError, match="episodes: expected a positive integer"):
         evaluate_planner(GreedyPlanner(), _env(load_room("empty5x5"), 10), 0)
     assert np.isfinite(s["distance_m"])
+
+
+class _Watching:
+    """A planner that keeps a weak reference to every tensordict it is handed."""
+
+    def __init__(self, planner) -> None:
+        self.planner, self.seen = planner, []
+
+    def reset(self) -> None:
+        self.planner.reset()
+
+    def __call__(self, td):
+        self.seen.append(weakref.ref(td))
+        return self.planner(td)
+
+
+def test_runner__old_step_states_are_freed_during_the_episode():
+    watcher = _Watching(ZigzagPlanner())
+    episodes, path = run_episodes(watcher, _env(load_room("living20"), 2000)(1))
+    gc.collect()
+    alive = sum(ref() is not None for ref in watcher.seen)
+    # Only the states the caller may still hold (none) or the last step's survive; before the
+    # fix every step's tensordict (a full grid each) stayed chained to the reset one.
+    assert len(watcher.seen) == episodes[0].steps > 300 and alive <= 1
+    assert isinstance(path, PathArray) and path.array.dtype == np.int32 and path.array.shape == (len(path), 3)
+
+
+def test_runner__a_one_tile_room_is_clean_at_the_start_after_zero_steps():
+    (ep,) = evaluate_planner(GreedyPlanner(), _env(draw("."), 10), 1).episodes
+    assert (ep.steps, ep.collisions, ep.distance_m, ep.coverage, ep.cleaned_all, ep.capped) == \
+        (0, 0, 0.0, 1.0, True, False)
+    boxed = draw("#.#", "###", start=(0, 1))  # a start no move can leave
+    episodes, path = run_episodes(ZigzagPlanner(), CleaningEnv([boxed, draw("..")], 2, max_steps=10, seed=0))
+    assert [ep.steps for ep in episodes] == [0, 1] and episodes[0].cleaned_all and list(path) == [(0, 1, 0)]
