@@ -165,15 +165,27 @@ def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env_cfg: Dict
     return doc
 
 
-def evaluate_task(cfg: DictConfig) -> dict[str, object]:
-    """The ``task=evaluate`` entry point (``pipeline/conf/task/evaluate.yaml``)."""
-    names = planner_names(cfg)
+def eval_map(cfg: DictConfig) -> GridMap:
+    """The one room ``env.map`` names (a built-in room or a map file), under the env's diagonal rule.
+
+    Raises:
+        ConfigError: ``env.map`` is not a non-empty string.
+        MapError, FileNotFoundError: a bad or missing map file.
+    """
     spec = cfg.env.map
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"env.map: expected a built-in room name or a map file, got {spec!r}")
     gmap = load_map(spec)
     if bool(cfg.env.block_corner_cutting) != gmap.block_corner_cutting:
         gmap = GridMap(gmap.obstacles, gmap.start, gmap.heading, gmap.name, bool(cfg.env.block_corner_cutting))
+    return gmap
+
+
+def evaluate_task(cfg: DictConfig) -> dict[str, object]:
+    """The ``task=evaluate`` entry point (``pipeline/conf/task/evaluate.yaml``)."""
+    names = planner_names(cfg)
+    spec = cfg.env.map
+    gmap = eval_map(cfg)
     episodes = positive_int(cfg.eval.episodes, "eval.episodes")
     max_steps = eval_max_steps(cfg, gmap)
     planners = build_planners(cfg, names)
@@ -183,4 +195,4 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
                         label=spec, device=str(cfg.device))
 
 
-__all__ = ["build_planners", "eval_max_steps", "evaluate_map", "evaluate_task", "planner_names"]
+__all__ = ["build_planners", "eval_map", "eval_max_steps", "evaluate_map", "evaluate_task", "planner_names"]

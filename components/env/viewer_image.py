@@ -65,6 +65,10 @@ class PngLayout:
         x0, y0 = self.left + col * self.cell, self.top + row * self.cell
         return x0, y0, x0 + self.cell, y0 + self.cell
 
+    def tile_centre(self, row: int, col: int) -> tuple[int, int]:
+        """Pixel ``(x, y)`` at the centre of tile ``(row, col)``."""
+        return self.left + col * self.cell + self.cell // 2, self.top + row * self.cell + self.cell // 2
+
 
 def png_layout(shape: tuple[int, int], title: bool = True, metrics: bool = False) -> PngLayout:
     """The pixel layout :func:`render_path_png` uses for a map of ``shape``.

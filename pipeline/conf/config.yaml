@@ -66,6 +66,18 @@ eval:
   max_steps_per_tile: 50
   pictures: true
 
+watch:
+  # task=watch: a planner of the registry (policy: the trained one at eval.checkpoint).
+  planner: zigzag
+  # Starting speed in steps per second (+ and - change it in the window).
+  fps: 8
+  # Pixels a tile (null: fits the map in about 640 pixels).
+  cell: null
+  paused: false
+  # Scripted look: pause after this many steps, write the window's picture here, close.
+  stop_after: null
+  screenshot: null
+
 study:
   name: shaping
   # SQLite locally; postgresql://user:pass@host/db lets many workers share one study.
