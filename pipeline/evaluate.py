@@ -23,6 +23,8 @@ from omegaconf import DictConfig, ListConfig
 
 from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
+from components.env.maps.suites import is_suite
+from components.evaluation.caps import auto_max_steps
 from components.evaluation.report import format_table, results_document, write_pictures, write_results
 from components.evaluation.runner import Policy, evaluate_planner
 from components.planners.base import PlannerContext
@@ -111,7 +113,7 @@ def eval_max_steps(cfg: DictConfig, gmap: GridMap, *, env_override: bool = True)
     if env_override and _env_max_steps_overridden():
         return env_cap
     per_tile = positive_int(cfg.eval.max_steps_per_tile, "eval.max_steps_per_tile")
-    return max(env_cap, per_tile * gmap.reachable_tiles)
+    return auto_max_steps(gmap, env_cap, per_tile)
 
 
 def _tour_notes(planners: Mapping[str, Policy], gmap: GridMap) -> list[str]:
@@ -174,7 +176,11 @@ def eval_map(cfg: DictConfig) -> GridMap:
     """
     spec = cfg.env.map
     if not isinstance(spec, str) or not spec:
-        raise ConfigError(f"env.map: expected a built-in room name or a map file, got {spec!r}")
+        raise ConfigError(f"env.map: expected a built-in room name, a map file or suite:<name>, got {spec!r}")
+    if is_suite(spec):
+        from pipeline.evaluate_suite import evaluate_suite_task
+
+        return evaluate_suite_task(cfg)
     gmap = load_map(spec)
     if bool(cfg.env.block_corner_cutting) != gmap.block_corner_cutting:
         gmap = GridMap(gmap.obstacles, gmap.start, gmap.heading, gmap.name, bool(cfg.env.block_corner_cutting))

@@ -82,6 +82,14 @@ def write_pictures(gmap: GridMap, doc: Mapping[str, object], out_dir: str | Path
     return files
 
 
+def table_lines(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    """A text table: the head, a rule, the rows; the first column left-aligned, the rest right."""
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
+    fmt = lambda cells: "  ".join(c.ljust(w) if i == 0 else c.rjust(w)  # noqa: E731
+                                  for i, (c, w) in enumerate(zip(cells, widths)))
+    return [fmt(head), fmt(["-" * w for w in widths]), *(fmt(r) for r in rows)]
+
+
 def _gap(distance: float, bound: float) -> str:
     return f"{100 * (distance - bound) / bound:+.1f}%" if bound > 0 else "-"
 
@@ -107,12 +115,9 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
             ref = PAPER_TABLE_I.get(p["planner"])
             row += [f"{ref[1]:.1f}", str(ref[2])] if ref else ["", ""]
         rows.append(row)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(head)]
-    fmt = lambda cells: "  ".join(c.ljust(w) if i == 0 else c.rjust(w)  # noqa: E731
-                                  for i, (c, w) in enumerate(zip(cells, widths)))
     title = (f"{doc['map']}: {doc['height']}x{doc['width']} tiles, {doc['reachable_tiles']} reachable of "
              f"{doc['free_tiles']} free, lower bound {doc['lower_bound_m']:.1f} m")
-    lines = [title, fmt(head), fmt(["-" * w for w in widths]), *(fmt(r) for r in rows)]
+    lines = [title, *table_lines(head, rows)]
     if paper:
         lines.append("paper: Table I of the paper, its own 20x20 room (Random / Zigzag / ALL(PPO)); "
                      "ours is the built-in living20")

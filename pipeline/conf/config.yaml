@@ -65,6 +65,8 @@ eval:
   max_steps: null
   max_steps_per_tile: 50
   pictures: true
+  # With env.map=suite:<name>: evaluate only the suite's first N rooms (null: all).
+  max_rooms: null
 
 watch:
   # task=watch: a planner of the registry (policy: the trained one at eval.checkpoint).

@@ -1,0 +1,197 @@
+"""``task=evaluate env.map=suite:<name>``: every planner on every room of a suite, and aggregates.
+
+``python -m pipeline.run task=evaluate env.map=suite:test eval.planners=[zigzag,greedy,tour]``
+runs each planner on each room (one log line a room, each room with its own auto cap
+:func:`~pipeline.evaluate.eval_max_steps`), writes ``results.json`` (one row per room and
+planner, plus per-planner aggregates; see :mod:`components.evaluation.suite_report`) and
+``rooms.csv`` to the run folder after every room, prints the aggregate table and logs
+one MLflow run with the metrics ``suite/<planner>/<aggregate field>``. ``eval.max_rooms=N``
+evaluates the suite's first N rooms only.
+
+The ``*_vs_zigzag`` ratios need ``zigzag`` among the planners; without it they are
+``null`` and a note says so (Zigzag is not run behind the user's back).
+
+:func:`evaluate_suite` is the same evaluation without Hydra, e.g. for benchmarks::
+
+    from pipeline.evaluate_suite import evaluate_suite
+    doc = evaluate_suite("test", {"zigzag": ZigzagPlanner(), "mine": my_policy_planner})
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from components.env.maps.grid_map import GridMap
+from components.env.maps.suites import get_suite, suite_rooms
+from components.evaluation.aggregate import CLASSICAL, REFERENCE, aggregate, aggregate_metrics
+from components.evaluation.caps import auto_max_steps
+from components.evaluation.runner import Policy
+from components.evaluation.report import RESULTS_FILE
+from components.evaluation.suite_report import ROOMS_CSV, format_suite_table, slim_room, write_suite_results
+from pipeline.errors import ConfigError, positive_int
+from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map, planner_names
+from pipeline.outputs import output_dir
+
+log = logging.getLogger(__name__)
+_CONFIG = Path(__file__).resolve().parent / "conf" / "config.yaml"
+#: Loggers with a line per planner and room (timings, tour solves).
+_CHATTY = ("pipeline.evaluate", "components.planners.tsp")
+
+
+def default_env_cfg() -> DictConfig:
+    """The ``env`` section of the default config (``pipeline/conf/config.yaml``), without Hydra."""
+    return OmegaConf.load(_CONFIG).env  # type: ignore[return-value]
+
+
+@contextmanager
+def _quiet(names: tuple[str, ...]) -> Iterator[None]:
+    """Raise the loggers ``names`` to WARNING for a while: a suite logs one line a room, not a planner."""
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(max(logging.WARNING, lg.getEffectiveLevel()))
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
+
+
+def _notes(names: list[str]) -> list[str]:
+    notes = []
+    if REFERENCE not in names:
+        notes.append(f"{REFERENCE} is not among the planners: the *_vs_zigzag ratios are absent (null); "
+                     f"add it to eval.planners for them")
+    if not any(n in CLASSICAL for n in names):
+        notes.append(f"no classical planner ({', '.join(CLASSICAL)}) ran: distance_vs_best_classical is absent")
+    return notes
+
+
+def _document(suite: str, names: list[str], episodes: int, rooms: list[dict[str, object]],
+              complete: bool) -> dict[str, object]:
+    return {"suite": suite, "episodes": episodes, "planners": names, "complete": complete,
+            "aggregates": aggregate(rooms) if rooms else [], "rooms": rooms, "notes": _notes(names)}
+
+
+def _room_line(i: int, n: int, room: Mapping[str, object], seconds: float) -> str:
+    parts = [f"{p['planner']} {p['distance_m']:.1f} m" + ("" if p["cleaned_all"] == 1 else
+                                                         f" (coverage {100 * p['coverage']:.1f}%)")
+             for p in room["planners"]]  # type: ignore[union-attr]
+    return f"room {i}/{n} {room['map']} (cap {room['max_steps']}): {', '.join(parts)} [{seconds:.1f} s]"
+
+
+def _cap_rule(max_steps: int | Callable[[GridMap], int] | None, env_cap: int) -> Callable[[GridMap], int]:
+    if callable(max_steps):
+        return max_steps
+    if max_steps is None:
+        return lambda gmap: auto_max_steps(gmap, env_cap)
+    fixed = positive_int(max_steps, "max_steps")
+    return lambda gmap: fixed
+
+
+def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictConfig | None = None,
+                   episodes: int = 1, max_steps: int | Callable[[GridMap], int] | None = None,
+                   max_rooms: int | None = None, seed: int = 0, device: str = "cpu",
+                   out_dir: str | Path | None = None,
+                   progress: Callable[[str], None] | None = log.info) -> dict[str, object]:
+    """Evaluate ``planners`` on every room of ``suite``: the suite's ``results.json`` document.
+
+    Args:
+        suite: a suite name (``test``, ``smoke``, ``builtin``; ``suite:`` prefix optional).
+        planners: name -> planner or policy (as :func:`~pipeline.evaluate.evaluate_map` takes).
+        env_cfg: the ``env`` config section (rules, rewards; its ``block_corner_cutting``
+            applies to every room); default: :func:`default_env_cfg`.
+        episodes: episodes per room and planner.
+        max_steps: the episode cap: a number, a function of the room, or ``None`` for
+            :func:`~components.evaluation.caps.auto_max_steps` with ``env_cfg.max_steps``.
+        max_rooms: evaluate only the suite's first ``max_rooms`` rooms.
+        seed: the env's seed (random starts, sampling planners).
+        device: torch device of the env.
+        out_dir: write ``results.json`` and ``rooms.csv`` there after every room.
+        progress: gets one line per room (``None``: silent).
+
+    Raises:
+        MapError: an unknown suite. ValueError: bad ``episodes`` or ``max_rooms``.
+    """
+    env_cfg = default_env_cfg() if env_cfg is None else env_cfg
+    episodes = positive_int(episodes, "eval.episodes")
+    rooms = suite_rooms(suite)
+    if max_rooms is not None:
+        rooms = rooms[:positive_int(max_rooms, "eval.max_rooms")]
+    cap = _cap_rule(max_steps, positive_int(env_cfg.max_steps, "env.max_steps"))
+    bcc, names, rows = bool(env_cfg.block_corner_cutting), list(planners), []
+    doc = _document(get_suite(suite).name, names, episodes, rows, complete=False)
+    for i, gmap in enumerate(rooms, 1):
+        t0 = time.perf_counter()
+        if gmap.block_corner_cutting != bcc:
+            gmap = GridMap(gmap.obstacles, gmap.start, gmap.heading, gmap.name, bcc)
+        room_cap = cap(gmap)
+        with _quiet(_CHATTY):
+            room = evaluate_map(gmap, planners, env_cfg=env_cfg, episodes=episodes, max_steps=room_cap,
+                                seed=seed, pictures=False, device=device, echo=None)
+        rows.append(slim_room(room, room_cap))
+        if progress is not None:
+            progress(_room_line(i, len(rooms), rows[-1], time.perf_counter() - t0))
+        doc = _document(doc["suite"], names, episodes, rows, complete=i == len(rooms))  # type: ignore[arg-type]
+        if out_dir is not None:
+            write_suite_results(doc, out_dir)
+    return doc
+
+
+def log_suite(doc: Mapping[str, object], *, uri: str, experiment: str, run_name: str,
+              params: Mapping[str, object] | None = None, files: tuple[Path, ...] = ()) -> str:
+    """One MLflow run holding the suite's aggregates as ``suite/<planner>/<field>``; its run id.
+
+    ``files`` (``results.json``, ``rooms.csv``) are logged as the run's artefacts.
+    """
+    from components.tracking.mlflow_run import TrackedRun
+
+    run = TrackedRun(uri, experiment, run_name, tags={"task": "evaluate", "suite": doc["suite"]})
+    try:
+        run.log_params({"suite": doc["suite"], "episodes": doc["episodes"], "planners": doc["planners"],
+                        "rooms": len(doc["rooms"]), **(params or {})})  # type: ignore[arg-type]
+        run.log_summary(aggregate_metrics(doc["aggregates"]))  # type: ignore[arg-type]
+        for path in files:
+            run.log_artifact(path)
+    except BaseException:
+        run.finish("FAILED")
+        raise
+    run.finish()
+    return run.run_id
+
+
+def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
+    """``task=evaluate`` when ``env.map`` is ``suite:<name>``."""
+    from components.tracking.mlflow_run import default_uri
+
+    names = planner_names(cfg)
+    suite = get_suite(str(cfg.env.map)).name
+    max_rooms = cfg.eval.get("max_rooms")
+    planners = build_planners(cfg, names)
+    out = output_dir()
+    log.info("evaluate %s on suite:%s (%d rooms), %s episode(s) a room", names, suite,
+             len(get_suite(suite)) if max_rooms is None else min(int(max_rooms), len(get_suite(suite))),
+             cfg.eval.episodes)
+    doc = evaluate_suite(suite, planners, env_cfg=cfg.env, episodes=cfg.eval.episodes,
+                         max_steps=lambda g: eval_max_steps(cfg, g), max_rooms=max_rooms, seed=int(cfg.seed),
+                         device=str(cfg.device), out_dir=out)
+    print(format_suite_table(doc))
+    log.info("wrote %s and %s", out / RESULTS_FILE, out / ROOMS_CSV)
+    try:
+        run_id = log_suite(doc, uri=default_uri(cfg.tracking.get("uri")), experiment=str(cfg.tracking.experiment),
+                           run_name=f"evaluate-suite-{suite}-s{int(cfg.seed)}{cfg.tracking.get('run_suffix') or ''}",
+                           params={"seed": int(cfg.seed), "max_rooms": max_rooms},
+                           files=(out / RESULTS_FILE, out / ROOMS_CSV))
+    except ValueError as err:
+        raise ConfigError(f"tracking.uri: {err}") from err
+    log.info("logged the aggregates to MLflow run %s", run_id)
+    return doc
+
+
+__all__ = ["default_env_cfg", "evaluate_suite", "evaluate_suite_task", "log_suite"]

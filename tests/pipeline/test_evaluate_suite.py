@@ -1,0 +1,67 @@
+"""``task=evaluate env.map=suite:<name>``: a row per room and planner, aggregates, a table, an MLflow run."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from mlflow.tracking import MlflowClient
+
+from components.env.maps.suites import suite_rooms
+from components.evaluation.aggregate import AGGREGATE_FIELDS
+from components.planners.greedy import GreedyPlanner
+from pipeline.evaluate_suite import evaluate_suite
+
+ROOT = Path(__file__).resolve().parents[2]
+PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
+                  "collisions", "revisits", "capped"]
+
+
+def test_cli__suite_writes_rows_aggregates_a_table_and_one_mlflow_run(tmp_path):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    env = dict(os.environ, CLEANING_ROBOTS_CACHE=str(tmp_path / "cache"), PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-m", "pipeline.run", "task=evaluate", "env.map=suite:smoke",
+                           "eval.planners=[zigzag,greedy]", f"hydra.run.dir={tmp_path / 'run'}",
+                           f"tracking.uri={uri}"], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((tmp_path / "run" / "results.json").read_text())
+    rooms = suite_rooms("smoke")
+    assert doc["suite"] == "smoke" and doc["complete"] and doc["planners"] == ["zigzag", "greedy"]
+    assert [r["map"] for r in doc["rooms"]] == [m.name for m in rooms]
+    for row, gmap in zip(doc["rooms"], rooms):
+        assert row["lower_bound_m"] == gmap.lower_bound_m and row["max_steps"] == max(500, 50 * gmap.reachable_tiles)
+        assert [p["planner"] for p in row["planners"]] == ["zigzag", "greedy"]
+        assert all(list(p) == PLANNER_FIELDS and p["cleaned_all"] == 1.0 for p in row["planners"])
+    zigzag, greedy = doc["aggregates"]
+    assert list(zigzag) == list(AGGREGATE_FIELDS) and zigzag["rooms_cleaned"] == greedy["rooms_cleaned"] == 5
+    assert zigzag["distance_vs_zigzag_median"] == 1.0 and greedy["distance_vs_bound_median"] >= 1.0
+    with (tmp_path / "run" / "rooms.csv").open() as fh:
+        assert len(list(csv.DictReader(fh))) == 2 * len(rooms)
+    assert "suite:smoke: 5 rooms" in proc.stdout and "dist/zigzag med/p90" in proc.stdout
+    client = MlflowClient(tracking_uri=uri)
+    (run,) = client.search_runs([client.get_experiment_by_name("cleaning-robot").experiment_id])
+    assert run.data.tags["suite"] == "smoke" and run.info.status == "FINISHED"
+    metrics = run.data.metrics
+    assert metrics["suite/greedy/rooms_cleaned"] == 5.0
+    assert metrics["suite/greedy/distance_vs_zigzag_p90"] == greedy["distance_vs_zigzag_p90"]
+    assert len([k for k in metrics if k.startswith("suite/zigzag/")]) == len(AGGREGATE_FIELDS) - 1
+    assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"results.json", "rooms.csv"}
+    assert "room 5/5 empty5x5" in proc.stderr + proc.stdout and "zigzag: 1 episodes" not in proc.stderr + proc.stdout
+
+
+def test_evaluate_suite__without_hydra_first_rooms_with_a_fixed_cap_notes_missing_zigzag(tmp_path):
+    lines: list[str] = []
+    doc = evaluate_suite("suite:smoke", {"greedy": GreedyPlanner()}, max_rooms=2, max_steps=7, out_dir=tmp_path,
+                         progress=lines.append)
+    assert [r["map"] for r in doc["rooms"]] == [m.name for m in suite_rooms("smoke")[:2]]
+    assert all(r["max_steps"] == 7 and r["planners"][0]["capped"] == 1 for r in doc["rooms"])
+    (greedy,) = doc["aggregates"]
+    assert greedy["rooms_cleaned"] == 0 and greedy["capped"] == 2 and greedy["distance_vs_zigzag_median"] is None
+    assert any("zigzag is not among the planners" in n for n in doc["notes"])
+    assert len(lines) == 2 and lines[0].startswith("room 1/2 gen-1000001000-6x6 (cap 7): greedy")
+    assert json.loads((tmp_path / "results.json").read_text()) == doc
