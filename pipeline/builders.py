@@ -16,6 +16,7 @@ from torchrl.envs import EnvBase, TransformedEnv
 from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
 from components.env.maps.suites import is_suite, training_room_seeds
+from components.training.elite_hold import EliteHold
 from components.transforms.compose import find_transform, make_transforms
 from components.transforms.elite_set import EliteSet
 from pipeline.envs import make_base_env
@@ -73,14 +74,15 @@ def make_env(cfg: DictConfig, maps: list[GridMap], *, n_envs: int | None = None,
         raise ConfigError(f"variant={cfg.variant.name}: {err}") from err
 
 
-def elite_marker(cfg: DictConfig, env: EnvBase):
-    """The ES transform's ``mark`` when the variant learns only from finished episodes."""
+def elite_marker(cfg: DictConfig, env: EnvBase) -> EliteHold | None:
+    """ES when the variant learns only from finished episodes: an ``EliteHold`` over the env's rows."""
     if not bool(cfg.variant.elite):
         return None
     es = find_transform(env, EliteSet)
     if es is None:
         raise ConfigError(f"variant={cfg.variant.name}: elite is true but the stack has no EliteSet transform")
-    return es.mark
+    done_key, trunc_key, term_key, _ = es.in_keys
+    return EliteHold(int(env.batch_size[0]), done_key=done_key, truncated_key=trunc_key, terminated_key=term_key)
 
 
 def make_trainer(cfg: DictConfig, env: EnvBase):

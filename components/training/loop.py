@@ -14,6 +14,7 @@ from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 from tqdm.auto import tqdm
 
+from components.training.elite_hold import EliteHold
 from components.training.episode_stats import EpisodeTracker, finite
 from components.training.greedy_eval import greedy_episodes
 
@@ -84,7 +85,7 @@ def _iteration_metrics(stats: dict[str, float], losses: dict[str, float], droppe
 
 
 def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: LoopState | None = None,
-               eval_env: EnvBase | None = None, elite: Callable[[TensorDictBase], TensorDictBase] | None = None,
+               eval_env: EnvBase | None = None, elite: EliteHold | None = None,
                on_metrics: Callable[[dict[str, float], int], None] | None = None,
                on_checkpoint: Callable[[dict[str, Any]], None] | None = None) -> LoopState:
     """Train ``trainer`` on ``env`` until the budget, the time limit or the target is reached.
@@ -95,7 +96,8 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
         config: budget, evaluation and checkpoint cadence.
         state: counters to continue from (resume); a new run starts from zero.
         eval_env: env for greedy evaluation (default: no evaluation).
-        elite: marks ``"elite"`` on a batch (the ES transform's ``mark``); ``None`` learns from all.
+        elite: ES: holds each episode's transitions until it ends and releases only finished
+            episodes (``EliteHold``); ``None`` learns from every transition as collected.
         on_metrics: called with ``(metrics, frames)`` after every iteration.
         on_checkpoint: called with the loop's part of a checkpoint (trainer, counters).
     """
@@ -129,21 +131,20 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
 
 
 def _learn(batch: TensorDictBase, trainer: Trainer, tracker: EpisodeTracker,
-           elite: Callable[[TensorDictBase], TensorDictBase] | None, state: LoopState,
+           elite: EliteHold | None, state: LoopState,
            start: float) -> tuple[dict[str, float], dict[str, float]]:
     """One iteration's learning: mark the elite set, update, advance the counters."""
-    keep, dropped = None, 0
-    if elite is not None:
-        batch = elite(batch)
-        keep = batch["elite"].squeeze(-1)
-        dropped = int((batch["next", "done"].squeeze(-1) & ~keep).sum())
+    learn, dropped, kept = batch, 0, 1.0
+    if elite is not None:  # ES: learn only from whole episodes that finished (EliteHold)
+        learn = elite(batch)
+        dropped = elite.batch_dropped
+        kept = elite.batch_released / max(elite.batch_released + elite.batch_discarded, 1)
     stats = tracker.update(batch)
-    losses = trainer.update(batch, keep)
+    losses = trainer.update(learn) if learn.batch_size.numel() else {}
     state.iteration += 1
     state.frames += batch.numel()
     trainer.step_schedules(state.frames)
     state.wall_s = time.perf_counter() - start
-    kept = 1.0 if keep is None else keep.float().mean().item()
     fps = state.frames / max(state.wall_s, 1e-9)
     return _iteration_metrics(stats, losses, dropped, kept, fps), stats
 

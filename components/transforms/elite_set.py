@@ -29,8 +29,10 @@ class EliteSet(Transform):
     ``("next", "done")``, ``("next", "truncated")`` and, if present,
     ``("next", "terminated")``. An episode still open at the batch end is kept by default
     (``drop_open_tails=False``): an episode that spans two batches is only dropped from
-    the batch where it ends, unless the learner holds open segments back (or sets
-    ``drop_open_tails=True``, which drops every open tail). ``batch_kept``,
+    the batch where it ends, unless the learner holds open segments back (the training
+    loop does: ``components.training.elite_hold.EliteHold`` keeps each episode's
+    transitions until it ends, so a truncated episode is dropped whole), or sets
+    ``drop_open_tails=True``, which drops every open tail. ``batch_kept``,
     ``batch_dropped`` and ``batch_open`` count the last marked batch's episodes.
 
     Args:

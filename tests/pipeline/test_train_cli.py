@@ -29,7 +29,7 @@ CONF = ROOT / "pipeline" / "conf"
 
 def tiny(tmp: Path, **extra: str) -> list[str]:
     args = {
-        "env.n_envs": "8", "env.max_steps": "60", "train.frames": "2048", "algo.config.frames_per_batch": "1024",
+        "env.n_envs": "8", "env.max_steps": "200", "train.frames": "2048", "algo.config.frames_per_batch": "1024",
         "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_every": "1",
         "train.progress": "false", "train.target_steps": "null", "tracking.uri": f"sqlite:///{tmp}/mlflow.db",
         "train.checkpoint_dir": str(tmp / "ckpt"), "hydra.run.dir": str(tmp / "run"),
