@@ -177,10 +177,6 @@ def eval_map(cfg: DictConfig) -> GridMap:
     spec = cfg.env.map
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"env.map: expected a built-in room name, a map file or suite:<name>, got {spec!r}")
-    if is_suite(spec):
-        from pipeline.evaluate_suite import evaluate_suite_task
-
-        return evaluate_suite_task(cfg)
     gmap = load_map(spec)
     if bool(cfg.env.block_corner_cutting) != gmap.block_corner_cutting:
         gmap = GridMap(gmap.obstacles, gmap.start, gmap.heading, gmap.name, bool(cfg.env.block_corner_cutting))
@@ -191,6 +187,10 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     """The ``task=evaluate`` entry point (``pipeline/conf/task/evaluate.yaml``)."""
     names = planner_names(cfg)
     spec = cfg.env.map
+    if is_suite(spec):
+        from pipeline.evaluate_suite import evaluate_suite_task
+
+        return evaluate_suite_task(cfg)
     gmap = eval_map(cfg)
     episodes = positive_int(cfg.eval.episodes, "eval.episodes")
     max_steps = eval_max_steps(cfg, gmap)
