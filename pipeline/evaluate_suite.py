@@ -182,12 +182,17 @@ def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
                          max_steps=lambda g: eval_max_steps(cfg, g), max_rooms=max_rooms, seed=int(cfg.seed),
                          device=str(cfg.device), out_dir=out)
     print(format_suite_table(doc))
-    log.info("wrote %s and %s", out / RESULTS_FILE, out / ROOMS_CSV)
+    files = [out / RESULTS_FILE, out / ROOMS_CSV]
+    if bool(cfg.eval.get("pictures", True)):
+        from components.evaluation.suite_figure import SUITE_PNG, render_suite_png
+
+        files.append(render_suite_png(doc, out / SUITE_PNG))
+    log.info("wrote %s", ", ".join(str(f) for f in files))
     try:
         run_id = log_suite(doc, uri=default_uri(cfg.tracking.get("uri")), experiment=str(cfg.tracking.experiment),
                            run_name=f"evaluate-suite-{suite}-s{int(cfg.seed)}{cfg.tracking.get('run_suffix') or ''}",
                            params={"seed": int(cfg.seed), "max_rooms": max_rooms},
-                           files=(out / RESULTS_FILE, out / ROOMS_CSV))
+                           files=tuple(files))
     except ValueError as err:
         raise ConfigError(f"tracking.uri: {err}") from err
     log.info("logged the aggregates to MLflow run %s", run_id)

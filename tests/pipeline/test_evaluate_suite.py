@@ -50,7 +50,7 @@ def test_cli__suite_writes_rows_aggregates_a_table_and_one_mlflow_run(tmp_path):
     assert metrics["suite/greedy/rooms_cleaned"] == 5.0
     assert metrics["suite/greedy/distance_vs_zigzag_p90"] == greedy["distance_vs_zigzag_p90"]
     assert len([k for k in metrics if k.startswith("suite/zigzag/")]) == len(AGGREGATE_FIELDS) - 1
-    assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"results.json", "rooms.csv"}
+    assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"results.json", "rooms.csv", "suite.png"}
     assert "room 5/5 empty5x5" in proc.stderr + proc.stdout and "zigzag: 1 episodes" not in proc.stderr + proc.stdout
 
 
