@@ -4,8 +4,9 @@
 runs each planner on each room (one log line a room, each room with its own auto cap
 :func:`~pipeline.evaluate.eval_max_steps`), writes ``results.json`` (one row per room and
 planner, plus per-planner aggregates; see :mod:`components.evaluation.suite_report`) and
-``rooms.csv`` to the run folder after every room, prints the aggregate table and logs
-one MLflow run with the metrics ``suite/<planner>/<aggregate field>``. ``eval.max_rooms=N``
+``rooms.csv`` to the run folder after every room, prints the aggregate table, draws
+``suite.png`` and logs one MLflow run with the metrics ``suite/<planner>/<aggregate field>``
+and a child run per planner (:mod:`components.tracking.suite_run`). ``eval.max_rooms=N``
 evaluates the suite's first N rooms only.
 
 The ``*_vs_zigzag`` ratios need ``zigzag`` among the planners; without it they are
@@ -29,7 +30,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.grid_map import GridMap
 from components.env.maps.suites import get_suite, suite_rooms
-from components.evaluation.aggregate import CLASSICAL, REFERENCE, aggregate, aggregate_metrics
+from components.evaluation.aggregate import CLASSICAL, REFERENCE, aggregate
 from components.evaluation.caps import auto_max_steps
 from components.evaluation.runner import Policy
 from components.evaluation.report import RESULTS_FILE
@@ -144,31 +145,10 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
     return doc
 
 
-def log_suite(doc: Mapping[str, object], *, uri: str, experiment: str, run_name: str,
-              params: Mapping[str, object] | None = None, files: tuple[Path, ...] = ()) -> str:
-    """One MLflow run holding the suite's aggregates as ``suite/<planner>/<field>``; its run id.
-
-    ``files`` (``results.json``, ``rooms.csv``) are logged as the run's artefacts.
-    """
-    from components.tracking.mlflow_run import TrackedRun
-
-    run = TrackedRun(uri, experiment, run_name, tags={"task": "evaluate", "suite": doc["suite"]})
-    try:
-        run.log_params({"suite": doc["suite"], "episodes": doc["episodes"], "planners": doc["planners"],
-                        "rooms": len(doc["rooms"]), **(params or {})})  # type: ignore[arg-type]
-        run.log_summary(aggregate_metrics(doc["aggregates"]))  # type: ignore[arg-type]
-        for path in files:
-            run.log_artifact(path)
-    except BaseException:
-        run.finish("FAILED")
-        raise
-    run.finish()
-    return run.run_id
-
-
 def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
     """``task=evaluate`` when ``env.map`` is ``suite:<name>``."""
     from components.tracking.mlflow_run import default_uri
+    from components.tracking.suite_run import log_suite
 
     names = planner_names(cfg)
     suite = get_suite(str(cfg.env.map)).name
@@ -189,14 +169,15 @@ def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
         files.append(render_suite_png(doc, out / SUITE_PNG))
     log.info("wrote %s", ", ".join(str(f) for f in files))
     try:
-        run_id = log_suite(doc, uri=default_uri(cfg.tracking.get("uri")), experiment=str(cfg.tracking.experiment),
+        experiment = str(cfg.tracking.get("eval_experiment") or cfg.tracking.experiment)
+        run_id = log_suite(doc, uri=default_uri(cfg.tracking.get("uri")), experiment=experiment,
                            run_name=f"evaluate-suite-{suite}-s{int(cfg.seed)}{cfg.tracking.get('run_suffix') or ''}",
                            params={"seed": int(cfg.seed), "max_rooms": max_rooms},
-                           files=tuple(files))
+                           files=files)
     except ValueError as err:
         raise ConfigError(f"tracking.uri: {err}") from err
-    log.info("logged the aggregates to MLflow run %s", run_id)
+    log.info("logged the aggregates to MLflow experiment %s, run %s (a child run per planner)", experiment, run_id)
     return doc
 
 
-__all__ = ["default_env_cfg", "evaluate_suite", "evaluate_suite_task", "log_suite"]
+__all__ = ["default_env_cfg", "evaluate_suite", "evaluate_suite_task"]

@@ -44,8 +44,14 @@ def test_cli__suite_writes_rows_aggregates_a_table_and_one_mlflow_run(tmp_path):
         assert len(list(csv.DictReader(fh))) == 2 * len(rooms)
     assert "suite:smoke: 5 rooms" in proc.stdout and "dist/zigzag med/p90" in proc.stdout
     client = MlflowClient(tracking_uri=uri)
-    (run,) = client.search_runs([client.get_experiment_by_name("cleaning-robot").experiment_id])
+    experiment = [e.experiment_id for e in client.search_experiments()]
+    (run,) = client.search_runs(experiment, "tags.kind = 'suite'")
     assert run.data.tags["suite"] == "smoke" and run.info.status == "FINISHED"
+    children = client.search_runs(experiment, f"tags.mlflow.parentRunId = '{run.info.run_id}'",
+                                  order_by=["metrics.`suite/distance_vs_bound_median` ASC"])
+    by_bound = sorted(doc["aggregates"], key=lambda a: a["distance_vs_bound_median"])
+    assert [c.data.tags["planner"] for c in children] == [a["planner"] for a in by_bound]
+    assert children[0].data.metrics["suite/rooms_cleaned"] == 5.0
     metrics = run.data.metrics
     assert metrics["suite/greedy/rooms_cleaned"] == 5.0
     assert metrics["suite/greedy/distance_vs_zigzag_p90"] == greedy["distance_vs_zigzag_p90"]
