@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 
 from components.env.maps.suites import suite_rooms
@@ -71,3 +73,20 @@ def test_evaluate_suite__without_hydra_first_rooms_with_a_fixed_cap_notes_missin
     assert any("zigzag is not among the planners" in n for n in doc["notes"])
     assert len(lines) == 2 and lines[0].startswith("room 1/2 gen-1000001000-6x6 (cap 7): greedy")
     assert json.loads((tmp_path / "results.json").read_text()) == doc
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["env.map=suite:nope"], r"unknown suite 'suite:nope'; expected suite:<name> with a name from \['builtin'"),
+    (["env.map=suite:smoke", "eval.max_rooms=0"], "eval.max_rooms: expected a positive integer, got 0"),
+    (["env.map=suite:smoke", "eval.planners=[astar]"], "unknown planner 'astar'"),
+], ids=["unknown-suite", "bad-max-rooms", "bad-planner"])
+def test_evaluate_task__suite_user_errors_are_the_kinds_run_reports_in_one_line(tmp_path, overrides, message):
+    from pipeline.evaluate import evaluate_task
+    from pipeline.run import USER_ERRORS
+
+    with initialize_config_dir(config_dir=str(ROOT / "pipeline" / "conf"), version_base=None):
+        cfg = compose(config_name="config", overrides=["task=evaluate", f"tracking.uri=sqlite:///{tmp_path}/m.db",
+                                                       *overrides])
+    with pytest.raises(USER_ERRORS, match=message):
+        evaluate_task(cfg)
+    assert not (tmp_path / "m.db").exists()
