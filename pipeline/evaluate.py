@@ -120,6 +120,9 @@ def _tour_notes(planners: Mapping[str, Policy], gmap: GridMap) -> list[str]:
     notes = []
     for name, planner in planners.items():
         for plan in getattr(planner, "plans", {}).values():
+            if hasattr(plan, "note"):  # a planner that describes its own plan
+                notes.append(f"{name}: {plan.note}")
+                break
             how = "from the cache" if plan.cached else f"solved in {plan.solve_s:.2f} s"
             notes.append(f"{name}: LKH tour {how}: {plan.tour_distance_m:.1f} m, "
                          f"{100 * (plan.tour_distance_m - plan.lower_bound_m) / max(plan.lower_bound_m, 1e-9):+.1f}% "

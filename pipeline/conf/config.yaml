@@ -57,7 +57,7 @@ train:
   eval_episodes: 3
 
 eval:
-  planners: [random, zigzag, greedy, tour]
+  planners: [random, zigzag, greedy, tour, boustrophedon]
   episodes: 1
   checkpoint: null
   # Episode cap of task=evaluate: null = auto, i.e. env.max_steps when given on the command

@@ -23,6 +23,10 @@ tour:
   # Solved tours are kept here (null: $CLEANING_ROBOTS_CACHE/tours or ~/.cache/cleaning-robots/tours).
   cache_dir: null
   disk_cache: true
+boustrophedon:
+  _target_: components.planners.boustrophedon.BoustrophedonPlanner.from_context
+  # Sweep directions tried (lanes along columns and/or rows); the shortest path is kept.
+  axes: [columns, rows]
 policy:
   _target_: components.planners.policy.PolicyPlanner.from_context
   # sample: draw from the policy (seeded); greedy: argmax, which can loop in unseen rooms.
