@@ -52,7 +52,7 @@ train:
   progress: true
   # Zero-shot evaluation after training: these maps, the policy beside these planners.
   eval_maps: [living20]
-  eval_planners: [random, zigzag]
+  eval_planners: [random, zigzag, boustrophedon]
   # Episodes per planner in that evaluation (a sampling policy differs from episode to episode).
   eval_episodes: 3
 

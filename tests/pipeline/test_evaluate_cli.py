@@ -12,6 +12,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from components.env.maps.rooms import load_room
+from components.planners.boustrophedon import BoustrophedonPlanner
 from components.planners.greedy import GreedyPlanner
 from components.planners.tour import TourPlanner
 from pipeline.errors import ConfigError
@@ -35,18 +36,20 @@ def _cfg(*overrides: str):
 
 
 def test_cli__writes_results_json_pictures_and_a_table(tmp_path):
-    proc = _cli(tmp_path, "env.map=kitchen12x8", "eval.planners=[random,zigzag,greedy,tour]", "eval.episodes=2",
-                "seed=3")
+    proc = _cli(tmp_path, "env.map=kitchen12x8", "eval.planners=[random,zigzag,greedy,tour,boustrophedon]",
+                "eval.episodes=2", "seed=3")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((tmp_path / "run" / "results.json").read_text())
     assert doc["map"] == "kitchen12x8" and doc["reachable_tiles"] == load_room("kitchen12x8").reachable_tiles
-    assert [p["planner"] for p in doc["planners"]] == ["random", "zigzag", "greedy", "tour"]
+    assert [p["planner"] for p in doc["planners"]] == ["random", "zigzag", "greedy", "tour", "boustrophedon"]
     for p in doc["planners"]:
         assert list(p) == PLANNER_FIELDS and p["episodes"] == 2
         assert (tmp_path / "run" / f"path_{p['planner']}.png").is_file()
     tour = doc["planners"][3]
     assert tour["cleaned_all"] == 1.0 and tour["distance_m"] >= doc["lower_bound_m"]
     assert "zigzag" in proc.stdout and "lower bound" in proc.stdout
+    assert "boustrophedon: 7 cells, lanes along rows" in proc.stdout
+    assert doc["planners"][4]["cleaned_all"] == 1.0 and doc["planners"][4]["collisions"] == 0
     assert list((tmp_path / "cache" / "tours").glob("*.json"))
 
 
@@ -81,9 +84,9 @@ def test_evaluate_task__other_user_errors_are_the_kinds_run_reports_in_one_line(
 
 
 def test_planner_names__checked_against_the_registry():
-    assert planner_names(_cfg()) == ["random", "zigzag", "greedy", "tour"]
+    assert planner_names(_cfg()) == ["random", "zigzag", "greedy", "tour", "boustrophedon"]
     assert planner_names(_cfg("eval.planners=greedy")) == ["greedy"]
-    with pytest.raises(ConfigError, match=r"expected names from \['greedy', 'policy', 'random', 'tour', 'zigzag'\]"):
+    with pytest.raises(ConfigError, match=r"expected names from \['boustrophedon', 'greedy', 'policy', 'random', 'tour', 'zigzag'\]"):
         planner_names(_cfg("eval.planners=[greedy,nope]"))
     with pytest.raises(ConfigError, match="expected each planner once"):
         planner_names(_cfg("eval.planners=[greedy,greedy]"))
@@ -98,6 +101,10 @@ def test_build_planners__from_the_registry_with_the_run_settings(tmp_path):
     assert isinstance(planners["tour"], TourPlanner) and planners["tour"].cache.directory == tmp_path
     with pytest.raises(ConfigError, match="planner 'tour': LKH max_trials"):
         build_planners(_cfg("planners.tour.max_trials=0"), ["tour"])
+    bcd = build_planners(cfg, ["boustrophedon"])["boustrophedon"]
+    assert isinstance(bcd, BoustrophedonPlanner) and bcd.block_corner_cutting and bcd.axes == (1, 0)
+    with pytest.raises(ConfigError, match=r"planner 'boustrophedon': axes: expected a non-empty list"):
+        build_planners(_cfg("planners.boustrophedon.axes=[diagonal]"), ["boustrophedon"])
     with pytest.raises(FileNotFoundError, match="no such file"):
         build_planners(_cfg(f"eval.checkpoint={tmp_path / 'missing.pt'}"), ["policy"])
 
