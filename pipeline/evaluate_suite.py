@@ -31,10 +31,13 @@ from omegaconf import DictConfig, OmegaConf
 from components.env.maps.grid_map import GridMap
 from components.env.maps.suites import get_suite, suite_rooms
 from components.evaluation.aggregate import CLASSICAL, REFERENCE, aggregate
+from components.evaluation.batched_rooms import run_rooms
 from components.evaluation.caps import auto_max_steps
+from components.evaluation.metrics import summarize
 from components.evaluation.runner import Policy
-from components.evaluation.report import RESULTS_FILE
+from components.evaluation.report import RESULTS_FILE, map_info
 from components.evaluation.suite_report import ROOMS_CSV, format_suite_table, slim_room, write_suite_results
+from pipeline.envs import make_base_env
 from pipeline.errors import ConfigError, positive_int
 from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map, planner_names
 from pipeline.outputs import output_dir
@@ -96,10 +99,34 @@ def _cap_rule(max_steps: int | Callable[[GridMap], int] | None, env_cap: int) ->
     return lambda gmap: fixed
 
 
+def _suite_maps(suite: str, max_rooms: int | None, block_corner_cutting: bool) -> list[GridMap]:
+    rooms = suite_rooms(suite)
+    if max_rooms is not None:
+        rooms = rooms[:positive_int(max_rooms, "eval.max_rooms")]
+    return [g if g.block_corner_cutting == block_corner_cutting else
+            GridMap(g.obstacles, g.start, g.heading, g.name, block_corner_cutting) for g in rooms]
+
+
+def _batched_rows(rooms: list[GridMap], caps: list[int], planners: Mapping[str, Policy], env_cfg: DictConfig,
+                  episodes: int, seed: int, device: str,
+                  progress: Callable[[str], None] | None) -> list[dict[str, object]]:
+    """Every room at once, one batched env per planner (:mod:`components.evaluation.batched_rooms`)."""
+    results = {}
+    for name, planner in planners.items():
+        t0 = time.perf_counter()
+        env = make_base_env(env_cfg, rooms, n_envs=len(rooms) * episodes, max_steps=max(caps), seed=seed,
+                            device=device, map_sampling="cycle")
+        results[name] = run_rooms(planner, env, caps)
+        if progress is not None:
+            progress(f"{name}: {len(rooms)} rooms x {episodes} episode(s) in one batch [{time.perf_counter() - t0:.1f} s]")
+    return [slim_room({**map_info(g), "planners": [summarize(n, results[n][r], ()) for n in planners]}, caps[r])
+            for r, g in enumerate(rooms)]
+
+
 def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictConfig | None = None,
                    episodes: int = 1, max_steps: int | Callable[[GridMap], int] | None = None,
                    max_rooms: int | None = None, seed: int = 0, device: str = "cpu",
-                   out_dir: str | Path | None = None,
+                   out_dir: str | Path | None = None, batched: bool = False,
                    progress: Callable[[str], None] | None = log.info) -> dict[str, object]:
     """Evaluate ``planners`` on every room of ``suite``: the suite's ``results.json`` document.
 
@@ -114,32 +141,37 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
         max_rooms: evaluate only the suite's first ``max_rooms`` rooms.
         seed: the env's seed (random starts, sampling planners).
         device: torch device of the env.
-        out_dir: write ``results.json`` and ``rooms.csv`` there after every room.
-        progress: gets one line per room (``None``: silent).
+        out_dir: write ``results.json`` and ``rooms.csv`` there (after every room, unless batched).
+        batched: play all rooms at once, one batched env per planner (each room still has
+            its own cap; the same numbers for deterministic planners, and much faster for a
+            learned policy); else room after room.
+        progress: gets one line per room, or per planner when batched (``None``: silent).
 
     Raises:
         MapError: an unknown suite. ValueError: bad ``episodes`` or ``max_rooms``.
     """
     env_cfg = default_env_cfg() if env_cfg is None else env_cfg
     episodes = positive_int(episodes, "eval.episodes")
-    rooms = suite_rooms(suite)
-    if max_rooms is not None:
-        rooms = rooms[:positive_int(max_rooms, "eval.max_rooms")]
-    cap = _cap_rule(max_steps, positive_int(env_cfg.max_steps, "env.max_steps"))
-    bcc, names, rows = bool(env_cfg.block_corner_cutting), list(planners), []
-    doc = _document(get_suite(suite).name, names, episodes, rows, complete=False)
-    for i, gmap in enumerate(rooms, 1):
+    rooms = _suite_maps(suite, max_rooms, bool(env_cfg.block_corner_cutting))
+    rule = _cap_rule(max_steps, positive_int(env_cfg.max_steps, "env.max_steps"))
+    caps, names, name = [rule(g) for g in rooms], list(planners), get_suite(suite).name
+    if batched:
+        rows = _batched_rows(rooms, caps, planners, env_cfg, episodes, seed, device, progress)
+        doc = _document(name, names, episodes, rows, complete=True)
+        if out_dir is not None:
+            write_suite_results(doc, out_dir)
+        return doc
+    rows: list[dict[str, object]] = []
+    doc = _document(name, names, episodes, rows, complete=False)
+    for i, (gmap, cap) in enumerate(zip(rooms, caps), 1):
         t0 = time.perf_counter()
-        if gmap.block_corner_cutting != bcc:
-            gmap = GridMap(gmap.obstacles, gmap.start, gmap.heading, gmap.name, bcc)
-        room_cap = cap(gmap)
         with _quiet(_CHATTY):
-            room = evaluate_map(gmap, planners, env_cfg=env_cfg, episodes=episodes, max_steps=room_cap,
+            room = evaluate_map(gmap, planners, env_cfg=env_cfg, episodes=episodes, max_steps=cap,
                                 seed=seed, pictures=False, device=device, echo=None)
-        rows.append(slim_room(room, room_cap))
+        rows.append(slim_room(room, cap))
         if progress is not None:
             progress(_room_line(i, len(rooms), rows[-1], time.perf_counter() - t0))
-        doc = _document(doc["suite"], names, episodes, rows, complete=i == len(rooms))  # type: ignore[arg-type]
+        doc = _document(name, names, episodes, rows, complete=i == len(rooms))
         if out_dir is not None:
             write_suite_results(doc, out_dir)
     return doc
@@ -160,7 +192,7 @@ def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
              cfg.eval.episodes)
     doc = evaluate_suite(suite, planners, env_cfg=cfg.env, episodes=cfg.eval.episodes,
                          max_steps=lambda g: eval_max_steps(cfg, g), max_rooms=max_rooms, seed=int(cfg.seed),
-                         device=str(cfg.device), out_dir=out)
+                         device=str(cfg.device), out_dir=out, batched=bool(cfg.eval.get("batched", False)))
     print(format_suite_table(doc))
     files = [out / RESULTS_FILE, out / ROOMS_CSV]
     if bool(cfg.eval.get("pictures", True)):

@@ -65,7 +65,8 @@ class PlannerResult:
 class _Tally:
     """Running per-row sums of the env's report keys while rows are alive."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, caps: np.ndarray | None = None) -> None:
+        self.caps = caps  # each row's own episode cap (rows of several rooms), else the env's
         self.alive = np.ones(n, dtype=bool)
         self.distance = np.zeros(n, dtype=np.float64)
         self.turns = np.zeros(n, dtype=np.int64)
@@ -91,12 +92,14 @@ class _Tally:
         self.collisions += a & collision
         self.revisits += a & ~collision & ~col("new_tile")
         done = col("done")
+        if self.caps is not None:
+            done = done | (col("step_count") >= self.caps)
         ended = a & done
         if ended.any():
             self.steps[ended] = col("step_count")[ended]
             self.dirty_left[ended] = col("dirty_left")[ended]
             self.terminated[ended] = col("terminated")[ended]
-            self.truncated[ended] = col("truncated")[ended]
+            self.truncated[ended] = ~self.terminated[ended]  # ended without being clean: cut at a cap
             self.alive = a & ~done
 
     def episodes(self, reachable: np.ndarray) -> list[EpisodeMetrics]:
@@ -124,7 +127,8 @@ def base_env(env: EnvBase) -> CleaningEnv:
     return base
 
 
-def run_episodes(policy: Policy, env: EnvBase) -> tuple[list[EpisodeMetrics], PathArray]:
+def run_episodes(policy: Policy, env: EnvBase,
+                 row_caps: np.ndarray | None = None) -> tuple[list[EpisodeMetrics], PathArray]:
     """Play one episode in every row of ``env`` with ``policy``; rows are not reset.
 
     Args:
@@ -134,6 +138,8 @@ def run_episodes(policy: Policy, env: EnvBase) -> tuple[list[EpisodeMetrics], Pa
         env: a ``CleaningEnv``, or a ``TransformedEnv`` over one (transforms add
             observations; the report keys the metrics are built from are the env's own).
             Every episode ends at termination or at the env's ``max_steps``.
+        row_caps: int ``[N]``: each row's own cap (at most the env's ``max_steps``), for
+            rows of different rooms; a row is scored as it stood at its cap.
 
     Memory is bounded by the room, not by the episode: only the current step's tensordict
     is alive at a time, and row 0's path is kept as a compact array (12 bytes a state).
@@ -144,7 +150,7 @@ def run_episodes(policy: Policy, env: EnvBase) -> tuple[list[EpisodeMetrics], Pa
     base = base_env(env)
     if hasattr(policy, "reset"):
         policy.reset()
-    tally = _Tally(base.n_envs)
+    tally = _Tally(base.n_envs, None if row_caps is None else np.asarray(row_caps, dtype=np.int64))
     path = PathRecorder()
     threads = torch.get_num_threads()
     if base.n_envs <= SERIAL_ROWS:

@@ -90,3 +90,16 @@ def test_evaluate_task__suite_user_errors_are_the_kinds_run_reports_in_one_line(
     with pytest.raises(USER_ERRORS, match=message):
         evaluate_task(cfg)
     assert not (tmp_path / "m.db").exists()
+
+
+def test_evaluate_suite__batched_rooms_give_the_numbers_of_one_room_at_a_time_each_at_its_own_cap():
+    from components.planners.zigzag import ZigzagPlanner
+
+    planners = {"zigzag": ZigzagPlanner(), "greedy": GreedyPlanner()}
+    for cap in (None, lambda gmap: 3 * gmap.height):  # auto caps, and caps that cut most rooms short
+        one_by_one = evaluate_suite("smoke", planners, max_steps=cap, progress=None)
+        batched = evaluate_suite("smoke", planners, max_steps=cap, batched=True, progress=None)
+        assert batched["rooms"] == one_by_one["rooms"] and batched["aggregates"] == one_by_one["aggregates"]
+    cut = [p for room in batched["rooms"] for p in room["planners"] if p["capped"]]
+    assert cut and all(p["steps"] == 3 * room["height"] for room in batched["rooms"] for p in room["planners"]
+                       if p["capped"])
