@@ -67,8 +67,9 @@ eval:
   pictures: true
   # With env.map=suite:<name>: evaluate only the suite's first N rooms (null: all).
   max_rooms: null
-  # With a suite: play all rooms at once, one batched env per planner (the same numbers,
-  # each room with its own cap; several times faster; progress per planner, not per room).
+  # With a suite: play all rooms at once, one batched env per planner (each room with its
+  # own cap; the same numbers for deterministic planners; several times faster; progress
+  # per planner, not per room).
   batched: false
 
 watch:
