@@ -40,6 +40,7 @@ def render_suite_png(doc: Mapping[str, object], path: str | Path) -> Path:
     """
     from components.env import viewer_image  # noqa: F401  (sets matplotlib's file-only backend)
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     names: list[str] = list(doc["planners"])  # type: ignore[call-overload]
     rooms: Sequence[Mapping[str, object]] = doc["rooms"]  # type: ignore[assignment]
@@ -55,6 +56,8 @@ def render_suite_png(doc: Mapping[str, object], path: str | Path) -> Path:
                        marker="o", linewidths=0)
         if max((v for n in shown for v, _ in points[n]), default=1.0) > 3:
             ax.set_yscale("log")  # a random walk's 10x must not squash the planners near 1x
+            ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}" if f"{v:g}"[0] in "1235" else ""))
         ax.set_xticks(range(1, len(shown) + 1), shown, rotation=30, ha="right")
         ax.axhline(1.0, color="grey", lw=0.6, ls="--")
         ax.set_title(_TITLES[ratio], fontsize=10)
