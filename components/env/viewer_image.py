@@ -16,9 +16,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import os
+
 import matplotlib
 
-matplotlib.use("Agg")  # no display: pictures are files
+if "inline" not in os.environ.get("MPLBACKEND", ""):  # a notebook kernel keeps its inline plots
+    matplotlib.use("Agg")  # no display: pictures are files
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
@@ -338,22 +341,56 @@ def render_episode_gif(gmap: GridMap, path: Sequence[State], out: str | Path, fp
         raise ValueError(f"expected fps an integer >= 1, got {fps!r}")
     if not (isinstance(max_frames, (int, np.integer)) and max_frames >= 2):
         raise ValueError(f"expected max_frames an integer >= 2, got {max_frames!r}")
-    states = check_path(path, gmap.obstacles)
-    base = _tile_codes(gmap, states[:1])
-    base[base == CLEAN] = DIRTY  # the start tile becomes clean through ``first`` like the rest
-    first = _first_visits(states, gmap.shape)
-    sprites = _sprites(int(np.clip(480 // max(gmap.shape), 4, 40)))
-    total, n = int(gmap.reachable.sum()), len(states) - 1
-    frames = []
-    for k in _frame_indices(len(states), int(max_frames)).tolist():
-        cleaned = int(((first <= k) & gmap.reachable).sum())
-        label = f"{gmap.name}  step {k}/{n}  clean {cleaned}/{total} ({100 * cleaned / total:.0f}%)"
-        frame = _gif_frame(base, first, k, states, sprites, label)
-        frame.putpalette(_gif_palette())
-        frames.append(frame)
+    episode = EpisodeFrames(gmap, path)
+    frames = [episode[k] for k in _frame_indices(len(episode), int(max_frames)).tolist()]
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     durations = [int(1000 / fps)] * (len(frames) - 1) + [1500]
     frames[0].save(out, format="GIF", save_all=True, append_images=frames[1:], duration=durations,
                    loop=0, optimize=False, disposal=1)
     return out
+
+
+class EpisodeFrames:
+    """The frames of an episode, one a path state, drawn on demand (the GIF's and the replay's).
+
+    ``frames[k]`` is a palette image of the room after ``path[k]``: tiles visited so far
+    clean, the robot with a short trail, and a text line with the step and the coverage.
+
+    Args:
+        gmap: the room.
+        path: ``(row, col, heading)`` states, start first.
+        cell: pixels a tile (default: the room fits in about 480 pixels).
+
+    Raises:
+        TypeError: ``gmap`` is not a GridMap.
+        ValueError: a bad path.
+    """
+
+    def __init__(self, gmap: GridMap, path: Sequence[State], cell: int | None = None) -> None:
+        _check_gmap(gmap)
+        self.gmap = gmap
+        self.states = check_path(path, gmap.obstacles)
+        base = _tile_codes(gmap, self.states[:1])
+        base[base == CLEAN] = DIRTY  # the start tile becomes clean through ``first`` like the rest
+        self._base = base
+        self._first = _first_visits(self.states, gmap.shape)
+        self._sprites = _sprites(int(np.clip(480 // max(gmap.shape), 4, 40)) if cell is None else int(cell))
+        self._palette = _gif_palette()
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def clean_tiles(self, k: int) -> int:
+        """Reachable tiles clean after ``path[k]``."""
+        return int(((self._first <= k) & self.gmap.reachable).sum())
+
+    def __getitem__(self, k: int) -> Image.Image:
+        if not 0 <= k < len(self.states):
+            raise IndexError(f"expected a frame index in 0..{len(self.states) - 1}, got {k}")
+        total, cleaned = self.gmap.reachable_tiles, self.clean_tiles(k)
+        label = (f"{self.gmap.name}  step {k}/{len(self.states) - 1}  "
+                 f"clean {cleaned}/{total} ({100 * cleaned / total:.0f}%)")
+        frame = _gif_frame(self._base, self._first, k, self.states, self._sprites, label)
+        frame.putpalette(self._palette)
+        return frame
