@@ -25,12 +25,15 @@ from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
 from components.env.maps.suites import is_suite
 from components.evaluation.caps import auto_max_steps
-from components.evaluation.report import format_table, results_document, write_pictures, write_results
+from components.evaluation.report import PAPER_MAP, format_table, results_document, write_pictures, write_results
+from components.evaluation.table_i import write_table_i
 from components.evaluation.runner import Policy, evaluate_planner
 from components.planners.base import PlannerContext
 from pipeline.envs import make_base_env
 from pipeline.errors import ConfigError, positive_int
 from pipeline.outputs import output_dir
+from pipeline.params import evaluate_params
+from pipeline.tracking import log_room
 
 log = logging.getLogger(__name__)
 
@@ -199,9 +202,24 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     max_steps = eval_max_steps(cfg, gmap)
     planners = build_planners(cfg, names)
     log.info("evaluate %s on %s: %d episodes, cap %d steps", names, spec, episodes, max_steps)
-    return evaluate_map(gmap, planners, env_cfg=cfg.env, episodes=episodes, max_steps=max_steps,
-                        seed=int(cfg.seed), out_dir=output_dir(), pictures=bool(cfg.eval.get("pictures", True)),
-                        label=spec, device=str(cfg.device))
+    out = output_dir()
+    pictures = bool(cfg.eval.get("pictures", True))
+    doc = evaluate_map(gmap, planners, env_cfg=cfg.env, episodes=episodes, max_steps=max_steps,
+                       seed=int(cfg.seed), out_dir=out, pictures=pictures, label=spec, device=str(cfg.device))
+    track_evaluation(cfg, gmap, doc, names, episodes, max_steps, out)
+    return doc
+
+
+def track_evaluation(cfg: DictConfig, gmap: GridMap, doc: dict[str, object], names: Sequence[str], episodes: int,
+                     max_steps: int, out: Path) -> None:
+    """Log a ``task=evaluate`` result as a room run with a child per planner (``tracking.eval_experiment``)."""
+    files = [out / "results.json"]
+    if doc["map"] == PAPER_MAP:
+        files += write_table_i(doc, out / "table_i")
+    runs = log_room(cfg, gmap, doc, planners=names, episodes=episodes, max_steps=max_steps,
+                    params=evaluate_params(cfg, max_steps), folder=out, files=files, reuse=False)
+    print(f"logged to {cfg.tracking.eval_experiment}: room run {runs.run_id}, "
+          + ", ".join(f"{p} {r}" for p, r in runs.planners.items()))
 
 
 __all__ = ["build_planners", "eval_map", "eval_max_steps", "evaluate_map", "evaluate_task", "planner_names"]

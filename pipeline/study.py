@@ -27,7 +27,7 @@ def trial_score(summary: dict[str, Any], metric: str, budget: int) -> float:
     if metric == "frames_to_solve":
         solved = summary.get("solved_at_frames")
         return float(solved) if solved is not None else float(budget + 1)
-    return float(summary["metrics"].get("eval/steps", float("inf")))
+    return float(summary["metrics"].get("greedy/steps", float("inf")))
 
 
 def study_task(cfg: DictConfig) -> dict[str, Any]:

@@ -12,19 +12,28 @@ from typing import Any
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from components.evaluation.table_i import write_table_i
+from components.tracking.curves import learning_curves_png
+from components.tracking.mlflow_run import TrackedRun
+from components.tracking.schema import EPISODES, FIG9_STEPS, train_summary
 from components.training.checkpoint import load_checkpoint, restore_rng, rng_state, save_checkpoint
 from components.training.loop import LoopConfig, LoopState, train_loop
-from components.tracking.mlflow_run import TrackedRun, default_uri
 from pipeline.builders import elite_marker, make_env, make_trainer, plain, training_maps
 from pipeline.errors import ConfigError
-from pipeline.evaluate_policy import evaluate_trained
+from pipeline.evaluate_policy import ZeroShot, evaluate_trained
 from pipeline.outputs import output_dir
+from pipeline.params import train_params
+from pipeline.policy_model import log_policy
+from pipeline.tracking import checkpoint_path, open_train_run, resume_run
 
 log = logging.getLogger(__name__)
 
 
 def run_name(cfg: DictConfig) -> str:
-    """``<algo>-<variant>-<map>-s<seed>[<tracking.run_suffix>]``: MLflow run name, checkpoint folder."""
+    """``<algo>-<variant>-<map>-s<seed>[<tracking.run_suffix>]``: the run key (run name, checkpoint folder).
+
+    Later runs of the same key are named ``<key>-r2``, ``<key>-r3``, ... (see ``pipeline.tracking``).
+    """
     map_name = Path(str(cfg.env.map)).stem
     suffix = cfg.tracking.get("run_suffix") or ""
     return f"{cfg.algo.name}-{cfg.variant.name}-{map_name}-s{cfg.seed}{suffix}"
@@ -32,7 +41,7 @@ def run_name(cfg: DictConfig) -> str:
 
 def run_tags(cfg: DictConfig) -> dict[str, Any]:
     return {"variant": cfg.variant.name, "algo": cfg.algo.name, "map": str(cfg.env.map), "seed": cfg.seed,
-            "task": "train", "shaping_base": cfg.shaping.base}
+            "task": "train", "kind": "train", "shaping_base": cfg.shaping.base}
 
 
 def greedy_cap(cfg: DictConfig, maps: list) -> int:
@@ -55,13 +64,12 @@ def loop_config(cfg: DictConfig, maps: list) -> LoopConfig:
         raise ConfigError(str(err)) from err
 
 
-def _resume_state(cfg: DictConfig, path: Path) -> dict | None:
+def _resume_state(cfg: DictConfig) -> tuple[str | None, dict | None]:
+    """``train.resume``: the newest run of this run key and its checkpoint (else ``(None, None)``)."""
     if not bool(cfg.train.resume):
-        return None
-    if not path.is_file():
-        raise ConfigError(f"train.resume: no checkpoint at {str(path)!r} for run {run_name(cfg)!r}; "
-                          "run without train.resume=true to start one")
-    return load_checkpoint(path)
+        return None, None
+    run_id, path = resume_run(cfg, run_name(cfg))
+    return run_id, load_checkpoint(path)
 
 
 def init_weights(cfg: DictConfig, trainer) -> None:
@@ -78,8 +86,20 @@ def init_weights(cfg: DictConfig, trainer) -> None:
         raise ConfigError(f"train.init_from: the checkpoint's network does not fit this variant ({err})") from err
 
 
-def train(cfg: DictConfig) -> dict[str, Any]:
-    """Train per ``cfg`` (importable: studies and notebooks call this); returns the train summary."""
+def _metrics_logger(tracker: TrackedRun):
+    """Per-iteration metrics at step = frames, and Fig. 9's steps per episode at step = episodes."""
+    def on_metrics(metrics: dict[str, float], frames: int) -> None:
+        tracker.log_metrics(metrics, frames)
+        if "train/episode_steps" in metrics:
+            tracker.log_metrics({FIG9_STEPS: metrics["train/episode_steps"]}, int(metrics[EPISODES]), at=frames)
+    return on_metrics
+
+
+def train(cfg: DictConfig, parent_run_id: str | None = None) -> dict[str, Any]:
+    """Train per ``cfg`` (importable: studies and notebooks call this); returns the train summary.
+
+    ``parent_run_id`` nests the training run under another run (a study's).
+    """
     torch.manual_seed(int(cfg.seed))
     maps = training_maps(cfg)
     env = make_env(cfg, maps, seed=int(cfg.seed))
@@ -88,8 +108,7 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         eval_env = make_env(cfg, maps, n_envs=1 if cfg.env.start == "fixed" and len(maps) == 1 else 32,
                             seed=int(cfg.seed) + 1)
     trainer = make_trainer(cfg, env)
-    ckpt_path = Path(str(cfg.train.checkpoint_dir)) / run_name(cfg) / "last.pt"
-    resumed = _resume_state(cfg, ckpt_path)
+    run_id, resumed = _resume_state(cfg)
     state = LoopState()
     if resumed is not None:
         trainer.load_state_dict(resumed["trainer"])
@@ -98,10 +117,11 @@ def train(cfg: DictConfig) -> dict[str, Any]:
         log.info("resuming %s at %d frames", run_name(cfg), state.frames)
     else:
         init_weights(cfg, trainer)
-    tracker = TrackedRun(default_uri(cfg.tracking.uri), str(cfg.tracking.experiment), run_name(cfg),
-                         run_tags(cfg), run_id=resumed["run_id"] if resumed else None)
+    tracker = open_train_run(cfg, run_name(cfg), run_tags(cfg), run_id=run_id, parent_run_id=parent_run_id)
+    ckpt_path = checkpoint_path(cfg, run_name(cfg), tracker.run_id)
+    tracker.set_tags({"checkpoint": str(ckpt_path)})
+    tracker.log_params(train_params(cfg))
     resolved = plain(cfg)
-    tracker.log_params(resolved)
 
     def on_checkpoint(part: dict[str, Any]) -> None:
         save_checkpoint(ckpt_path, {**part, "rng": rng_state(env.base_env._rng), "run_id": tracker.run_id,
@@ -110,37 +130,65 @@ def train(cfg: DictConfig) -> dict[str, Any]:
     start = time.perf_counter()
     try:
         state = train_loop(env, trainer, loop_config(cfg, maps), state=state, eval_env=eval_env,
-                           elite=elite_marker(cfg, env), on_metrics=tracker.log_metrics,
+                           elite=elite_marker(cfg, env), on_metrics=_metrics_logger(tracker),
                            on_checkpoint=on_checkpoint)
     except BaseException:
         tracker.finish("KILLED")
         raise
+    tracker.log_summary(train_summary(state.frames, state.wall_s, state.solved_at_frames, state.solved_at_s),
+                        step=state.frames)
     summary = {"frames": state.frames, "iterations": state.iteration, "wall_s": round(state.wall_s, 2),
                "session_wall_s": round(time.perf_counter() - start, 2), "solved_at_s": state.solved_at_s,
-               "solved_at_frames": state.solved_at_frames, "checkpoint": str(ckpt_path),
-               "run_id": tracker.run_id, "metrics": state.last_metrics}
+               "solved_at_frames": state.solved_at_frames, "episodes": state.episodes, "checkpoint": str(ckpt_path),
+               "run_id": tracker.run_id, "run_name": tracker.run_name, "metrics": state.last_metrics}
     return {"summary": summary, "tracker": tracker, "trainer": trainer, "env": env}
+
+
+def _artefacts(cfg: DictConfig, out_dir: Path, zeroshot: ZeroShot, tracker: TrackedRun) -> list[tuple[Path, str | None]]:
+    """Files for the run: results, config, Table I, learning curves, each map's policy pictures."""
+    files: list[tuple[Path, str | None]] = [(out_dir / "results.json", None), (out_dir / "config.yaml", None)]
+    if zeroshot.documents:
+        label = f"{cfg.algo.name}-{cfg.variant.name}"
+        files += [(f, "table_i") for f in write_table_i(zeroshot.documents[0], out_dir / "table_i", label)]
+    curves = learning_curves_png(tracker.client, tracker.run_id, out_dir / "learning_curves.png", tracker.run_name)
+    if curves is not None:
+        files.append((curves, None))
+    for doc in zeroshot.documents:
+        stem = Path(str(doc["map"])).stem
+        files += [(out_dir / stem / name, f"pictures/{stem}") for name in ("path_policy.png", "episode_policy.gif")]
+    return files
+
+
+def _describe(tracker: TrackedRun, summary: dict[str, Any], zeroshot: ZeroShot) -> None:
+    lines = [f"Checkpoint: `{summary['checkpoint']}`."]
+    if zeroshot.skipped:
+        lines.append(zeroshot.skipped)
+    if zeroshot.links:
+        lines.append("Baselines: " + ", ".join(f"[{name}]({url})" for name, url in zeroshot.links.items()) + ".")
+    tracker.set_tags({"mlflow.note.content": "\n\n".join(lines)})
 
 
 def train_task(cfg: DictConfig) -> dict[str, Any]:
     """The ``task=train`` entry: train, evaluate zero-shot, write ``results.json``, log artefacts."""
     out_dir = output_dir()
     result = train(cfg)
-    tracker, summary = result["tracker"], result["summary"]
+    tracker, summary, trainer = result["tracker"], result["summary"], result["trainer"]
     try:
-        evaluations = evaluate_trained(cfg, Path(summary["checkpoint"]), out_dir, tracker)
-        document = {"train": summary, "evaluations": evaluations}
-        results = out_dir / "results.json"
-        results.write_text(json.dumps(document, indent=2))
+        zeroshot = evaluate_trained(cfg, Path(summary["checkpoint"]), out_dir, tracker, obs_dim=trainer.obs_dim,
+                                    frames=summary["frames"])
+        document = {"train": summary, "evaluations": zeroshot.documents}
+        if zeroshot.skipped:
+            document["skipped"] = zeroshot.skipped
+        (out_dir / "results.json").write_text(json.dumps(document, indent=2))
         (out_dir / "config.yaml").write_text(OmegaConf.to_yaml(plain(cfg)))
-        for path in [results, out_dir / "config.yaml", Path(summary["checkpoint"])]:
-            tracker.log_artifact(path)
-        for picture in sorted(out_dir.rglob("*.png")) + sorted(out_dir.rglob("*.gif")):
-            tracker.log_artifact(picture, "pictures")
-        trainer = result["trainer"]
-        tracker.log_model(trainer.network, trainer.obs_dim)
+        for path, folder in _artefacts(cfg, out_dir, zeroshot, tracker):
+            tracker.log_artifact(path, folder)
+        tracker.log_artifact(summary["checkpoint"], "checkpoint")
+        _describe(tracker, summary, zeroshot)
+        log_policy(cfg, trainer, result["env"], tracker)
         tracker.finish()
     except BaseException:
         tracker.finish("FAILED")
         raise
+    print(f"run {tracker.run_name} ({tracker.run_id}); checkpoint {summary['checkpoint']}")
     return document

@@ -18,6 +18,8 @@ import mlflow
 from mlflow.tracking import MlflowClient
 from torchrl.record.loggers.mlflow import MLFlowLogger
 
+from components.tracking.store import experiment_id
+
 #: MLflow 3.18 refuses file stores unless told; SQLite is the embedded default.
 DEFAULT_URI = "sqlite:///mlflow.db"
 #: Metric whose history tells how far a run got (every iteration logs it).
@@ -25,23 +27,30 @@ PROGRESS_METRIC = "perf/frames_per_s"
 
 
 class _RunLogger(MLFlowLogger):
-    """``MLFlowLogger`` that starts a named, tagged run or reattaches to one by id."""
+    """``MLFlowLogger`` that starts a named, tagged run (optionally nested) or reattaches to one by id."""
 
     def __init__(self, exp_name: str, tracking_uri: str, run_name: str, tags: dict[str, str],
-                 run_id: str | None) -> None:
-        self._run_name, self._run_tags, self._run_id = run_name, tags, run_id
+                 run_id: str | None, options: dict[str, Any]) -> None:
+        self._run_name, self._run_tags, self._run_id, self._options = run_name, tags, run_id, options
         super().__init__(exp_name, tracking_uri)
 
     def _create_experiment(self) -> mlflow.ActiveRun:
         if mlflow.active_run() is not None:
             mlflow.end_run()
+        system = self._options.get("system_metrics", False)
         if self._run_id is not None:
-            run = mlflow.start_run(run_id=self._run_id)
+            run = mlflow.start_run(run_id=self._run_id, log_system_metrics=system)
             self.id = run.info.experiment_id
             return run
-        experiment = mlflow.get_experiment_by_name(self._mlflow_kwargs["name"])
-        self.id = experiment.experiment_id if experiment else mlflow.create_experiment(self._mlflow_kwargs["name"])
-        return mlflow.start_run(experiment_id=self.id, run_name=self._run_name, tags=self._run_tags)
+        self.id = experiment_id(MlflowClient(self.log_dir), self._mlflow_kwargs["name"], self.log_dir,
+                                self._options.get("artifacts"))
+        return mlflow.start_run(experiment_id=self.id, run_name=self._run_name, tags=self._run_tags,
+                                parent_run_id=self._options.get("parent_run_id"),
+                                description=self._options.get("description"), log_system_metrics=system)
+
+    def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
+        # One batched write, not one per metric (TorchRL's loop of log_metric calls).
+        mlflow.log_metrics({k: float(v) for k, v in metrics.items()}, step=step)
 
 
 def flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
@@ -61,19 +70,30 @@ class TrackedRun:
 
     Args:
         uri: tracking URI (``sqlite:///mlflow.db`` by default; a server's http URI).
-        experiment: experiment name.
+        experiment: experiment name (created in the model-training view, artefacts beside a
+            local store, see :mod:`components.tracking.store`).
         run_name: human-readable run name (e.g. ``ppo-all-empty5x5-s0``).
         tags: tags for filtering and comparing (variant, algo, map, seed).
         run_id: reattach to this run (resume) instead of starting a new one.
+        parent_run_id: start the run nested under this one (a study's trial, a room's planner).
+        artifacts: artefact root of a new experiment (``None``: beside a local store).
+        description: the run's description (Markdown, shown on its page).
+        system_metrics: sample CPU, memory and disk as ``system/*`` metrics every 10 s.
     """
 
     def __init__(self, uri: str, experiment: str, run_name: str, tags: Mapping[str, Any] | None = None,
-                 run_id: str | None = None) -> None:
+                 run_id: str | None = None, *, parent_run_id: str | None = None, artifacts: str | None = None,
+                 description: str | None = None, system_metrics: bool = False) -> None:
         if not uri:
             raise ValueError(f"tracking.uri: expected a tracking URI such as {DEFAULT_URI!r}, got {uri!r}")
         self.uri = uri
-        self.logger = _RunLogger(experiment, uri, run_name, {k: str(v) for k, v in (tags or {}).items()}, run_id)
+        options = {"parent_run_id": parent_run_id, "artifacts": artifacts, "description": description,
+                   "system_metrics": bool(system_metrics)}
+        self.logger = _RunLogger(experiment, uri, run_name, {k: str(v) for k, v in (tags or {}).items()}, run_id,
+                                 options)
         self.run_id: str = self.logger.experiment.info.run_id
+        self.experiment_id: str = self.logger.experiment.info.experiment_id
+        self.run_name: str = self.logger.experiment.info.run_name
         self.client = MlflowClient(tracking_uri=uri)
         self.resumed_after = self._last_logged_step() if run_id is not None else -1
 
@@ -90,34 +110,27 @@ class TrackedRun:
         if flat:
             self.logger.log_hparams(flat)
 
-    def log_metrics(self, metrics: Mapping[str, float], step: int) -> None:
-        """Log metrics at ``step`` unless a crashed attempt already logged that step."""
-        if step <= self.resumed_after or not metrics:
+    def log_metrics(self, metrics: Mapping[str, float], step: int, at: int | None = None) -> None:
+        """Log metrics at ``step`` unless a crashed attempt already logged that point.
+
+        Args:
+            metrics: name -> value.
+            step: the x value (frames, or an episode count for ``episodes/*``).
+            at: the frame count this point belongs to (default ``step``), which decides
+                whether a resumed run logged it already.
+        """
+        if (step if at is None else at) <= self.resumed_after or not metrics:
             return
         self.logger.log_metrics(dict(metrics), step=step)
 
-    def log_summary(self, metrics: Mapping[str, float]) -> None:
-        """Final metrics (evaluation results), logged once without a step."""
+    def log_summary(self, metrics: Mapping[str, float], step: int | None = None) -> None:
+        """End-of-run metrics (one value each), at ``step`` (the final frame count) when given."""
         if metrics:
-            mlflow.log_metrics(dict(metrics))
+            mlflow.log_metrics({k: float(v) for k, v in metrics.items()}, step=step)
 
     def log_artifact(self, path: str | Path, folder: str | None = None) -> None:
         if Path(path).exists():
             mlflow.log_artifact(str(path), artifact_path=folder)
-
-    def log_model(self, model: Any, obs_dim: int, name: str = "policy") -> None:
-        """Log a plain torch network ``[B, obs_dim] -> [B, 8]`` that ``mlflow.pytorch.load_model``
-        brings back (exported as a traced graph, with its input signature)."""
-        import mlflow.pytorch
-        import numpy as np
-
-        import torch
-
-        # Two rows, so the exported graph keeps the batch dimension dynamic.
-        example = np.zeros((2, obs_dim), dtype=np.float32)
-        # Pinned requirements: inferring them costs seconds and gets the +cpu label wrong.
-        mlflow.pytorch.log_model(model.eval(), name=name, input_example=example,
-                                 pip_requirements=[f"torch=={torch.__version__.split('+')[0]}"])
 
     def set_tags(self, tags: Mapping[str, Any]) -> None:
         mlflow.set_tags({k: str(v) for k, v in tags.items()})

@@ -26,4 +26,7 @@ def greedy_episodes(env: EnvBase, policy: nn.Module, max_steps: int) -> dict[str
     rows = torch.arange(done.shape[0])
     cleaned = terminated[rows, first]
     steps = rollout["next", "step_count"].squeeze(-1)[rows, first].double()
-    return {"cleaned_all": cleaned.double().mean().item(), "steps": steps.mean().item()}
+    reachable = env.base_env.bank.reachable.to(rollout.device)[rollout["map_id"][:, 0]].double()
+    left = rollout["next", "dirty_left"].squeeze(-1)[rows, first].double()
+    coverage = ((reachable - left) / reachable).mean().item()
+    return {"cleaned_all": cleaned.double().mean().item(), "steps": steps.mean().item(), "coverage": coverage}

@@ -71,15 +71,21 @@ class LoopState:
     wall_s: float = 0.0
     solved_at_s: float | None = None
     solved_at_frames: int | None = None
+    episodes: int = 0
     last_metrics: dict[str, float] = field(default_factory=dict)
 
 
-def _iteration_metrics(stats: dict[str, float], losses: dict[str, float], dropped: int, kept_share: float,
+#: Per-batch episode stats logged as learning curves; cleaned share and coverage of the training
+#: episodes stay in the progress bar (constant 1.0 whenever every episode ends by cleaning).
+#: ES variants add ``train/elite_dropped`` and ``train/elite_kept_share``.
+CURVES = ("episode_steps", "return", "shaped_return")
+
+
+def _iteration_metrics(stats: dict[str, float], losses: dict[str, float], episodes: int,
                        fps: float) -> dict[str, float]:
-    out = {f"train/{k}": v for k, v in stats.items()}
+    out = {f"train/{k}": stats[k] for k in CURVES if k in stats}
+    out["train/episodes"] = float(episodes)  # running count: the paper's Fig. 9 x-axis
     out.update({f"losses/{k}": v for k, v in losses.items()})
-    out["train/elite_dropped"] = float(dropped)
-    out["train/elite_kept_share"] = kept_share
     out["perf/frames_per_s"] = fps
     return finite(out)
 
@@ -134,19 +140,21 @@ def _learn(batch: TensorDictBase, trainer: Trainer, tracker: EpisodeTracker,
            elite: EliteHold | None, state: LoopState,
            start: float) -> tuple[dict[str, float], dict[str, float]]:
     """One iteration's learning: mark the elite set, update, advance the counters."""
-    learn, dropped, kept = batch, 0, 1.0
+    learn, elite_stats = batch, {}
     if elite is not None:  # ES: learn only from whole episodes that finished (EliteHold)
         learn = elite(batch)
-        dropped = elite.batch_dropped
-        kept = elite.batch_released / max(elite.batch_released + elite.batch_discarded, 1)
+        elite_stats = {"train/elite_dropped": float(elite.batch_dropped),
+                       "train/elite_kept_share": elite.batch_released / max(elite.batch_released
+                                                                            + elite.batch_discarded, 1)}
     stats = tracker.update(batch)
+    state.episodes += int(stats.get("episodes", 0))
     losses = trainer.update(learn) if learn.batch_size.numel() else {}
     state.iteration += 1
     state.frames += batch.numel()
     trainer.step_schedules(state.frames)
     state.wall_s = time.perf_counter() - start
     fps = state.frames / max(state.wall_s, 1e-9)
-    return _iteration_metrics(stats, losses, dropped, kept, fps), stats
+    return {**_iteration_metrics(stats, losses, state.episodes, fps), **elite_stats}, stats
 
 
 def _solved(eval_env: EnvBase | None, trainer: Trainer, config: LoopConfig, state: LoopState,
@@ -154,8 +162,7 @@ def _solved(eval_env: EnvBase | None, trainer: Trainer, config: LoopConfig, stat
     if eval_env is None or config.eval_every <= 0 or state.iteration % config.eval_every:
         return False
     result = greedy_episodes(eval_env, trainer.policy, config.eval_max_steps)
-    metrics["eval/cleaned_all"] = result["cleaned_all"]
-    metrics["eval/steps"] = result["steps"]
+    metrics.update({f"greedy/{k}": v for k, v in result.items()})
     target = config.target_steps
     return (state.solved_at_s is None and target is not None and result["cleaned_all"] == 1.0
             and result["steps"] <= target)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
@@ -41,6 +43,9 @@ class EliteSet(Transform):
         in_keys: the done, truncated, terminated and step-count keys.
         out_keys: the one mark key.
     """
+
+    #: Its name in run params and tables (``variant.es.<arg>``).
+    short_name: ClassVar[str] = "es"
 
     def __init__(self, max_steps: int | None = None, *, drop_open_tails: bool = False,
                  in_keys: list[str] | None = None, out_keys: list[str] | None = None) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from collections.abc import Sequence
 
 import torch
@@ -37,6 +39,9 @@ class FullGridObservation(StateObservation):
         in_keys: the grid and position keys.
         out_keys: the one output key.
     """
+
+    #: Its name in run params and tables (``variant.full_grid.<arg>``).
+    short_name: ClassVar[str] = "full_grid"
 
     def __init__(self, *, normalize: bool = True, robot_value: float = 1.0, reward_dirty: float | None = None,
                  reward_clean: float | None = None, reward_obstacle: float | None = None,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from collections.abc import Sequence
 
 import numpy as np
@@ -64,6 +66,9 @@ class LocalTileRewards(StateObservation):
         out_keys: the tile-reward key, then the heading key (when ``heading``).
         backend: ``"auto"`` (numba on CPU, torch elsewhere), ``"numba"`` or ``"torch"``.
     """
+
+    #: Its name in run params and tables (``variant.tl.<arg>``).
+    short_name: ClassVar[str] = "tl"
 
     def __init__(self, window: int = 3, *, heading: bool = True, reward_dirty: float | None = None,
                  reward_clean: float | None = None, reward_obstacle: float | None = None,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from collections.abc import Sequence
 
 import numpy as np
@@ -97,6 +99,9 @@ class NearestDirty(StateObservation):
         out_keys: the one output key.
         backend: ``"auto"`` (numba on CPU, torch elsewhere), ``"numba"`` or ``"torch"``.
     """
+
+    #: Its name in run params and tables (``variant.dnut.<arg>``).
+    short_name: ClassVar[str] = "dnut"
 
     def __init__(self, metric: str = "path", encoding: str = "raw", *, distance_scale: float = 2.0,
                  block_corner_cutting: bool | None = None, table_max_bytes: int = TABLE_MAX_BYTES,

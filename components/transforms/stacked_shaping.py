@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import math
 
 import torch
@@ -54,6 +56,9 @@ class StackedValueShaping(Transform):
         in_keys: the reward key, then the tile-reward key.
         out_keys: the shaped-reward key, then the unshaped-reward and streak keys.
     """
+
+    #: Its name in run params and tables (``variant.rs.<arg>``).
+    short_name: ClassVar[str] = "rs"
 
     def __init__(self, base: float = 1.5, *, streak_source: str = "reward", max_streak: int | None = None,
                  in_keys: list[str] | None = None, out_keys: list[str] | None = None) -> None:

@@ -100,6 +100,15 @@ tracking:
   experiment: cleaning-robot
   # Appended to the run name <algo>-<variant>-<map>-s<seed> (studies add their trial number).
   run_suffix: ""
+  # Evaluation runs (task=evaluate, training runs' baselines): one run per room, a child per planner.
+  eval_experiment: ${tracking.experiment}-evaluate
+  # Artefact root of new experiments (null: beside a local store, e.g. ./mlartifacts next to mlflow.db).
+  artifacts: null
+  # CPU, memory and disk as system/* metrics, sampled every 10 s.
+  system_metrics: true
+  # Register each training run's policy as <model_prefix>-<algo>-<variant> in the model registry.
+  register_model: true
+  model_prefix: cleaning-robot
 
 hydra:
   job:

@@ -27,7 +27,7 @@ PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "di
 def _cli(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, CLEANING_ROBOTS_CACHE=str(tmp_path / "cache"))
     return subprocess.run([sys.executable, "-m", "pipeline.run", "task=evaluate", f"hydra.run.dir={tmp_path / 'run'}",
-                           *overrides], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+                           f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", *overrides], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
 
 
 def _cfg(*overrides: str):

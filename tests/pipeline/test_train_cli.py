@@ -45,7 +45,7 @@ def cli(args: list[str], cwd: Path, timeout: float = 300) -> subprocess.Complete
 
 def only_run(tmp: Path):
     client = MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db")
-    runs = client.search_runs([client.get_experiment_by_name("cleaning-robot").experiment_id])
+    runs = client.search_runs([client.get_experiment_by_name("cleaning-robot").experiment_id], "tags.task = 'train'")
     assert len(runs) == 1
     return client, runs[0]
 
@@ -57,16 +57,17 @@ def check_run(tmp: Path, algo: str) -> None:
     assert run.data.tags["algo"] == algo and run.data.tags["variant"] == "all"
     assert run.data.params["algo.name"] == algo and run.data.params["shaping.base"] == "1.5"
     metrics = run.data.metrics
-    for key in ("train/episode_steps", "train/cleaned_all", "train/coverage", "train/return",
-                "train/elite_dropped", "perf/frames_per_s", "eval/empty5x5/policy/coverage"):
+    for key in ("train/episode_steps", "train/return", "train/episodes", "perf/frames_per_s", "greedy/steps",
+                "greedy/coverage", "summary/frames_to_solve", "zeroshot/coverage", "zeroshot/distance_vs_zigzag"):
         assert key in metrics, key
     assert any(k.startswith("losses/") for k in metrics)
     artefacts = {a.path for a in client.list_artifacts(run.info.run_id)}
-    assert {"results.json", "config.yaml", "last.pt", "pictures"} <= artefacts
-    pictures = {a.path for a in client.list_artifacts(run.info.run_id, "pictures")}
-    assert {"pictures/path_policy.png", "pictures/episode_policy.gif"} <= pictures
+    assert {"results.json", "config.yaml", "checkpoint", "pictures", "table_i", "learning_curves.png"} <= artefacts
+    pictures = {a.path for a in client.list_artifacts(run.info.run_id, "pictures/empty5x5")}
+    assert {"pictures/empty5x5/path_policy.png", "pictures/empty5x5/episode_policy.gif"} <= pictures
     doc = json.loads((tmp / "run" / "results.json").read_text())
     assert doc["train"]["frames"] >= 2048 and Path(doc["train"]["checkpoint"]).is_file()
+    assert run.info.run_id in doc["train"]["checkpoint"]
     [evaluation] = doc["evaluations"]
     assert evaluation["map"] == "empty5x5" and evaluation["reachable_tiles"] == 25
     assert [p["planner"] for p in evaluation["planners"]] == ["policy", "zigzag"]
@@ -78,7 +79,7 @@ def test_train_cli__ppo_end_to_end_logs_params_metrics_artefacts(tmp_path):
     check_run(tmp_path, "ppo")
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
     _, run = only_run(tmp_path)
-    model = mlflow.pytorch.load_model(f"runs:/{run.info.run_id}/policy")
+    model = mlflow.pytorch.load_model("models:/cleaning-robot-ppo-all/latest")
     assert model(torch.zeros(3, 18)).shape == (3, 8)
 
 
@@ -115,9 +116,8 @@ def test_train_cli__resume_after_kill_continues_the_same_run(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "pipeline.run", *args], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
-    ckpt = tmp_path / "ckpt" / "ppo-all-empty5x5-s0" / "last.pt"
     deadline = time.time() + 240
-    while time.time() < deadline and proc.poll() is None and _checkpoint_frames(ckpt) < 3072:
+    while time.time() < deadline and proc.poll() is None and _checkpoint_frames(tmp_path / "ckpt") < 3072:
         time.sleep(0.3)
     assert proc.poll() is None, "training ended before it could be interrupted"
     proc.send_signal(signal.SIGKILL)
@@ -134,9 +134,11 @@ def test_train_cli__resume_after_kill_continues_the_same_run(tmp_path):
     assert steps == list(range(1024, 10240 + 1, 1024))  # the count goes on, nothing twice
 
 
-def _checkpoint_frames(path: Path) -> int:
-    if not path.is_file():
+def _checkpoint_frames(folder: Path) -> int:
+    found = list(folder.glob("ppo-all-empty5x5-s0/*/last.pt"))  # <run key>/<run id>/last.pt
+    if not found:
         return 0
+    path = found[0]
     try:
         return int(load_checkpoint(path)["loop"]["frames"])
     except (ValueError, OSError, RuntimeError):

@@ -1,0 +1,86 @@
+"""The paper's Table I beside ours: Markdown, CSV and a figure, for a run's artefacts.
+
+Rows are the planners of one results document (Random, Zigzag, the trained policy, ...);
+columns are ours (coverage, distance, rotations) and, on the paper's room (``living20``),
+the paper's distance and rotations (Random / Zigzag / ALL(PPO)).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from components.evaluation.report import PAPER_MAP, PAPER_TABLE_I
+
+COLUMNS = ("planner", "paper_label", "coverage", "cleaned_all", "distance_m", "rotations",
+           "paper_distance_m", "paper_rotations")
+
+
+def table_rows(doc: Mapping[str, Any], policy_label: str = "policy") -> list[dict[str, Any]]:
+    """One row per planner; the paper's columns only on its room (else empty)."""
+    paper = doc["map"] == PAPER_MAP
+    rows = []
+    for p in doc["planners"]:
+        ref = PAPER_TABLE_I.get(p["planner"]) if paper else None
+        rows.append({"planner": policy_label if p["planner"] == "policy" else p["planner"],
+                     "paper_label": ref[0] if ref else "", "coverage": round(float(p["coverage"]), 4),
+                     "cleaned_all": round(float(p["cleaned_all"]), 4), "distance_m": round(float(p["distance_m"]), 1),
+                     "rotations": round(float(p["rotations"]), 1),
+                     "paper_distance_m": ref[1] if ref else "", "paper_rotations": ref[2] if ref else ""})
+    return rows
+
+
+def table_markdown(doc: Mapping[str, Any], policy_label: str = "policy") -> str:
+    """Table I as a Markdown table, with a title line naming the room."""
+    rows = table_rows(doc, policy_label)
+    head = "| " + " | ".join(COLUMNS) + " |"
+    rule = "|" + "|".join("---" for _ in COLUMNS) + "|"
+    body = ["| " + " | ".join(str(r[c]) for c in COLUMNS) + " |" for r in rows]
+    note = ("The paper's columns are its Table I (its own 20x20 room); ours is the built-in living20."
+            if doc["map"] == PAPER_MAP else f"The paper measured another room ({PAPER_MAP}): no paper columns here.")
+    title = f"Table I on {doc['map']} ({doc['height']}x{doc['width']}, lower bound {doc['lower_bound_m']:.1f} m)"
+    return "\n".join([f"# {title}", "", head, rule, *body, "", note]) + "\n"
+
+
+def _figure(rows: list[dict[str, Any]], title: str, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    labels = [r["planner"] for r in rows]
+    x = range(len(rows))
+    for ax, ours, paper, unit in ((axes[0], "distance_m", "paper_distance_m", "distance (m)"),
+                                  (axes[1], "rotations", "paper_rotations", "rotations")):
+        ax.bar([i - 0.2 for i in x], [r[ours] for r in rows], 0.4, label="ours", color="#2e6bd1")
+        ref = [r[paper] if r[paper] != "" else 0 for r in rows]
+        if any(ref):
+            ax.bar([i + 0.2 for i in x], ref, 0.4, label="paper", color="#f2c200")
+        ax.set_xticks(list(x), labels)
+        ax.set_yscale("log")  # Random is two orders of magnitude above the rest
+        ax.set_ylabel(unit + " (log)")
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_table_i(doc: Mapping[str, Any], out_dir: str | Path, policy_label: str = "policy") -> list[Path]:
+    """``table_i.md``, ``table_i.csv`` and ``table_i.png`` in ``out_dir``; returns the files."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = table_rows(doc, policy_label)
+    md = out / "table_i.md"
+    md.write_text(table_markdown(doc, policy_label), encoding="utf-8")
+    csv_path = out / "table_i.csv"
+    with csv_path.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(COLUMNS))
+        writer.writeheader()
+        writer.writerows(rows)
+    png = _figure(rows, f"Table I on {doc['map']}: ours vs the paper", out / "table_i.png")
+    return [md, csv_path, png]

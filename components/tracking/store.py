@@ -1,0 +1,98 @@
+"""The tracking store: experiments whose artefacts live beside it, unique run names, run look-ups.
+
+MLflow puts a new experiment's artefacts under ``./mlruns`` of whatever folder the process
+runs in, wherever the store is. Experiments made here keep them beside a local store
+(``sqlite:///dir/mlflow.db`` -> ``dir/mlartifacts/<experiment>``), or under an explicit
+root (``tracking.artifacts``); a server (``http://...``) keeps its own default.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from urllib.parse import urlparse
+
+from mlflow.entities import Run
+from mlflow.exceptions import MlflowException
+from mlflow.tracking import MlflowClient
+
+#: Folder beside a local store that holds its artefacts (what ``mlflow server`` calls it too).
+ARTIFACTS_FOLDER = "mlartifacts"
+#: Experiment tag that opens the MLflow 3 UI in its model-training view, not the GenAI one.
+KIND_TAG, KIND_TRAINING = "mlflow.experimentKind", "custom_model_development"
+#: Run tag holding the run name without its ``-rN`` suffix (what ``train.resume`` looks up).
+RUN_KEY_TAG = "run_key"
+
+
+def local_store_dir(uri: str) -> Path | None:
+    """The folder of a local store (SQLite file or ``file:`` folder), ``None`` for a server."""
+    parsed = urlparse(uri)
+    if parsed.scheme == "sqlite":
+        path = uri.split(":///", 1)[1] if ":///" in uri else ""
+        return Path(path).resolve().parent if path and path != ":memory:" else None
+    return None  # a file store keeps its artefacts inside itself; a server has its own default
+
+
+def artifact_location(uri: str, experiment: str, artifacts: str | None = None) -> str | None:
+    """Where a new experiment's artefacts go: ``artifacts/<experiment>``, else beside a local store.
+
+    Args:
+        uri: the tracking URI.
+        experiment: the experiment's name (a folder name is made of it).
+        artifacts: an explicit artefact root (a folder or a URI such as ``s3://bucket/x``).
+    """
+    folder = re.sub(r"[^A-Za-z0-9._-]+", "_", experiment)
+    if artifacts:
+        if "://" in artifacts:
+            return f"{artifacts.rstrip('/')}/{folder}"
+        return (Path(artifacts).resolve() / folder).as_uri()
+    store = local_store_dir(uri)
+    return None if store is None else (store / ARTIFACTS_FOLDER / folder).as_uri()
+
+
+def experiment_id(client: MlflowClient, name: str, uri: str, artifacts: str | None = None) -> str:
+    """The id of experiment ``name``, created (model-training view, artefacts beside the store) if new."""
+    if not name:
+        raise ValueError(f"tracking.experiment: expected an experiment name, got {name!r}")
+    found = client.get_experiment_by_name(name)
+    if found is not None:
+        return found.experiment_id
+    try:
+        return client.create_experiment(name, artifact_location=artifact_location(uri, name, artifacts),
+                                        tags={KIND_TAG: KIND_TRAINING})
+    except MlflowException:  # another process created it in between
+        found = client.get_experiment_by_name(name)
+        if found is None:
+            raise
+        return found.experiment_id
+
+
+def _quote(value: str) -> str:
+    return "'" + value.replace("'", "\\'") + "'"
+
+
+def runs_with_tags(client: MlflowClient, experiment: str, tags: dict[str, str], *, finished: bool = False,
+                   max_results: int = 100) -> list[Run]:
+    """Runs of ``experiment`` (an id) carrying all ``tags``, newest first."""
+    clauses = [f"tags.`{k}` = {_quote(str(v))}" for k, v in tags.items()]
+    if finished:
+        clauses.append("attributes.status = 'FINISHED'")
+    return client.search_runs([experiment], " and ".join(clauses), max_results=max_results,
+                              order_by=["attributes.start_time DESC"])
+
+
+def unique_run_name(client: MlflowClient, experiment: str, base: str) -> str:
+    """``base`` for the first run of that key in ``experiment``, then ``base-r2``, ``base-r3``, ..."""
+    earlier = runs_with_tags(client, experiment, {RUN_KEY_TAG: base}, max_results=1000)
+    names = {r.info.run_name for r in earlier}
+    if base not in names:
+        return base
+    n = len(earlier) + 1
+    while f"{base}-r{n}" in names:
+        n += 1
+    return f"{base}-r{n}"
+
+
+def run_url(experiment: str, run_id: str) -> str:
+    """A run's page, relative to the UI's root (``#/experiments/<id>/runs/<id>``)."""
+    return f"#/experiments/{experiment}/runs/{run_id}"

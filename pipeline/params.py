@@ -1,0 +1,104 @@
+"""The params a tracked run shows: the user-facing resolved config, with readable names.
+
+Left out: Hydra's own nodes (``_target_``, ``_partial_``), other tasks' sections,
+operational keys (``tracking.*``, ``train.resume``, ``train.progress``, checkpoint
+folders). The variant is one param per transform argument, named by the transform's
+``short_name``: ``variant.transforms=tl+dnut+rs+es``, ``variant.tl.window=3``,
+``variant.dnut.metric=path``, ...; an argument that only repeats another key
+(``base: ${shaping.base}``) is shown once, under that key.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from hydra.utils import get_class
+from omegaconf import DictConfig, OmegaConf
+
+#: ``train`` keys that say how a run is operated, not what it computes.
+OPERATIONAL = {"resume", "progress", "checkpoint_dir", "checkpoint_every"}
+
+
+def _snake(name: str) -> str:
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
+
+
+def transform_name(target: str) -> str:
+    """A transform's short name (its class's ``short_name``, else its class name in snake case)."""
+    try:
+        cls = get_class(target)
+    except Exception:  # noqa: BLE001 - an unimportable target still gets a readable name
+        return _snake(target.rsplit(".", 1)[-1])
+    return getattr(cls, "short_name", None) or _snake(cls.__name__)
+
+
+def variant_params(cfg: DictConfig) -> dict[str, Any]:
+    """``variant.*`` params: name, elite flag, the stack's short names and each transform's arguments."""
+    out: dict[str, Any] = {"variant.name": cfg.variant.name, "variant.elite": bool(cfg.variant.elite)}
+    short = []
+    for node in cfg.variant.transforms:
+        name = transform_name(str(node._target_))
+        short.append(name)
+        for key in node:
+            if str(key).startswith("_") or OmegaConf.is_interpolation(node, key):
+                continue
+            value = node[key]
+            out[f"variant.{name}.{key}"] = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
+    out["variant.transforms"] = "+".join(short)
+    return out
+
+
+def _uses_shaping(cfg: DictConfig) -> bool:
+    return any(OmegaConf.is_interpolation(node, key) for node in cfg.variant.transforms for key in node)
+
+
+def _section(node: Any, prefix: str, skip: set[str] = frozenset()) -> dict[str, Any]:
+    data = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if key in skip or str(key).startswith("_"):
+            continue
+        if isinstance(value, dict):
+            out.update(_section(value, f"{prefix}{key}.", skip))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def env_params(cfg: DictConfig) -> dict[str, Any]:
+    """``env.*``; the generator's settings only when training on generated rooms."""
+    skip = set() if str(cfg.env.map) == "generated" else {"generator", "generator_bank"}
+    return _section(cfg.env, "env.", skip)
+
+
+def train_params(cfg: DictConfig) -> dict[str, Any]:
+    """Params of a ``task=train`` run."""
+    out: dict[str, Any] = {"task": "train", "seed": cfg.seed, "device": cfg.device, **env_params(cfg)}
+    out.update(variant_params(cfg))
+    if _uses_shaping(cfg):
+        out["shaping.base"] = cfg.shaping.base
+    out["algo.name"] = cfg.algo.name
+    out.update(_section(cfg.algo.config, "algo."))
+    out.update(_section(cfg.train, "train.", OPERATIONAL))
+    if cfg.get("planners") and "policy" in cfg.planners:
+        out.update(_section(cfg.planners.policy, "planners.policy."))
+    return out
+
+
+def evaluate_params(cfg: DictConfig, max_steps: int) -> dict[str, Any]:
+    """Params of a ``task=evaluate`` room run (``max_steps``: the cap actually used)."""
+    out: dict[str, Any] = {"task": "evaluate", "seed": cfg.seed, "device": cfg.device, "env.map": cfg.env.map,
+                           "env.start": cfg.env.start, "env.block_corner_cutting": cfg.env.block_corner_cutting}
+    out.update({"eval.episodes": cfg.eval.episodes, "eval.max_steps": max_steps,
+                "eval.planners": list(cfg.eval.planners) if not isinstance(cfg.eval.planners, str)
+                else [cfg.eval.planners]})
+    if cfg.eval.get("checkpoint") is not None:
+        out["eval.checkpoint"] = cfg.eval.checkpoint
+    return out
+
+
+def planner_params(cfg: DictConfig, name: str) -> dict[str, Any]:
+    """A planner's own settings from the ``planners`` registry (``planner.<key>``)."""
+    entry = cfg.planners.get(name) if cfg.get("planners") else None
+    return {} if entry is None else {"planner.name": name, **_section(entry, "planner.")}

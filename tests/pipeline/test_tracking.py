@@ -1,0 +1,165 @@
+"""What the MLflow UI shows, read back through ``MlflowClient``: schema, names, tags, files."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import mlflow
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from mlflow.tracking import MlflowClient
+
+from components.tracking.schema import names
+from components.tracking.store import artifact_location
+from pipeline.run import run_task
+
+ROOT = Path(__file__).resolve().parents[2]
+CONF = ROOT / "pipeline" / "conf"
+KEY = "ppo-all-empty5x5-s0"
+
+
+def tiny(tmp: Path, run: str, **extra: str) -> list[str]:
+    args = {
+        "env.n_envs": "8", "env.max_steps": "60", "train.frames": "1024", "algo.config.frames_per_batch": "1024",
+        "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_episodes": "1",
+        "train.eval_every": "1", "train.progress": "false", "train.target_steps": "null",
+        "tracking.uri": f"sqlite:///{tmp}/mlflow.db", "tracking.system_metrics": "false",
+        "train.checkpoint_dir": str(tmp / "ckpt"), "hydra.run.dir": str(tmp / run),
+    }
+    args.update(extra)
+    return [f"{k}={v}" for k, v in args.items()]
+
+
+def compose_run(overrides: list[str]) -> dict:
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        cfg = compose("config", overrides=overrides, return_hydra_config=True)
+    HydraConfig.instance().set_config(cfg)
+    try:
+        return run_task(cfg)
+    finally:
+        mlflow.end_run()
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    """Two training runs of one run key (the first evaluated on two maps), one evaluation."""
+    tmp = tmp_path_factory.mktemp("store")
+    first = compose_run(tiny(tmp, "one", **{"train.eval_maps": "[empty5x5,kitchen12x8]"}))
+    second = compose_run(tiny(tmp, "two"))
+    compose_run(tiny(tmp, "eval", **{"task": "evaluate", "env.map": "kitchen12x8",
+                                     "eval.planners": "[random,zigzag,greedy]"}))
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db")
+    return tmp, client, first, second
+
+
+def train_runs(client: MlflowClient) -> list:
+    exp = client.get_experiment_by_name("cleaning-robot")
+    return client.search_runs([exp.experiment_id], "tags.kind = 'train'",
+                              order_by=["attributes.start_time ASC"])
+
+
+def test_tracking__train_runs_share_one_schema_of_metrics_params_and_tags(store):
+    _, client, _, _ = store
+    runs = train_runs(client)
+    assert [r.info.run_name for r in runs] == [KEY, f"{KEY}-r2"]  # unique names
+    for run in runs:
+        metrics, params, tags = run.data.metrics, run.data.params, run.data.tags
+        for key in ("train/episode_steps", "train/return", "train/episodes", "greedy/steps", "greedy/coverage",
+                    "perf/frames_per_s", "summary/solved", "summary/frames_to_solve", "summary/seconds_to_solve",
+                    "summary/wall_s", *names("zeroshot/")):
+            assert key in metrics, key
+        assert not [k for k in metrics if "empty5x5" in k or k.startswith("eval/")]  # no map in a key, no copies
+        assert metrics["summary/solved"] == 0 and metrics["summary/frames_to_solve"] == 1024
+        assert metrics["zeroshot/distance_vs_zigzag"] == pytest.approx(
+            metrics["zeroshot/distance_m"] / client.get_run(tags["baseline.empty5x5.zigzag"]).data.metrics[
+                "eval/distance_m"])
+        assert params["variant.tl.window"] == "3" and params["variant.dnut.metric"] == "path"
+        assert params["variant.transforms"] == "tl+dnut+rs+es" and params["shaping.base"] == "1.5"
+        assert "variant.rs.base" not in params  # shown once, as shaping.base
+        assert not [k for k in params if "_target_" in k or "_partial_" in k or k.startswith(("tracking.", "eval.",
+                                                                                              "study."))]
+        assert {"train.resume", "train.progress", "train.checkpoint_dir"}.isdisjoint(params)
+        assert tags["variant"] == "all" and tags["algo"] == "ppo" and tags["map"] == "empty5x5"
+        assert tags["zeroshot_map"] == "empty5x5" and tags["run_key"] == KEY
+        assert "Baselines: [zigzag on empty5x5](#/experiments/" in tags["mlflow.note.content"]
+    # The baseline is logged once and linked from both runs.
+    assert runs[0].data.tags["baseline.empty5x5.zigzag"] == runs[1].data.tags["baseline.empty5x5.zigzag"]
+    history = client.get_metric_history(runs[0].info.run_id, "episodes/episode_steps")
+    assert [m.step for m in history] == [int(runs[0].data.metrics["train/episodes"])]
+
+
+def test_tracking__two_runs_of_one_name_keep_separate_checkpoints(store):
+    tmp, client, first, second = store
+    runs = train_runs(client)
+    paths = [Path(doc["train"]["checkpoint"]) for doc in (first, second)]
+    assert paths[0] != paths[1] and all(p.is_file() for p in paths)
+    for path, run in zip(paths, runs):
+        assert path == tmp / "ckpt" / KEY / run.info.run_id / "last.pt"
+        assert run.data.tags["checkpoint"] == str(path)
+
+
+def test_tracking__pictures_of_two_maps_both_arrive_in_their_own_folders(store):
+    _, client, first, _ = store
+    run = train_runs(client)[0]
+    for room in ("empty5x5", "kitchen12x8"):
+        files = {a.path for a in client.list_artifacts(run.info.run_id, f"pictures/{room}")}
+        assert {f"pictures/{room}/path_policy.png", f"pictures/{room}/episode_policy.gif"} <= files, room
+    [child] = client.search_runs([run.info.experiment_id], f"tags.`mlflow.parentRunId` = '{run.info.run_id}'")
+    assert child.data.tags["kind"] == "zeroshot" and child.data.tags["map"] == "kitchen12x8"
+    assert "zeroshot/coverage" in child.data.metrics
+    assert [d["map"] for d in first["evaluations"]] == ["empty5x5", "kitchen12x8"]
+    tables = {a.path for a in client.list_artifacts(run.info.run_id, "table_i")}
+    assert {"table_i/table_i.md", "table_i/table_i.csv", "table_i/table_i.png"} <= tables
+
+
+def test_tracking__the_policy_is_registered_by_variant_with_tags_and_an_input_example(store):
+    _, client, _, _ = store
+    versions = client.search_model_versions("name = 'cleaning-robot-ppo-all'")
+    assert len(versions) == 2
+    tags = versions[0].tags
+    assert tags["variant"] == "all" and tags["algo"] == "ppo" and tags["training_map"] == "empty5x5"
+    assert tags["observation_size"] == "18" and "float32 [B, 18]" in versions[0].description
+    mlflow.set_tracking_uri(client.tracking_uri)
+    model = mlflow.pytorch.load_model("models:/cleaning-robot-ppo-all/latest")
+    assert model(__import__("torch").zeros(2, 18)).shape == (2, 8)
+
+
+def test_tracking__evaluate_logs_a_room_run_with_a_child_per_planner(store):
+    _, client, _, _ = store
+    exp = client.get_experiment_by_name("cleaning-robot-evaluate")
+    children = client.search_runs([exp.experiment_id], "tags.map = 'kitchen12x8' and tags.kind = 'planner'",
+                                  order_by=["metrics.`eval/distance_m` ASC"])
+    assert {r.data.tags["planner"] for r in children} == {"random", "zigzag", "greedy"}
+    distances = [r.data.metrics["eval/distance_m"] for r in children]
+    assert distances == sorted(distances) and len(set(distances)) == 3  # the sort ranks the planners
+    parent = client.get_run(children[0].data.tags["mlflow.parentRunId"])
+    assert parent.info.run_name == "evaluate-kitchen12x8-s0" and parent.data.tags["kind"] == "room"
+    assert parent.data.params["eval.planners"] == "['random', 'zigzag', 'greedy']"
+    assert {"results.json", "pictures"} <= {a.path for a in client.list_artifacts(parent.info.run_id)}
+
+
+def test_tracking__artefacts_live_beside_a_local_store(store):
+    tmp, client, _, _ = store
+    exp = client.get_experiment_by_name("cleaning-robot")
+    assert exp.artifact_location == (tmp / "mlartifacts" / "cleaning-robot").as_uri()
+    assert exp.tags["mlflow.experimentKind"] == "custom_model_development"  # the model-training view
+    assert artifact_location("sqlite:///x.db", "e", "/data/art") == "file:///data/art/e"
+    assert artifact_location("http://host:5000", "e") is None
+
+
+def test_train_cli__variant_original_skips_the_room_its_input_cannot_read_and_exits_0(tmp_path):
+    args = tiny(tmp_path, "run", **{"variant": "original", "train.eval_maps": "[living20]"})
+    proc = subprocess.run([sys.executable, "-m", "pipeline.run", *args], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    [line] = [ln for ln in proc.stdout.splitlines() if ln.startswith("zero-shot: skipped")]
+    assert "living20 (1200 inputs)" in line and "takes 75" in line and "empty5x5" in line
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    [run] = train_runs(client)
+    assert run.info.status == "FINISHED" and run.data.tags["zeroshot_map"] == "empty5x5"
+    assert "zeroshot/coverage" in run.data.metrics and run.data.tags["zeroshot_skipped"] == line
+    assert client.search_model_versions("name = 'cleaning-robot-ppo-original'")
