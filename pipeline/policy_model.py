@@ -30,7 +30,8 @@ def log_policy(cfg: DictConfig, trainer, env: EnvBase, tracker: TrackedRun) -> s
                            str(cfg.variant.name))
     tags = {"variant": cfg.variant.name, "algo": cfg.algo.name, "training_map": Path(str(cfg.env.map)).stem,
             "observation_size": trainer.obs_dim, "run_name": tracker.run_name, "seed": cfg.seed}
-    log_policy_model(trainer.network, trainer.obs_dim, name=name, register=bool(cfg.tracking.get("register_model", True)),
-                     tags=tags, description=describe_input(cfg, env, trainer.obs_dim))
+    log_policy_model(trainer.network, trainer.obs_dim, name=name, tags=tags,
+                     register=bool(cfg.tracking.get("register_model", True)),
+                     description=describe_input(cfg, env, trainer.obs_dim))
     tracker.set_tags({"model_name": name})
     return name

@@ -144,7 +144,8 @@ def train(cfg: DictConfig, parent_run_id: str | None = None) -> dict[str, Any]:
     return {"summary": summary, "tracker": tracker, "trainer": trainer, "env": env}
 
 
-def _artefacts(cfg: DictConfig, out_dir: Path, zeroshot: ZeroShot, tracker: TrackedRun) -> list[tuple[Path, str | None]]:
+def _artefacts(cfg: DictConfig, out_dir: Path, zeroshot: ZeroShot,
+               tracker: TrackedRun) -> list[tuple[Path, str | None]]:
     """Files for the run: results, config, Table I, learning curves, each map's policy pictures."""
     files: list[tuple[Path, str | None]] = [(out_dir / "results.json", None), (out_dir / "config.yaml", None)]
     if zeroshot.documents:

@@ -119,8 +119,9 @@ def log_evaluation(uri: str, experiment: str, doc: Mapping[str, Any], *, name: s
     base_tags = {**(tags or {}), "map": room, **({KEY_TAG: key} if key else {})}
     pictures = dict(pictures or {})
     room_files = [(Path(f), None) for f in files or []] + [(p, "pictures") for p in pictures.values()]
-    parent = log_run(client, exp, unique_run_name(client, exp, name), {**base_tags, KIND_TAG: "room", RUN_KEY_TAG: name},
-                      params or {}, {}, room_files, parent_run_id, finish=False)
+    room_tags = {**base_tags, KIND_TAG: "room", RUN_KEY_TAG: name}
+    parent = log_run(client, exp, unique_run_name(client, exp, name), room_tags, params or {}, {}, room_files,
+                     parent_run_id, finish=False)
     children = {}
     try:  # the room run finishes last, so a stored FINISHED room run has all its children
         for entry in doc["planners"]:

@@ -35,18 +35,21 @@ class _RunLogger(MLFlowLogger):
         super().__init__(exp_name, tracking_uri)
 
     def _create_experiment(self) -> mlflow.ActiveRun:
-        if mlflow.active_run() is not None:
+        parent, active = self._options.get("parent_run_id"), mlflow.active_run()
+        # Nested under the active run (a study's) when it is the parent; any other active run ends.
+        nested = active is not None and parent is not None and active.info.run_id == parent
+        if active is not None and not nested:
             mlflow.end_run()
         system = self._options.get("system_metrics", False)
         if self._run_id is not None:
-            run = mlflow.start_run(run_id=self._run_id, log_system_metrics=system)
+            run = mlflow.start_run(run_id=self._run_id, nested=nested, log_system_metrics=system)
             self.id = run.info.experiment_id
             return run
         self.id = experiment_id(MlflowClient(self.log_dir), self._mlflow_kwargs["name"], self.log_dir,
                                 self._options.get("artifacts"))
-        return mlflow.start_run(experiment_id=self.id, run_name=self._run_name, tags=self._run_tags,
-                                parent_run_id=self._options.get("parent_run_id"),
-                                description=self._options.get("description"), log_system_metrics=system)
+        return mlflow.start_run(experiment_id=self.id, run_name=self._run_name, tags=self._run_tags, nested=nested,
+                                parent_run_id=parent, description=self._options.get("description"),
+                                log_system_metrics=system)
 
     def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
         # One batched write, not one per metric (TorchRL's loop of log_metric calls).

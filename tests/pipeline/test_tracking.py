@@ -42,6 +42,7 @@ def compose_run(overrides: list[str]) -> dict:
         return run_task(cfg)
     finally:
         mlflow.end_run()
+        HydraConfig.instance().cfg = None  # no Hydra run leaks into later tests
 
 
 @pytest.fixture(scope="module")
@@ -163,3 +164,27 @@ def test_train_cli__variant_original_skips_the_room_its_input_cannot_read_and_ex
     assert run.info.status == "FINISHED" and run.data.tags["zeroshot_map"] == "empty5x5"
     assert "zeroshot/coverage" in run.data.metrics and run.data.tags["zeroshot_skipped"] == line
     assert client.search_model_versions("name = 'cleaning-robot-ppo-original'")
+
+
+def test_tracked_run__nests_under_an_active_parent_and_names_repeat_with_a_suffix(tmp_path):
+    from components.tracking.mlflow_run import TrackedRun
+    from components.tracking.store import RUN_KEY_TAG, unique_run_name
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    parent = TrackedRun(uri, "studies", "study-shaping")
+    try:
+        child = TrackedRun(uri, "studies", "trial-0", parent_run_id=parent.run_id)
+        child.log_metrics({"perf/frames_per_s": 1.0}, step=1)
+        child.finish()
+        assert mlflow.active_run().info.run_id == parent.run_id  # the parent goes on
+    finally:
+        parent.finish()
+    client = MlflowClient(tracking_uri=uri)
+    assert client.get_run(child.run_id).data.tags["mlflow.parentRunId"] == parent.run_id
+    assert client.get_run(parent.run_id).info.status == "FINISHED"
+    exp = client.get_experiment_by_name("studies").experiment_id
+    assert unique_run_name(client, exp, "k") == "k"
+    for _ in range(2):
+        client.set_terminated(client.create_run(exp, run_name=unique_run_name(client, exp, "k"),
+                                                tags={RUN_KEY_TAG: "k"}).info.run_id)
+    assert unique_run_name(client, exp, "k") == "k-r3"
