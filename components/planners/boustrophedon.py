@@ -19,7 +19,7 @@ from components.env.constants import CLEAN, DIRTY, TILE_SIZE_M
 from components.planners.base import GridPlanner, PlannerContext, RowState, State
 from components.planners.cell_tour import order_cells
 from components.planners.decomposition import Cell, Tile, decompose
-from components.planners.paths import DIAGONAL_UNITS, STRAIGHT_UNITS, GridGraph
+from components.planners.paths import DIAGONAL_UNITS, METRES_PER_UNIT, STRAIGHT_UNITS, GridGraph
 from components.planners.tour import follow_order, replay
 
 #: Sweep directions by name: lanes along columns (a column sweep) or along rows.
@@ -32,8 +32,9 @@ class SweepPlan:
 
     Attributes:
         actions: every action, first first.
-        axis: 1: lanes along columns; 0: lanes along rows.
-        cells: the cells in sweep order, each with its start corner (see :meth:`Cell.sweep`).
+        axis: the decomposition's sweep line: 1 along columns; 0 along rows.
+        cells: the cells in sweep order, each with its variant (see :func:`sweep_of`: the
+            start corner, and 4..7 for lanes turned 90 degrees).
         distance_m, rotations: of ``actions`` from the start state.
         lower_bound_m: ``(F - 1) * 0.5`` for the F tiles to cover (the robot's included).
     """
@@ -49,9 +50,11 @@ class SweepPlan:
     def note(self) -> str:
         """One line for the evaluation's report."""
         gap = 100 * (self.distance_m - self.lower_bound_m) / max(self.lower_bound_m, 1e-9)
-        lanes = "columns" if self.axis == 1 else "rows"
-        return (f"{len(self.cells)} cells, lanes along {lanes}: {self.distance_m:.1f} m, {gap:+.1f}% over "
-                f"the lower bound {self.lower_bound_m:.1f} m, {self.rotations} rotations")
+        line = "columns" if self.axis == 1 else "rows"
+        turned = sum(v >= 4 for _, v in self.cells)
+        return (f"{len(self.cells)} cells from a sweep along {line} ({turned} with lanes turned): "
+                f"{self.distance_m:.1f} m, {gap:+.1f}% over the lower bound {self.lower_bound_m:.1f} m, "
+                f"{self.rotations} rotations")
 
 
 def _octile(a: Tile, b: Tile) -> int:
@@ -64,24 +67,49 @@ def _sweep_length(tiles: list[Tile]) -> int:
     return sum(_octile(a, b) for a, b in zip(tiles, tiles[1:]))
 
 
-def cell_costs(graph: GridGraph, cells: list[Cell], start: Tile) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``start_cost [4K]``, ``cost [4K, 4K]``, ``node_cost [4K]`` of :func:`order_cells`.
+#: Ways to sweep a cell: 4 corners with its own lanes, then 4 with lanes turned 90 degrees.
+VARIANTS = 8
+#: Node cost of a variant that does not exist (a cell that is not one cell crosswise).
+_RULED_OUT = 10**12
+#: Turns of a lane change, in 45-degree units (two quarter turns).
+_LANE_CHANGE_UNITS = 4
 
-    Node ``4 * cell + corner`` enters the cell at its sweep's first tile and leaves at its
-    last; travel costs are shortest path lengths, a sweep's own length is the sum of its
-    tile-to-tile steps.
+
+def sweep_of(cell: Cell, variant: int) -> list[Tile] | None:
+    """The tiles of ``cell`` in sweep order for ``variant`` (0..7), or ``None`` when it does not exist."""
+    form = cell if variant < 4 else cell.crosswise()
+    return None if form is None else form.sweep(variant % 4)
+
+
+def cell_costs(graph: GridGraph, cells: list[Cell], start: Tile,
+               turn_units: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``start_cost``, ``cost``, ``node_cost`` of :func:`order_cells` with :data:`VARIANTS` a cell.
+
+    Node ``8 * cell + variant`` enters the cell at its sweep's first tile and leaves at its
+    last; travel costs are shortest path lengths; a sweep costs the sum of its
+    tile-to-tile steps plus ``turn_units`` for each 45-degree unit of its lane changes.
     """
-    sweeps = [cell.sweep(v) for cell in cells for v in range(4)]
-    ends = sorted({start, *(s[0] for s in sweeps), *(s[-1] for s in sweeps)})
+    sweeps = [sweep_of(cell, v) for cell in cells for v in range(VARIANTS)]
+    real = [s if s is not None else [start] for s in sweeps]
+    ends = sorted({start, *(s[0] for s in real), *(s[-1] for s in real)})
     index = {t: i for i, t in enumerate(ends)}
     dist = graph.pair_distances(np.array([graph.flat(t) for t in ends], dtype=np.int64))
-    entry = np.array([index[s[0]] for s in sweeps], dtype=np.int64)
-    exit_ = np.array([index[s[-1]] for s in sweeps], dtype=np.int64)
-    node_cost = np.array([_sweep_length(s) for s in sweeps], dtype=np.int64)
+    entry = np.array([index[s[0]] for s in real], dtype=np.int64)
+    exit_ = np.array([index[s[-1]] for s in real], dtype=np.int64)
+    node_cost = np.array([_RULED_OUT if s is None else _sweep_length(s) + turn_units * _lane_turns(s)
+                          for s in sweeps], dtype=np.int64)
     return dist[index[start], entry], dist[np.ix_(exit_, entry)], node_cost
 
 
-def sweep_order(graph: GridGraph, grid: np.ndarray, state: State, axis: int) -> tuple[list[Tile], list[tuple[Cell, int]]]:
+def _lane_turns(tiles: list[Tile]) -> int:
+    """45-degree units of a sweep's lane changes (steps that leave the lane's line)."""
+    axis_changes = sum(1 for a, b, c in zip(tiles, tiles[1:], tiles[2:])
+                       if (b[0] - a[0], b[1] - a[1]) != (c[0] - b[0], c[1] - b[1]))
+    return axis_changes * _LANE_CHANGE_UNITS // 2
+
+
+def sweep_order(graph: GridGraph, grid: np.ndarray, state: State, axis: int, turn_units: int = 0,
+                crosswise: bool = True) -> tuple[list[Tile], list[tuple[Cell, int]]]:
     """The tiles to visit, in order, to cover the reachable dirty tiles with cells along ``axis``.
 
     The robot's own tile is part of the decomposition (so a fresh room is split whole).
@@ -92,19 +120,25 @@ def sweep_order(graph: GridGraph, grid: np.ndarray, state: State, axis: int) -> 
     mask = reach.reshape(graph.shape) & (np.asarray(grid) == DIRTY)
     mask[tile] = True
     cells = decompose(mask, axis)
-    order = [(cells[c], v) for c, v in order_cells(*cell_costs(graph, cells, tile))]
-    return [t for cell, v in order for t in cell.sweep(v)], order
+    start_cost, cost, node_cost = cell_costs(graph, cells, tile, turn_units)
+    if not crosswise:
+        node_cost.reshape(-1, VARIANTS)[:, 4:] = _RULED_OUT
+    order = [(cells[c], v) for c, v in order_cells(start_cost, cost, node_cost, VARIANTS)]
+    return [t for cell, v in order for t in sweep_of(cell, v) or []], order
 
 
 class BoustrophedonPlanner(GridPlanner):
     """Sweep the cells of a boustrophedon decomposition in a short tour, lane by lane.
 
     At an episode start the planner decomposes the reachable tiles along each sweep
-    direction of ``axes``, orders the cells and their start corners by the shortest open
-    path (:func:`~components.planners.cell_tour.order_cells`), expands the order into moves
-    (shortest paths between lanes and cells, skipping tiles already cleaned on the way)
-    and keeps the direction whose path is shortest (distance, then rotations). Plans of
-    fresh rooms are cached per ``(layout, start, heading)`` in :attr:`plans`.
+    direction of ``axes``, orders the cells and the way each is swept (start corner; lanes
+    along the sweep line or, with ``crosswise``, turned 90 degrees where the cell allows)
+    by the cheapest open path (:func:`~components.planners.cell_tour.order_cells`: path
+    length plus ``turn_weight`` per 45-degree unit of lane changes), expands the order into
+    moves (shortest paths between lanes and cells, skipping tiles already cleaned on the
+    way) and keeps the direction whose path is cheapest (metres plus ``turn_weight`` per
+    45-degree unit; 0: the shortest, rotations breaking ties). Plans of fresh rooms are
+    cached per ``(layout, start, heading)`` in :attr:`plans`.
 
     Closed loop: should the robot be anywhere but where the plan expects it, the planner
     plans anew from there over the tiles still dirty; once a plan is followed to its end
@@ -113,10 +147,17 @@ class BoustrophedonPlanner(GridPlanner):
     Args:
         block_corner_cutting: the env's diagonal rule.
         axes: the sweep directions to try, ``"columns"`` and/or ``"rows"``.
+        crosswise: let a cell be swept with its lanes turned 90 degrees.
+        turn_weight: metres a 45-degree turn unit is worth when plans are compared (>= 0).
     """
 
-    def __init__(self, block_corner_cutting: bool = False, axes: str | Sequence[str] = ("columns", "rows")) -> None:
+    def __init__(self, block_corner_cutting: bool = False, axes: str | Sequence[str] = ("columns", "rows"),
+                 crosswise: bool = True, turn_weight: float = 0.05) -> None:
         super().__init__(block_corner_cutting)
+        if isinstance(turn_weight, bool) or not isinstance(turn_weight, (int, float)) or not turn_weight >= 0:
+            raise ValueError(f"turn_weight: expected a number >= 0 (metres per 45-degree turn), got {turn_weight!r}")
+        self.turn_weight = float(turn_weight)
+        self.crosswise = bool(crosswise)
         names = (axes,) if isinstance(axes, str) or not isinstance(axes, Iterable) else tuple(axes)
         if not names or any(not isinstance(a, str) or a not in AXES for a in names):
             raise ValueError(f"axes: expected a non-empty list of {sorted(AXES)}, got {axes!r}")
@@ -132,12 +173,13 @@ class BoustrophedonPlanner(GridPlanner):
         """The shortest of the sweep directions' plans from ``state`` over ``grid``'s dirty tiles."""
         plans = []
         for axis in self.axes:
-            tiles, cells = sweep_order(graph, grid, state, axis)
+            tiles, cells = sweep_order(graph, grid, state, axis, round(self.turn_weight / METRES_PER_UNIT),
+                                       self.crosswise)
             actions = follow_order(graph, grid, state, tuple(tiles))
             metres, rotations = replay(graph, state, actions)
             plans.append(SweepPlan(tuple(actions), axis, tuple(cells), metres, rotations,
                                    (len(tiles) - 1) * TILE_SIZE_M))
-        return min(plans, key=lambda p: (round(p.distance_m, 6), p.rotations))
+        return min(plans, key=lambda p: (round(p.distance_m + self.turn_weight * p.rotations, 6), p.rotations))
 
     def _plan_for(self, row: RowState, grid: np.ndarray, state: State) -> SweepPlan:
         fresh = grid[state[0], state[1]] == CLEAN and int((grid == CLEAN).sum()) == 1

@@ -43,6 +43,25 @@ class Cell:
         """Number of tiles."""
         return sum(last - first + 1 for _, first, last in self.segments)
 
+    def tiles(self) -> list[Tile]:
+        """Every tile as ``(row, col)``, lane by lane."""
+        return [t for i in range(len(self.segments)) for t in self.lane(i, True)]
+
+    def crosswise(self) -> "Cell | None":
+        """The same tiles as one cell of the other sweep direction (lanes turned 90 degrees),
+        or ``None`` when they do not form one (a line across would hold two segments)."""
+        tiles = np.array(self.tiles())
+        r0, c0 = (int(v) for v in tiles.min(axis=0))
+        mask = np.zeros(tuple(tiles.max(axis=0) - (r0, c0) + 1), dtype=bool)
+        mask[tiles[:, 0] - r0, tiles[:, 1] - c0] = True
+        cells = decompose(mask, 1 - self.axis)
+        if len(cells) != 1:
+            return None
+        shift = c0 if self.axis == 0 else r0  # the other direction's lines are columns / rows
+        offset = r0 if self.axis == 0 else c0
+        return Cell(tuple((int(line) + shift, int(a) + offset, int(b) + offset) for line, a, b in cells[0].segments),
+                    1 - self.axis)
+
     def lane(self, index: int, forward: bool) -> list[Tile]:
         """The tiles of lane ``index`` as ``(row, col)``, first to last (``forward``) or back."""
         line, first, last = self.segments[index]

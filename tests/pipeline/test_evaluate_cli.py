@@ -48,7 +48,7 @@ def test_cli__writes_results_json_pictures_and_a_table(tmp_path):
     tour = doc["planners"][3]
     assert tour["cleaned_all"] == 1.0 and tour["distance_m"] >= doc["lower_bound_m"]
     assert "zigzag" in proc.stdout and "lower bound" in proc.stdout
-    assert "boustrophedon: 7 cells, lanes along rows" in proc.stdout
+    assert "boustrophedon: 7 cells from a sweep along rows" in proc.stdout
     assert doc["planners"][4]["cleaned_all"] == 1.0 and doc["planners"][4]["collisions"] == 0
     assert list((tmp_path / "cache" / "tours").glob("*.json"))
 

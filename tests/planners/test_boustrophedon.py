@@ -62,6 +62,21 @@ def test_boustrophedon__four_cells_around_a_middle_obstacle_swept_in_a_short_tou
     assert ep.distance_m <= gmap.lower_bound_m + 2.0  # 4 cells: only short transitions
 
 
+def test_boustrophedon__a_flat_cell_is_swept_crosswise_with_fewer_turns():
+    # Column sweep: left and right cells of 3 tall lanes, flat cells above and below the
+    # obstacle (6 lanes of 2). Turning the top cell's lanes saves turns at no extra distance.
+    gmap = draw(*["............"] * 2, *["...######..."] * 5, *["............"] * 2, start=(0, 0), heading=S)
+    graph, grid = GridGraph(gmap.obstacles), _fresh_grid(gmap)
+    straight = BoustrophedonPlanner(axes=["columns"], crosswise=False).plan_coverage(graph, grid, (0, 0, S))
+    turned = BoustrophedonPlanner(axes=["columns"]).plan_coverage(graph, grid, (0, 0, S))
+    assert all(v < 4 for _, v in straight.cells) and [c.segments[0] for c, v in turned.cells if v >= 4] == [(3, 0, 1)]
+    assert turned.distance_m == straight.distance_m == 39.5 and (turned.rotations, straight.rotations) == (50, 68)
+    # Weighing turns at 0 keeps the first shortest plan found: no reason to turn lanes.
+    assert BoustrophedonPlanner(axes=["columns"], turn_weight=0).plan_coverage(graph, grid, (0, 0, S)).rotations == 68
+    (ep,) = _run(BoustrophedonPlanner(axes=["columns"]), gmap).episodes
+    assert ep.cleaned_all and ep.collisions == 0 and (ep.distance_m, ep.rotations) == (39.5, 50)
+
+
 @pytest.mark.parametrize("name", BUILTIN_ROOMS)
 def test_boustrophedon__cleans_every_builtin_room_no_longer_than_zigzag(name):
     room = load_room(name)
@@ -131,6 +146,8 @@ def test_boustrophedon__from_context_and_bad_axes():
         BoustrophedonPlanner(axes=["diagonal"])
     with pytest.raises(ValueError, match="axes"):
         BoustrophedonPlanner(axes=[])
+    with pytest.raises(ValueError, match=r"turn_weight: expected a number >= 0 \(metres per 45-degree turn\), got -1"):
+        BoustrophedonPlanner(turn_weight=-1)
 
 
 def test_boustrophedon__is_a_tensordict_policy_writing_actions():

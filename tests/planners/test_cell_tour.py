@@ -18,14 +18,14 @@ def _costs(k: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return rng.integers(0, 50, 4 * k), rng.integers(0, 50, (4 * k, 4 * k)), rng.integers(0, 20, 4 * k)
 
 
-def _total(order: list[tuple[int, int]], start, cost, node) -> int:
-    nodes = [4 * c + v for c, v in order]
+def _total(order: list[tuple[int, int]], start, cost, node, nv: int = 4) -> int:
+    nodes = [nv * c + v for c, v in order]
     return int(start[nodes[0]] + sum(cost[a, b] for a, b in zip(nodes, nodes[1:])) + node[nodes].sum())
 
 
-def _brute_force(k: int, start, cost, node) -> int:
-    return min(_total(list(zip(p, v)), start, cost, node)
-               for p in itertools.permutations(range(k)) for v in itertools.product(range(4), repeat=k))
+def _brute_force(k: int, start, cost, node, nv: int = 4) -> int:
+    return min(_total(list(zip(p, v)), start, cost, node, nv)
+               for p in itertools.permutations(range(k)) for v in itertools.product(range(nv), repeat=k))
 
 
 @settings(max_examples=25, deadline=None)
@@ -35,6 +35,17 @@ def test_order_cells__few_cells_are_ordered_optimally(k, seed):
     order = order_cells(start, cost, node)
     assert sorted(c for c, _ in order) == list(range(k))
     assert _total(order, start, cost, node) == _brute_force(k, start, cost, node)
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(1, 3), st.integers(0, 2**32 - 1))
+def test_order_cells__eight_variants_a_cell_with_ruled_out_ones(k, seed):
+    # Two lane directions a cell (8 variants); a huge node cost rules a variant out.
+    start, cost, node = _costs(2 * k, seed)  # 8k nodes
+    node[4:8] = 10**12  # cell 0 has no crosswise lanes
+    order = order_cells(start, cost, node, variants=8)
+    assert sorted(c for c, _ in order) == list(range(k)) and dict(order)[0] < 4
+    assert _total(order, start, cost, node, 8) == _brute_force(k, start, cost, node, 8)
 
 
 def test_order_cells__the_corner_is_chosen_by_the_costs():
@@ -61,16 +72,20 @@ def test_order_cells__many_cells_visit_each_once_and_find_the_optimum_of_small_r
     start, cost, node = (a.astype(np.int64) for a in _cells_in_a_plane(k, seed))
     order = order_cells(start, cost, node)
     assert sorted(c for c, _ in order) == list(range(k))
-    exact = _exact_kernel(start, cost, node, k)
+    exact = _exact_kernel(start, cost, node, k, 4)
     assert _total(order, start, cost, node) == _total([(n // 4, n % 4) for n in exact], start, cost, node)
-    greedy = _greedy_order(start, cost, node, k)
-    assert _total(order, start, cost, node) < _viterbi(greedy, start, cost, node, np.empty(k, dtype=np.int64))
+    greedy = _greedy_order(start, cost, node, k, 4)
+    assert _total(order, start, cost, node) < _viterbi(greedy, start, cost, node, np.empty(k, dtype=np.int64), 4)
 
 
 def test_order_cells__bad_costs_say_what_was_expected():
     start, cost, node = _costs(2, 0)
     with pytest.raises(ValueError, match=r"expected start_cost \[4K\]"):
         order_cells(start[:7], cost, node)
+    with pytest.raises(ValueError, match=r"expected start_cost \[3K\]"):
+        order_cells(start, cost, node, variants=3)
+    with pytest.raises(ValueError, match="variants: expected a positive integer"):
+        order_cells(start, cost, node, variants=0)
     with pytest.raises(ValueError, match="expected non-negative costs"):
         order_cells(start, -cost, node)
     assert order_cells(np.zeros(0), np.zeros((0, 0)), np.zeros(0)) == []

@@ -57,6 +57,19 @@ def test_cell_sweep__the_four_corners_and_alternating_lanes():
     assert rows.sweep(0) == [(0, 0), (0, 1), (0, 2), (1, 2), (1, 1), (1, 0)]
 
 
+def test_cell_crosswise__the_same_tiles_in_lanes_turned_90_degrees_or_none():
+    mask = ~draw("#....#", "......", "#.....", start=(1, 0)).obstacles
+    (cell,) = decompose(mask, axis=0)  # rows: (0, 1..4), (1, 0..5), (2, 1..5)
+    turned = cell.crosswise()
+    assert turned is not None and turned.axis == 1
+    assert turned.segments == ((0, 1, 1), (1, 0, 2), (2, 0, 2), (3, 0, 2), (4, 0, 2), (5, 1, 2))
+    assert sorted(turned.tiles()) == sorted(cell.tiles())
+    assert turned.crosswise() == cell
+    # A U: one cell along columns, but its rows hold two segments each in the arms.
+    (u,) = decompose(~draw(".##.", ".##.", "....").obstacles, axis=1)
+    assert u.crosswise() is None
+
+
 def test_decompose__bad_input_says_what_was_expected():
     with pytest.raises(ValueError, match="expected a 2-D bool array"):
         decompose(np.ones(4, dtype=bool))

@@ -25,8 +25,12 @@ tour:
   disk_cache: true
 boustrophedon:
   _target_: components.planners.boustrophedon.BoustrophedonPlanner.from_context
-  # Sweep directions tried (lanes along columns and/or rows); the shortest path is kept.
+  # Sweep-line directions tried (columns and/or rows); the cheapest plan is kept.
   axes: [columns, rows]
+  # Let a cell be swept with its lanes turned 90 degrees (fewer, longer lanes).
+  crosswise: true
+  # Metres a 45-degree turn is worth when plans are compared (0: the shortest path).
+  turn_weight: 0.05
 policy:
   _target_: components.planners.policy.PolicyPlanner.from_context
   # sample: draw from the policy (seeded); greedy: argmax, which can loop in unseen rooms.
