@@ -25,6 +25,7 @@ from pipeline.outputs import output_dir
 from pipeline.params import train_params
 from pipeline.policy_model import log_policy
 from pipeline.tracking import checkpoint_path, open_train_run, resume_run
+from pipeline.warm_start import warm_start
 
 log = logging.getLogger(__name__)
 
@@ -109,7 +110,7 @@ def train(cfg: DictConfig, parent_run_id: str | None = None) -> dict[str, Any]:
                             seed=int(cfg.seed) + 1)
     trainer = make_trainer(cfg, env)
     run_id, resumed = _resume_state(cfg)
-    state = LoopState()
+    state, cloned = LoopState(), None
     if resumed is not None:
         trainer.load_state_dict(resumed["trainer"])
         state = LoopState(**resumed["loop"])
@@ -117,11 +118,14 @@ def train(cfg: DictConfig, parent_run_id: str | None = None) -> dict[str, Any]:
         log.info("resuming %s at %d frames", run_name(cfg), state.frames)
     else:
         init_weights(cfg, trainer)
+        cloned = warm_start(cfg, trainer, maps)
     tracker = open_train_run(cfg, run_name(cfg), run_tags(cfg), run_id=run_id, parent_run_id=parent_run_id)
     ckpt_path = checkpoint_path(cfg, run_name(cfg), tracker.run_id)
     tracker.set_tags({"checkpoint": str(ckpt_path)})
     tracker.log_params(train_params(cfg))
     resolved = plain(cfg)
+    if cloned:
+        tracker.log_metrics({f"warm_start/{k}": v for k, v in cloned.items()}, 0)
 
     def on_checkpoint(part: dict[str, Any]) -> None:
         save_checkpoint(ckpt_path, {**part, "rng": rng_state(env.base_env._rng), "run_id": tracker.run_id,

@@ -34,6 +34,8 @@ from components.planners.base import PlannerContext
 
 #: Only transforms of this package are built from a checkpoint's variant config.
 TRANSFORM_PREFIX = "components.transforms."
+#: Transforms a variant may list that only shape training (spec masking): skipped when acting.
+TRAINING_ONLY = ("torchrl.envs.ActionMask", "torchrl.envs.transforms.ActionMask")
 
 
 def observation_transforms(variant: Mapping[str, Any]) -> list[Transform]:
@@ -51,10 +53,12 @@ def observation_transforms(variant: Mapping[str, Any]) -> list[Transform]:
     out = []
     for entry in entries:
         target = entry.get("_target_", "") if isinstance(entry, Mapping) else ""
+        if target in TRAINING_ONLY:
+            continue
         if not isinstance(target, str) or not target.startswith(TRANSFORM_PREFIX):
             raise ValueError(f"checkpoint variant: expected transforms under {TRANSFORM_PREFIX}*, got {target!r}")
         transform = instantiate(dict(entry))
-        if getattr(transform, "policy_keys", None):
+        if getattr(transform, "policy_keys", None) or getattr(transform, "acting_keys", None):
             out.append(transform)
     if not out:
         raise ValueError("checkpoint variant: expected at least one observation transform, got none")
@@ -73,12 +77,16 @@ def build_network(spec: Mapping[str, Any], trainer_state: Mapping[str, Any]) -> 
     action_spec = Categorical(N_HEADINGS, shape=torch.Size([]), dtype=torch.int64)
     if kind == "actor":
         net, key = make_actor(obs_dim, N_HEADINGS, hidden, action_spec, spec.get("activation", "tanh")), "actor"
+    elif kind == "move_scorer":
+        from components.training.move_scorer import ScorerNetworks
+
+        net, key = ScorerNetworks.actor_from_spec(spec, action_spec), "actor"
     elif kind == "qnet":
         net = make_qnet(obs_dim, N_HEADINGS, hidden, action_spec, bool(spec.get("dueling", False)),
                         spec.get("activation", "relu"))
         key = "qnet"
     else:
-        raise ValueError(f"checkpoint policy_spec: expected kind 'actor' or 'qnet', got {kind!r}")
+        raise ValueError(f"checkpoint policy_spec: expected kind 'actor', 'move_scorer' or 'qnet', got {kind!r}")
     try:
         net.load_state_dict(trainer_state[key])
     except (KeyError, RuntimeError) as err:
@@ -160,6 +168,19 @@ class PolicyPlanner(TensorDictModuleBase):
         observation_transforms(variant)  # fail now, not in the middle of an evaluation
         net = build_network(spec, state["trainer"]).to(device)
         return cls(net, lambda: observation_transforms(variant), mode=mode)
+
+    @classmethod
+    def from_shipped(cls, ctx: PlannerContext, name: str = "cleaner", mode: str = "greedy") -> "PolicyPlanner":
+        """A policy shipped in the package (``components/policies/<name>.pt``, see its model card).
+
+        Raises:
+            ValueError: no shipped policy of that name.
+        """
+        from components.policies import shipped_policy_path
+
+        if mode == "sample":
+            torch.manual_seed(ctx.seed)
+        return cls.from_checkpoint(shipped_policy_path(name), device=ctx.device, mode=mode)
 
     @classmethod
     def from_context(cls, ctx: PlannerContext, **params: Any) -> "PolicyPlanner":

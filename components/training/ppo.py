@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -35,6 +36,9 @@ class PPOConfig:
         max_grad_norm: gradient clipping.
         hidden: hidden layer sizes of actor and critic.
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
+        networks: a factory of other networks (``actor(obs_dim, action_spec)``,
+            ``critic(obs_dim)``, ``spec()``; e.g. ``move_scorer.ScorerNetworks``); None: the
+            MLPs of ``hidden`` and ``activation``.
     """
 
     frames_per_batch: int = 8192
@@ -49,6 +53,7 @@ class PPOConfig:
     max_grad_norm: float = 1.0
     hidden: Sequence[int] = field(default_factory=lambda: (64, 64))
     activation: str = "relu"
+    networks: Any = None
 
     def __post_init__(self) -> None:
         for name in ("frames_per_batch", "minibatch_size", "epochs"):
@@ -81,8 +86,12 @@ class PPOTrainer:
         n_actions = int(action_spec.space.n)
         # Per-sample spec: the networks then serve any batch size (training and evaluation).
         action_spec = Categorical(n_actions, shape=(), dtype=torch.int64)
-        self.actor = make_actor(obs_dim, n_actions, config.hidden, action_spec, config.activation).to(device)
-        self.critic = make_critic(obs_dim, config.hidden, config.activation).to(device)
+        if config.networks is None:
+            self.actor = make_actor(obs_dim, n_actions, config.hidden, action_spec, config.activation).to(device)
+            self.critic = make_critic(obs_dim, config.hidden, config.activation).to(device)
+        else:
+            self.actor = config.networks.actor(obs_dim, action_spec).to(device)
+            self.critic = config.networks.critic(obs_dim).to(device)
         self.loss = ClipPPOLoss(self.actor, self.critic, clip_epsilon=config.clip_epsilon,
                                 entropy_coeff=config.entropy_coeff, critic_coeff=config.critic_coeff,
                                 normalize_advantage=True)
@@ -153,5 +162,7 @@ class PPOTrainer:
 
     def policy_spec(self) -> dict:
         """What it takes to rebuild the acting network from a checkpoint."""
+        if self.config.networks is not None:
+            return {**self.config.networks.spec(), "obs_dim": self.obs_dim, "n_actions": 8}
         return {"kind": "actor", "obs_dim": self.obs_dim, "hidden": list(self.config.hidden),
                 "activation": self.config.activation, "n_actions": 8}

@@ -55,6 +55,9 @@ train:
   eval_planners: [random, zigzag, boustrophedon]
   # Episodes per planner in that evaluation (a sampling policy differs from episode to episode).
   eval_episodes: 3
+  # Behaviour cloning on a planner's paths before PPO (null: none; see pipeline/warm_start.py
+  # and +experiment=cleaner): {planner: tour, rooms: 48, epochs: 30, batch_size: 1024, lr: 0.003}.
+  warm_start: null
 
 eval:
   planners: [random, zigzag, greedy, tour, boustrophedon]

@@ -1,0 +1,124 @@
+"""Numba kernels of the coverage observations: dirt distances, coarse maps, the move mask.
+
+Same conventions as ``_kernels``: a ``prange`` over envs on ``tensor.numpy()`` views,
+outputs allocated by the caller, the move rule of ``kernel_numba.move_blocked``.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from components.env.constants import DELTAS, DIRTY, OBSTACLE
+from components.env.kernel_numba import move_blocked
+from components.transforms._kernels import _serial_or_parallel
+
+_DELTAS = np.array(DELTAS, dtype=np.int64)
+
+
+@numba.njit(inline="always")
+def _moves_to_dirt(g, r0, c0, block, d, queue, limit):
+    """Moves from ``(r0, c0)`` to the nearest dirty tile (BFS with early exit), -1 if none
+    within ``limit`` moves. ``d`` (int32, all -1) and ``queue`` are scratch of size H*W;
+    ``d`` is restored to -1 before returning."""
+    h, w = g.shape
+    if g[r0, c0] == DIRTY:
+        return 0
+    p = r0 * w + c0
+    d[p] = 0
+    queue[0] = p
+    head, tail = 0, 1
+    found = -1
+    while head < tail and found < 0:
+        u = queue[head]
+        head += 1
+        if d[u] >= limit:
+            break
+        r, c = u // w, u % w
+        for a in range(8):
+            if not move_blocked(g, r, c, a, block):
+                v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
+                if d[v] < 0:
+                    d[v] = d[u] + 1
+                    queue[tail] = v
+                    tail += 1
+                    if g[v // w, v % w] == DIRTY:
+                        found = d[v]
+                        break
+    for j in range(tail):
+        d[queue[j]] = -1
+    return found
+
+
+@_serial_or_parallel
+def dirt_distance_kernel(grid, pos, block, out):
+    """``out [N, 9]``: moves to the nearest dirty tile from the robot (column 8) and from
+    each of its 8 neighbours (columns 0..7, action order); -1 for a blocked neighbour or
+    when no dirty tile is reachable."""
+    n, h, w = grid.shape
+    for i in numba.prange(n):
+        g = grid[i]
+        d = np.full(h * w, -1, dtype=np.int32)
+        queue = np.empty(h * w, dtype=np.int32)
+        r, c = pos[i, 0], pos[i, 1]
+        centre = _moves_to_dirt(g, r, c, block, d, queue, h * w)
+        out[i, 8] = centre
+        for a in range(8):
+            if move_blocked(g, r, c, a, block) or centre < 0:
+                out[i, a] = -1
+            else:
+                # A neighbour is one move from the robot: its distance is centre +- 1.
+                out[i, a] = _moves_to_dirt(g, r + _DELTAS[a, 0], c + _DELTAS[a, 1], block, d, queue, centre + 2)
+
+
+@numba.njit(inline="always")
+def _box(sat, top, left, s, h, w):
+    """Sum of the ``s x s`` box at ``(top, left)`` in the summed-area table ``sat``
+    (``[H+1, W+1]``), and how many of its tiles lie inside the map."""
+    r0, c0 = max(top, 0), max(left, 0)
+    r1, c1 = min(top + s, h), min(left + s, w)
+    if r1 <= r0 or c1 <= c0:
+        return 0, 0
+    total = sat[r1, c1] - sat[r0, c1] - sat[r1, c0] + sat[r0, c0]
+    return total, (r1 - r0) * (c1 - c0)
+
+
+@_serial_or_parallel
+def coarse_maps_kernel(grid, pos, scales, window, out):
+    """``out [N, S, 2, k, k]``: per scale ``s`` the share of dirty and of obstacle tiles in
+    each ``s x s`` block of a ``k x k`` block window centred on the robot's block.
+    Outside the map counts as obstacle. Summed-area tables make a block 4 reads."""
+    n, h, w = grid.shape
+    half = window // 2
+    for i in numba.prange(n):
+        g = grid[i]
+        dirty_sat = np.zeros((h + 1, w + 1), dtype=np.int32)
+        wall_sat = np.zeros((h + 1, w + 1), dtype=np.int32)
+        for r in range(h):
+            for c in range(w):
+                t = g[r, c]
+                dirty_sat[r + 1, c + 1] = (dirty_sat[r, c + 1] + dirty_sat[r + 1, c] - dirty_sat[r, c]
+                                           + (1 if t == DIRTY else 0))
+                wall_sat[r + 1, c + 1] = (wall_sat[r, c + 1] + wall_sat[r + 1, c] - wall_sat[r, c]
+                                          + (1 if t == OBSTACLE else 0))
+        r0, c0 = pos[i, 0], pos[i, 1]
+        for si in range(scales.shape[0]):
+            s = scales[si]
+            inv = 1.0 / (s * s)
+            for br in range(window):
+                for bc in range(window):
+                    top = r0 + (br - half) * s - s // 2
+                    left = c0 + (bc - half) * s - s // 2
+                    dirty, inside = _box(dirty_sat, top, left, s, h, w)
+                    walls, _ = _box(wall_sat, top, left, s, h, w)
+                    out[i, si, 0, br, bc] = dirty * inv
+                    out[i, si, 1, br, bc] = (walls + s * s - inside) * inv
+
+
+@_serial_or_parallel
+def move_mask_kernel(grid, pos, block, out):
+    """``out [N, 8]`` bool: whether each move is possible (not into an obstacle or wall)."""
+    n = grid.shape[0]
+    for i in numba.prange(n):
+        for a in range(8):
+            out[i, a] = not move_blocked(grid[i], pos[i, 0], pos[i, 1], a, block)

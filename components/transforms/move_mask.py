@@ -1,0 +1,68 @@
+"""``MoveMask``: which of the 8 moves are possible, for a masked policy that never collides."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Binary, Composite
+
+from components.env.constants import N_HEADINGS
+from components.transforms import _coverage_kernels
+from components.transforms._common import StateObservation, batch_rows, block_corner_cutting_of
+
+
+class MoveMask(StateObservation):
+    """The legal moves: True where the move's target is free (the env's diagonal rule).
+
+    A policy that samples or takes its argmax among these moves only (TorchRL's
+    ``MaskedCategorical``) never drives into furniture or the wall. Put TorchRL's
+    ``ActionMask`` after it and the env's action spec is masked too, so random actions
+    (``env.rand_step``, a collector's first frames) respect it as well.
+
+    Adds (at reset and every step, not part of ``"observation"``):
+        ``"action_mask"`` bool ``[N, 8]`` in action order (E, NE, N, NW, W, SW, S, SE).
+    Reads:
+        ``"grid"`` and ``"position"`` of ``CleaningEnv``.
+
+    Args:
+        block_corner_cutting: the diagonal rule; None reads the parent env's.
+        in_keys: the grid and position keys.
+        out_keys: the one output key.
+    """
+
+    def __init__(self, *, block_corner_cutting: bool | None = None, in_keys: Sequence[str] | None = None,
+                 out_keys: Sequence[str] | None = None) -> None:
+        in_keys = list(in_keys) if in_keys is not None else ["grid", "position"]
+        out_keys = list(out_keys) if out_keys is not None else ["action_mask"]
+        if len(in_keys) != 2 or len(out_keys) != 1:
+            raise ValueError(f"expected in_keys (grid, position) and one out_key, got {in_keys}, {out_keys}")
+        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self._block_given = block_corner_cutting
+
+    @property
+    def acting_keys(self) -> list[str]:
+        """Keys a policy reads beside ``"observation"`` (kept when a policy is evaluated)."""
+        return list(self.out_keys)
+
+    def compute(self, grid: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
+        """bool ``[..., 8]`` of grids ``[..., H, W]`` at positions ``[..., 2]``."""
+        lead, device = grid.shape[:-2], grid.device
+        g = grid.reshape(-1, *grid.shape[-2:]).cpu().contiguous()
+        p = pos.reshape(-1, 2).cpu().contiguous()
+        out = torch.empty((g.shape[0], N_HEADINGS), dtype=torch.bool)
+        block = block_corner_cutting_of(self, self._block_given)
+        _coverage_kernels.move_mask_kernel(g.numpy(), p.numpy(), block, out.numpy())
+        return out.reshape(*lead, N_HEADINGS).to(device)
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        grid_key, pos_key = self.in_keys
+        next_tensordict.set(self.out_keys[0], self.compute(batch_rows(next_tensordict, grid_key),
+                                                           batch_rows(next_tensordict, pos_key)))
+        return next_tensordict
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[self.out_keys[0]] = Binary(n=N_HEADINGS, shape=(*observation_spec.shape, N_HEADINGS),
+                                                    dtype=torch.bool, device=observation_spec.device)
+        return observation_spec

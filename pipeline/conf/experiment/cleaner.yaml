@@ -1,0 +1,41 @@
+# @package _global_
+# The learned cleaner: `python -m pipeline.run +experiment=cleaner`.
+# variant=cleaner (egocentric maps, dirt distances, a mask of legal moves, a metres cost)
+# read by the MoveScorer network, PPO on generated rooms with random starts.
+defaults:
+  - override /variant: cleaner
+env:
+  map: generated
+  n_envs: 1024
+  max_steps: 2000
+  start: random
+  generator:
+    height: [8, 24]
+    width: [8, 24]
+    partitions: [0, 4]
+    furniture_density: 0.1
+  generator_bank: 256
+algo:
+  config:
+    frames_per_batch: 16384
+    minibatch_size: 4096
+    epochs: 2
+    lr: 0.001
+    entropy_coeff: 0.003
+    networks:
+      _target_: components.training.move_scorer.ScorerNetworks
+      window: 7
+      hidden: [32, 32]
+      context: 16
+      critic_hidden: [128, 128]
+train:
+  frames: 6000000
+  target_steps: null
+  max_seconds: 1800
+  eval_every: 0
+  checkpoint_every: 20
+  eval_maps: [living20]
+  eval_planners: [zigzag]
+  eval_episodes: 1
+tracking:
+  run_suffix: ""

@@ -1,0 +1,60 @@
+"""``train.warm_start``: behaviour cloning on a planner's paths before PPO (the learned cleaner's recipe).
+
+With ``train.warm_start.planner=tour`` a fresh training run first plays that planner on
+``train.warm_start.rooms`` of its own training rooms (random starts, the variant's
+observation transforms), fits the actor to its actions, and only then starts PPO. Resumed
+runs skip it: their weights are already past it.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from hydra.utils import instantiate
+from omegaconf import DictConfig
+from torchrl.envs import TransformedEnv
+
+from components.env.maps.grid_map import GridMap
+from components.training.behaviour_cloning import CloneConfig, clone_policy, collect_demonstrations
+from components.transforms.compose import make_transforms
+from pipeline.envs import make_base_env
+from pipeline.errors import ConfigError, positive_int
+
+log = logging.getLogger(__name__)
+
+
+def _demo_env(cfg: DictConfig, maps: list[GridMap], seed: int) -> TransformedEnv:
+    cap = 50 * max(m.reachable_tiles for m in maps)
+    base = make_base_env(cfg.env, maps, n_envs=len(maps), max_steps=cap, seed=seed, device=str(cfg.device))
+    return TransformedEnv(base, make_transforms(list(instantiate(cfg.variant.transforms))))
+
+
+def warm_start(cfg: DictConfig, trainer, maps: list[GridMap]) -> dict[str, float] | None:
+    """Clone ``train.warm_start.planner``'s actions into ``trainer.actor``; None when not configured.
+
+    Raises:
+        ConfigError: an unknown planner, bad settings, or a trainer without an actor.
+    """
+    ws = cfg.train.get("warm_start")
+    if not ws or not ws.get("planner"):
+        return None
+    from pipeline.evaluate import build_planners  # late: evaluate imports the training side too
+
+    if not hasattr(trainer, "actor"):
+        raise ConfigError(f"train.warm_start: expected an actor-critic algo (ppo), got algo={cfg.algo.name}")
+    rooms = positive_int(ws.get("rooms", 48), "train.warm_start.rooms")
+    try:
+        config = CloneConfig(epochs=int(ws.get("epochs", 30)), batch_size=int(ws.get("batch_size", 1024)),
+                             lr=float(ws.get("lr", 3e-3)))
+    except ValueError as err:
+        raise ConfigError(f"train.warm_start: {err}") from err
+    planner = build_planners(cfg, [str(ws.planner)])[str(ws.planner)]
+    t0 = time.perf_counter()
+    demos = collect_demonstrations(_demo_env(cfg, maps[:rooms], int(cfg.seed) + 2), planner)
+    collect_s = time.perf_counter() - t0
+    result = clone_policy(trainer.actor, demos, config)
+    result.update(steps=float(demos.batch_size[0]), collect_s=collect_s, seconds=time.perf_counter() - t0)
+    log.info("warm start: %d steps of %s on %d rooms (%.0f s), cloned to accuracy %.3f (%.0f s in all)",
+             demos.batch_size[0], ws.planner, min(rooms, len(maps)), collect_s, result["accuracy"], result["seconds"])
+    return result
