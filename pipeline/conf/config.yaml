@@ -52,7 +52,7 @@ train:
   progress: true
   # Zero-shot evaluation after training: these maps, the policy beside these planners.
   eval_maps: [living20]
-  eval_planners: [random, zigzag, boustrophedon]
+  eval_planners: [random, zigzag, boustrophedon, cleaner]
   # Episodes per planner in that evaluation (a sampling policy differs from episode to episode).
   eval_episodes: 3
   # Behaviour cloning on a planner's paths before PPO (null: none; see pipeline/warm_start.py
@@ -60,7 +60,7 @@ train:
   warm_start: null
 
 eval:
-  planners: [random, zigzag, greedy, tour, boustrophedon]
+  planners: [random, zigzag, greedy, tour, boustrophedon, cleaner]
   episodes: 1
   checkpoint: null
   # Episode cap of task=evaluate: null = auto, i.e. env.max_steps when given on the command

@@ -54,14 +54,24 @@ def _check_settings(height: Any, width: Any, partitions: Any, furniture_density:
     for key, value in (("door_width", door_width), ("min_room_size", min_room_size)):
         if not (_is_int(value) and value >= 1):
             raise ValueError(f"expected {key} as an int >= 1, got {value!r}")
-    if not (isinstance(furniture_density, numbers.Real) and not isinstance(furniture_density, bool)
-            and 0.0 <= furniture_density <= 0.9):
-        raise ValueError(f"expected furniture_density as a number in [0, 0.9], got {furniture_density!r}")
+    density = _density_range(furniture_density)
     return {"height": _as_range(height, "height", 1), "width": _as_range(width, "width", 1),
             "partitions": _as_range(partitions, "partitions", 0),
             "furniture_size": _as_range(furniture_size, "furniture_size", 1),
-            "furniture_density": float(furniture_density), "door_width": int(door_width),
+            "furniture_density": density, "door_width": int(door_width),
             "min_room_size": int(min_room_size)}
+
+
+def _density_range(value: Any) -> float | tuple[float, float]:
+    """A furniture density, or a ``(min, max)`` range to draw it from, each in [0, 0.9]."""
+    real = lambda v: isinstance(v, numbers.Real) and not isinstance(v, bool) and 0.0 <= v <= 0.9  # noqa: E731
+    if real(value):
+        return float(value)
+    pair = tuple(value) if isinstance(value, Iterable) and not isinstance(value, (str, bytes)) else ()
+    if len(pair) == 2 and all(real(v) for v in pair) and pair[0] <= pair[1]:
+        return float(pair[0]), float(pair[1])
+    raise ValueError(f"expected furniture_density as a number in [0, 0.9] or a (min, max) pair of them, "
+                     f"got {value!r}")
 
 
 def _as_rng(rng: np.random.Generator | int) -> np.random.Generator:
@@ -182,7 +192,7 @@ def _furnish(obstacles: np.ndarray, rng: np.random.Generator, density: float,
 
 
 def generate_room(rng: np.random.Generator | int, height: IntRange = (8, 20), width: IntRange = (8, 20),
-                  partitions: IntRange = 0, furniture_density: float = 0.1,
+                  partitions: IntRange = 0, furniture_density: float | tuple[float, float] = 0.1,
                   furniture_size: IntRange = (1, 3), door_width: int = 2, min_room_size: int = 3,
                   random_start: bool = True, name: str | None = None,
                   block_corner_cutting: bool = False) -> GridMap:
@@ -194,7 +204,8 @@ def generate_room(rng: np.random.Generator | int, height: IntRange = (8, 20), wi
         width: Columns, or an inclusive ``(min, max)`` range.
         partitions: Number of inner walls (each splits a sub-room in two, with a door),
             or a range; fewer are drawn when the sub-rooms would get too small.
-        furniture_density: Fraction of the free floor to cover with furniture, in [0, 0.9].
+        furniture_density: Fraction of the free floor to cover with furniture, in [0, 0.9],
+            or a ``(min, max)`` range to draw it from uniformly.
         furniture_size: Side length in tiles of a furniture block, or a range.
         door_width: Door width in tiles (>= 1).
         min_room_size: The thinnest a sub-room may get, in tiles (>= 1).
@@ -216,7 +227,10 @@ def generate_room(rng: np.random.Generator | int, height: IntRange = (8, 20), wi
     _split_walls(obstacles, gen, _draw(gen, settings["partitions"]), settings["min_room_size"],
                  settings["door_width"])
     _connect(obstacles, gen)
-    _furnish(obstacles, gen, settings["furniture_density"], settings["furniture_size"])
+    density = settings["furniture_density"]
+    if isinstance(density, tuple):  # drawn only for a range: a fixed density keeps its rooms
+        density = float(gen.uniform(*density))
+    _furnish(obstacles, gen, density, settings["furniture_size"])
     free = np.argwhere(~obstacles)
     start = free[int(gen.integers(len(free)))] if random_start else free[0]
     return GridMap(obstacles, (int(start[0]), int(start[1])), 0, name or f"generated{h}x{w}",
@@ -235,7 +249,7 @@ class RoomGenerator:
     height: IntRange = (8, 20)
     width: IntRange = (8, 20)
     partitions: IntRange = 0
-    furniture_density: float = 0.1
+    furniture_density: float | tuple[float, float] = 0.1
     furniture_size: IntRange = (1, 3)
     door_width: int = 2
     min_room_size: int = 3

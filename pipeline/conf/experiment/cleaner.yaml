@@ -37,5 +37,12 @@ train:
   eval_maps: [living20]
   eval_planners: [zigzag]
   eval_episodes: 1
+  # Behaviour cloning on the LKH tour's paths in the first training rooms, then PPO.
+  warm_start:
+    planner: tour
+    rooms: 64
+    epochs: 30
+    batch_size: 1024
+    lr: 0.003
 tracking:
   run_suffix: ""

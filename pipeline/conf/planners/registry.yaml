@@ -35,3 +35,9 @@ policy:
   _target_: components.planners.policy.PolicyPlanner.from_context
   # sample: draw from the policy (seeded); greedy: argmax, which can loop in unseen rooms.
   mode: sample
+cleaner:
+  # The learned cleaner shipped in the package (components/policies/cleaner.pt, model card
+  # components/policies/MODEL_CARD.md): +experiment=cleaner's policy, acting by argmax.
+  _target_: components.planners.policy.PolicyPlanner.from_shipped
+  name: cleaner
+  mode: greedy

@@ -1,0 +1,147 @@
+"""How well a learned cleaner cleans rooms it has never seen: the issue's targets, as JSON lines.
+
+For each policy (the shipped ``cleaner`` and any training checkpoints given), acting by
+argmax on every room of ``suite:test`` (100 generated rooms and the built-in rooms) beside
+Zigzag, greedy, the LKH tour and boustrophedon decomposition (those registered):
+
+- one line per policy with its suite aggregates (``components.evaluation.aggregate``), its
+  ``living20`` ratio, and ``targets``: each target of the issue, met or not;
+- with several checkpoints (e.g. 3 training seeds of the recipe), one ``median`` line of
+  their aggregates;
+- one ``inference`` line: greedy steps per second of the shipped policy on 4096 envs of
+  suite rooms (its observation transforms included).
+
+Usage::
+
+    python benchmarks/policy_quality.py                       # the shipped policy
+    python benchmarks/policy_quality.py --checkpoints a.pt b.pt c.pt --max-rooms 20
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
+import torch  # noqa: E402
+from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: E402
+
+from components.env.env import CleaningEnv  # noqa: E402
+from components.env.maps.suites import suite_rooms  # noqa: E402
+from components.planners.base import PlannerContext  # noqa: E402
+from components.planners.policy import PolicyPlanner  # noqa: E402
+from pipeline.evaluate_suite import evaluate_suite  # noqa: E402
+
+CLASSICAL = ("zigzag", "greedy", "tour", "boustrophedon")
+#: The issue's targets on the suite aggregates (argmax actions).
+TARGETS = {
+    "all_cleaned": lambda a, l20: a["rooms_cleaned"] == a["rooms"],
+    "no_capped": lambda a, l20: a["capped"] == 0,
+    "no_collisions": lambda a, l20: a["collisions"] == 0,
+    "distance_vs_zigzag_median<=0.95": lambda a, l20: _le(a["distance_vs_zigzag_median"], 0.95),
+    "living20_distance_vs_zigzag<=1.0": lambda a, l20: _le(l20, 1.0),
+    "rotations_vs_zigzag_median<=1.0": lambda a, l20: _le(a["rotations_vs_zigzag_median"], 1.0),
+    "distance_vs_bound_median<=1.15": lambda a, l20: _le(a["distance_vs_bound_median"], 1.15),
+    "no_worse_than_boustrophedon_median": lambda a, l20: _le(a.get("distance_vs_boustrophedon_median"), 1.0),
+}
+
+
+def _le(value: float | None, bound: float) -> bool:
+    return value is not None and value <= bound
+
+
+def _classical(names: list[str]) -> dict[str, object]:
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+
+    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "pipeline" / "conf"),
+                               version_base=None):
+        cfg = compose("config")
+    registry = cfg.planners
+    return {n: instantiate(registry[n], _partial_=True)(PlannerContext()) for n in names if n in registry}
+
+
+def _vs_boustrophedon(doc: dict, name: str) -> float | None:
+    ratios = []
+    for room in doc["rooms"]:
+        entries = {p["planner"]: p for p in room["planners"]}
+        ref = entries.get("boustrophedon")
+        if ref and ref["cleaned_all"] == 1 and ref["distance_m"] > 0:
+            ratios.append(entries[name]["distance_m"] / ref["distance_m"])
+    return statistics.median(ratios) if ratios else None
+
+
+def _living20(doc: dict, name: str) -> float | None:
+    for room in doc["rooms"]:
+        if room["map"] == "living20":
+            entries = {p["planner"]: p for p in room["planners"]}
+            return entries[name]["distance_m"] / entries["zigzag"]["distance_m"]
+    return None
+
+
+def quality(policies: dict[str, PolicyPlanner], suite: str, max_rooms: int | None) -> list[dict]:
+    """One aggregate line per policy, each with its targets."""
+    planners = {**policies, **_classical(list(CLASSICAL))}
+    t0 = time.perf_counter()
+    doc = evaluate_suite(suite, planners, max_rooms=max_rooms, progress=None)
+    lines = []
+    for agg in doc["aggregates"]:
+        line = {"bench": "policy_quality", "suite": suite, "rooms": agg["rooms"], **agg,
+                "distance_vs_boustrophedon_median": _vs_boustrophedon(doc, agg["planner"]),
+                "living20_distance_vs_zigzag": _living20(doc, agg["planner"])}
+        if agg["planner"] in policies:
+            line["targets"] = {k: bool(f(line, line["living20_distance_vs_zigzag"])) for k, f in TARGETS.items()}
+        lines.append(line)
+    lines.append({"bench": "policy_quality", "suite_seconds": round(time.perf_counter() - t0, 1)})
+    return lines
+
+
+def inference(policy: PolicyPlanner, n_envs: int = 4096, steps: int = 50) -> dict:
+    """Greedy steps per second of ``policy`` on ``n_envs`` rows cycling through suite rooms."""
+    rooms = [r for r in suite_rooms("test") if max(r.height, r.width) <= 32]
+    env = policy.wrap_env(CleaningEnv(rooms, n_envs, max_steps=10_000, seed=0))
+    td = env.reset()
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.step(policy(td)).get("next")  # warm-up: kernels compiled, tables built
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            td = env.step(policy(td)).get("next")
+        seconds = time.perf_counter() - t0
+    return {"bench": "policy_quality", "inference_n_envs": n_envs, "steps_per_s": round(n_envs * steps / seconds, 1),
+            "torch_threads": torch.get_num_threads()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shipped", default="cleaner", help="shipped policy name ('' to skip)")
+    parser.add_argument("--checkpoints", nargs="*", default=[], help="training checkpoints (e.g. 3 seeds)")
+    parser.add_argument("--suite", default="test")
+    parser.add_argument("--max-rooms", type=int, default=None)
+    args = parser.parse_args()
+    policies: dict[str, PolicyPlanner] = {}
+    if args.shipped:
+        policies[f"shipped:{args.shipped}"] = PolicyPlanner.from_shipped(PlannerContext(), args.shipped)
+    for i, path in enumerate(args.checkpoints):
+        policies[f"ckpt{i}:{Path(path).parent.name or Path(path).stem}"] = PolicyPlanner.from_checkpoint(path)
+    lines = quality(policies, args.suite, args.max_rooms)
+    for line in lines:
+        print(json.dumps(line), flush=True)
+    trained = [ln for ln in lines if ln.get("planner", "").startswith("ckpt")]
+    if len(trained) > 1:
+        keys = [k for k, v in trained[0].items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        median = {k: statistics.median(ln[k] for ln in trained if ln[k] is not None) for k in keys}
+        median["targets"] = {k: bool(f(median, median.get("living20_distance_vs_zigzag")))
+                             for k, f in TARGETS.items()}
+        print(json.dumps({"bench": "policy_quality", "planner": f"median of {len(trained)} checkpoints", **median}))
+    if policies:
+        print(json.dumps(inference(next(iter(policies.values())))), flush=True)
+
+
+if __name__ == "__main__":
+    main()

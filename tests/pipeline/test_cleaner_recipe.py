@@ -1,0 +1,43 @@
+"""The learned cleaner's recipe (+experiment=cleaner) through the real command line."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from components.training.checkpoint import load_checkpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def cli(args: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pipeline.run", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def tiny_recipe(tmp: Path) -> list[str]:
+    return ["+experiment=cleaner", "env.n_envs=8", "env.max_steps=300", "env.generator_bank=4",
+            "env.generator.height=[6,8]", "env.generator.width=[6,8]", "train.frames=2048",
+            "algo.config.frames_per_batch=1024", "algo.config.minibatch_size=512", "train.warm_start.rooms=2",
+            "train.warm_start.epochs=2", "train.eval_maps=[kitchen12x8]", "train.eval_planners=[zigzag]",
+            "train.progress=false", f"tracking.uri=sqlite:///{tmp}/mlflow.db", f"train.checkpoint_dir={tmp}/ckpt",
+            f"hydra.run.dir={tmp}/run"]
+
+
+def test_cleaner_recipe__tiny_run_warm_starts_trains_and_evaluates(tmp_path):
+    proc = cli(tiny_recipe(tmp_path), tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    doc = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert doc["train"]["frames"] >= 2048
+    state = load_checkpoint(doc["train"]["checkpoint"])
+    assert state["policy_spec"]["kind"] == "move_scorer" and state["variant"]["name"] == "cleaner"
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    run = client.get_run(doc["train"]["run_id"])
+    assert 0.0 <= run.data.metrics["warm_start/accuracy"] <= 1.0
+    assert run.data.metrics["warm_start/steps"] > 0

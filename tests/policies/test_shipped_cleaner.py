@@ -1,0 +1,60 @@
+"""The shipped learned cleaner: its weights load, and greedy actions clean living20 without a collision."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from components.env.env import CleaningEnv
+from components.env.maps.rooms import load_room
+from components.evaluation.runner import evaluate_planner
+from components.planners.base import PlannerContext
+from components.planners.policy import PolicyPlanner
+from components.policies import shipped_policies, shipped_policy_path
+from components.training.checkpoint import load_checkpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def cli(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pipeline.run", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def test_shipped_cleaner__is_small_and_carries_its_recipe():
+    assert "cleaner" in shipped_policies()
+    path = shipped_policy_path("cleaner")
+    assert path.stat().st_size < 200 * 1024
+    state = load_checkpoint(path)
+    assert state["policy_spec"]["kind"] == "move_scorer"
+    assert state["variant"]["name"] == "cleaner"
+
+
+def test_shipped_cleaner__greedy_cleans_living20_with_no_collision():
+    room = load_room("living20")
+    policy = PolicyPlanner.from_shipped(PlannerContext(), "cleaner")
+    result = evaluate_planner(policy, lambda n: CleaningEnv(room, n, max_steps=20 * room.reachable_tiles), 1)
+    summary = result.summary()
+    assert summary["cleaned_all"] == 1.0 and summary["capped"] == 0
+    assert summary["collisions"] == 0
+    assert summary["distance_m"] < 1.2 * room.lower_bound_m
+
+
+def test_shipped_cleaner__unknown_name_lists_the_shipped_ones():
+    with pytest.raises(ValueError, match=r"expected one of \['cleaner'"):
+        shipped_policy_path("nope")
+
+
+def test_cli__eval_planners_names_the_shipped_cleaner_without_a_checkpoint(tmp_path):
+    out = tmp_path / "run"
+    proc = cli(["task=evaluate", "env.map=kitchen12x8", "eval.planners=[cleaner,zigzag]",
+                f"hydra.run.dir={out}", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads((out / "results.json").read_text())
+    cleaner = next(p for p in doc["planners"] if p["planner"] == "cleaner")
+    assert cleaner["cleaned_all"] == 1.0 and cleaner["collisions"] == 0
