@@ -36,6 +36,9 @@ class PPOConfig:
         max_grad_norm: gradient clipping.
         hidden: hidden layer sizes of actor and critic.
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
+        critic_warmup: frames at the start during which only the critic learns: a policy
+            warm-started by behaviour cloning then meets value estimates that fit it, instead
+            of a random critic's noisy advantages.
         networks: a factory of other networks (``actor(obs_dim, action_spec)``,
             ``critic(obs_dim)``, ``spec()``; e.g. ``move_scorer.ScorerNetworks``); None: the
             MLPs of ``hidden`` and ``activation``.
@@ -53,6 +56,7 @@ class PPOConfig:
     max_grad_norm: float = 1.0
     hidden: Sequence[int] = field(default_factory=lambda: (64, 64))
     activation: str = "relu"
+    critic_warmup: int = 0
     networks: Any = None
 
     def __post_init__(self) -> None:
@@ -98,6 +102,7 @@ class PPOTrainer:
         self.gae = GAE(gamma=config.gamma, lmbda=config.lmbda, value_network=self.critic,
                        average_gae=False)
         self.optim = torch.optim.Adam(self.loss.parameters(), lr=config.lr)
+        self._actor_learns = config.critic_warmup <= 0
 
     @property
     def frames_per_batch(self) -> int:
@@ -118,7 +123,8 @@ class PPOTrainer:
         return ExportedPolicy(self.actor[0].module)
 
     def step_schedules(self, frames: int) -> None:
-        """Nothing is annealed in PPO."""
+        """The actor learns once ``critic_warmup`` frames have passed."""
+        self._actor_learns = frames >= self.config.critic_warmup
 
     def update(self, batch: TensorDictBase, keep: torch.Tensor | None = None) -> dict[str, float]:
         """One PPO update on a ``[N, T]`` batch; ``keep`` ``[N, T]`` selects transitions to learn."""
@@ -138,7 +144,9 @@ class PPOTrainer:
             perm = torch.randperm(size, device=flat.device)
             for start in range(0, size - mb + 1, mb):
                 out = self.loss(flat[perm[start:start + mb]])
-                total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                total = out["loss_critic"]
+                if self._actor_learns:
+                    total = total + out["loss_objective"] + out["loss_entropy"]
                 self.optim.zero_grad(set_to_none=True)
                 total.backward()
                 nn.utils.clip_grad_norm_(params, self.config.max_grad_norm)
