@@ -204,8 +204,8 @@ def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
         experiment = str(cfg.tracking.get("eval_experiment") or cfg.tracking.experiment)
         run_id = log_suite(doc, uri=default_uri(cfg.tracking.get("uri")), experiment=experiment,
                            run_name=f"evaluate-suite-{suite}-s{int(cfg.seed)}{cfg.tracking.get('run_suffix') or ''}",
-                           params={"seed": int(cfg.seed), "max_rooms": max_rooms},
-                           files=files)
+                           params={"seed": int(cfg.seed), "max_rooms": max_rooms}, files=files,
+                           artifacts=cfg.tracking.get("artifacts") or None)
     except ValueError as err:
         raise ConfigError(f"tracking.uri: {err}") from err
     log.info("logged the aggregates to MLflow experiment %s, run %s (a child run per planner)", experiment, run_id)

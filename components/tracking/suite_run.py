@@ -1,68 +1,63 @@
 """A suite evaluation as MLflow runs: one run for the suite, a child run per planner.
 
-The suite's run (tags ``kind=suite``, ``suite``) holds every aggregate as
+The suite's run (tags ``kind=suite``, ``suite``, ``run_key``; named
+``evaluate-suite-<name>-s<seed>``, later ones ``-r2``, ...) holds every aggregate as
 ``suite/<planner>/<field>`` (the fields of
 :data:`~components.evaluation.aggregate.AGGREGATE_FIELDS`), the params and the files
 (``results.json``, ``rooms.csv``, ``suite.png``). Each planner's child run (tags
 ``kind=planner``, ``planner``, ``suite``) holds the same numbers as ``suite/<field>``, so
 "which planner is best on the suite" is a sort of the runs table by, say,
-``suite/distance_vs_zigzag_median``.
+``suite/distance_vs_zigzag_median``. Runs are written through the client
+(:func:`~components.tracking.evaluation_runs.log_run`): no active run is touched.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from mlflow.entities import Metric
+from mlflow.tracking import MlflowClient
 
 from components.evaluation.aggregate import aggregate_metrics
-from components.tracking.mlflow_run import TrackedRun
-
-PARENT_TAG = "mlflow.parentRunId"
-
-
-def _log_children(run: TrackedRun, aggregates: Sequence[Mapping[str, object]], suite: str,
-                  tags: Mapping[str, str]) -> None:
-    experiment = run.client.get_run(run.run_id).info.experiment_id
-    now = int(time.time() * 1000)
-    for agg in aggregates:
-        planner = str(agg["planner"])
-        child = run.client.create_run(experiment, run_name=f"{planner}-suite-{suite}",
-                                      tags={**tags, "kind": "planner", "planner": planner, PARENT_TAG: run.run_id})
-        metrics = {k.split("/", 2)[2]: v for k, v in aggregate_metrics([agg]).items()}
-        run.client.log_batch(child.info.run_id, metrics=[Metric(f"suite/{k}", v, now, 0) for k, v in metrics.items()])
-        run.client.set_terminated(child.info.run_id, "FINISHED")
+from components.tracking.evaluation_runs import KIND_TAG, log_run
+from components.tracking.store import RUN_KEY_TAG, experiment_id, unique_run_name
 
 
 def log_suite(doc: Mapping[str, object], *, uri: str, experiment: str, run_name: str,
-              params: Mapping[str, object] | None = None, files: Sequence[Path] = ()) -> str:
+              params: Mapping[str, object] | None = None, files: Sequence[Path] = (),
+              artifacts: str | None = None) -> str:
     """Log a suite ``results.json`` document (see :mod:`components.evaluation.suite_report`).
 
     Args:
         doc: the suite document (``suite``, ``episodes``, ``planners``, ``rooms``, ``aggregates``).
         uri: tracking URI.
-        experiment: experiment name.
-        run_name: the suite run's name.
+        experiment: experiment name (created when missing).
+        run_name: the suite run's name (made unique with ``-r2``, ...).
         params: more params (seed, ...).
         files: artefacts of the suite run.
+        artifacts: artefact root of a new experiment (``None``: beside a local store).
 
     Returns:
         The suite run's id.
     """
+    client = MlflowClient(tracking_uri=uri)
+    exp = experiment_id(client, experiment, uri, artifacts)
     suite = str(doc["suite"])
     tags = {"task": "evaluate", "suite": suite}
-    run = TrackedRun(uri, experiment, run_name, tags={**tags, "kind": "suite"})
+    aggregates: Sequence[Mapping[str, object]] = doc["aggregates"]  # type: ignore[assignment]
+    run_params = {"suite": suite, "episodes": doc["episodes"], "planners": doc["planners"],
+                  "rooms": len(doc["rooms"]), **(params or {})}  # type: ignore[arg-type]
+    parent = log_run(client, exp, unique_run_name(client, exp, run_name),
+                     {**tags, KIND_TAG: "suite", RUN_KEY_TAG: run_name}, run_params, aggregate_metrics(aggregates),
+                     [(Path(f), None) for f in files], finish=False)
     try:
-        run.log_params({"suite": suite, "episodes": doc["episodes"], "planners": doc["planners"],
-                        "rooms": len(doc["rooms"]), **(params or {})})  # type: ignore[arg-type]
-        run.log_summary(aggregate_metrics(doc["aggregates"]))  # type: ignore[arg-type]
-        for path in files:
-            run.log_artifact(path)
-        _log_children(run, doc["aggregates"], suite, tags)  # type: ignore[arg-type]
+        for agg in aggregates:
+            planner = str(agg["planner"])
+            own = {f"suite/{k.split('/', 2)[2]}": v for k, v in aggregate_metrics([agg]).items()}
+            log_run(client, exp, f"{planner}-suite-{suite}", {**tags, KIND_TAG: "planner", "planner": planner},
+                    {"planner": planner, "suite": suite}, own, [], parent=parent)
     except BaseException:
-        run.finish("FAILED")
+        client.set_terminated(parent, "FAILED")
         raise
-    run.finish()
-    return run.run_id
+    client.set_terminated(parent, "FINISHED")
+    return parent

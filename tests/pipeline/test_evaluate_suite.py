@@ -103,3 +103,4 @@ def test_evaluate_suite__batched_rooms_give_the_numbers_of_one_room_at_a_time_ea
     cut = [p for room in batched["rooms"] for p in room["planners"] if p["capped"]]
     assert cut and all(p["steps"] == 3 * room["height"] for room in batched["rooms"] for p in room["planners"]
                        if p["capped"])
+
