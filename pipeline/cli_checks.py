@@ -9,8 +9,8 @@ CONF_DIR = Path(__file__).parent / "conf"
 
 
 def group_options(group: str, conf_dir: Path = CONF_DIR) -> list[str]:
-    """The option names of a config group (its folder's yaml files)."""
-    return sorted(p.stem for p in (conf_dir / group).glob("*.yaml"))
+    """The option names of a config group (its folder's yaml files; ``_name`` files are shared parts)."""
+    return sorted(p.stem for p in (conf_dir / group).glob("*.yaml") if not p.stem.startswith("_"))
 
 
 def check_group_choices(argv: Sequence[str], conf_dir: Path = CONF_DIR) -> str | None:
@@ -24,3 +24,11 @@ def check_group_choices(argv: Sequence[str], conf_dir: Path = CONF_DIR) -> str |
             if value not in options:
                 return f"{key}: expected one of {options}, got {value!r}"
     return None
+
+
+def study_alias(argv: Sequence[str]) -> list[str]:
+    """``task=study`` (the old flat study) is an alias of ``study=shaping`` (or of the ``study=`` given)."""
+    if "task=study" not in argv:
+        return list(argv)
+    rest = [a for a in argv if a != "task=study"]
+    return rest if any(a.startswith("study=") for a in rest) else [*rest, "study=shaping"]

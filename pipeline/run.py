@@ -1,4 +1,4 @@
-"""Command line: ``python -m pipeline.run [task=train|evaluate|study] [key=value ...]``.
+"""Command line: ``python -m pipeline.run [task=train|evaluate|...] [study=<name>] [key=value ...]``.
 
 The task config's ``_target_`` names the function that runs it; each takes the whole
 config and returns a JSON-ready metrics dict, so studies and notebooks can call the same
@@ -15,7 +15,7 @@ from hydra.utils import get_method
 from omegaconf import DictConfig
 
 from components.env.maps.errors import MapError
-from pipeline.cli_checks import check_group_choices
+from pipeline.cli_checks import check_group_choices, study_alias
 from pipeline.errors import ConfigError
 
 log = logging.getLogger(__name__)
@@ -24,7 +24,9 @@ USER_ERRORS = (ConfigError, MapError, FileNotFoundError)
 
 
 def run_task(cfg: DictConfig) -> dict:
-    """Run the task named by ``cfg.task`` and return its metrics."""
+    """Run the study named by ``cfg.study`` (unless ``none``), else the task named by ``cfg.task``."""
+    if cfg.study.name != "none":
+        return get_method("pipeline.study.study_task")(cfg)
     return get_method(cfg.task._target_)(cfg)
 
 
@@ -39,6 +41,7 @@ def main(cfg: DictConfig) -> None:
 
 def cli() -> None:
     """Entry point: refuse unknown group options in one line, then hand over to Hydra."""
+    sys.argv[1:] = study_alias(sys.argv[1:])
     problem = check_group_choices(sys.argv[1:])
     if problem is not None:
         print(f"error: {problem}", file=sys.stderr)

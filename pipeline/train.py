@@ -6,6 +6,7 @@ import json
 import logging
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -96,10 +97,13 @@ def _metrics_logger(tracker: TrackedRun):
     return on_metrics
 
 
-def train(cfg: DictConfig, parent_run_id: str | None = None) -> dict[str, Any]:
+def train(cfg: DictConfig, parent_run_id: str | None = None,
+          on_metrics: Callable[[dict[str, float], int], None] | None = None) -> dict[str, Any]:
     """Train per ``cfg`` (importable: studies and notebooks call this); returns the train summary.
 
     ``parent_run_id`` nests the training run under another run (a study's).
+    ``on_metrics(metrics, frames)`` is called after every iteration too (studies report the
+    greedy checks to their pruner from it; an exception it raises stops the run).
     """
     torch.manual_seed(int(cfg.seed))
     maps = training_maps(cfg)
@@ -134,7 +138,7 @@ def train(cfg: DictConfig, parent_run_id: str | None = None) -> dict[str, Any]:
     start = time.perf_counter()
     try:
         state = train_loop(env, trainer, loop_config(cfg, maps), state=state, eval_env=eval_env,
-                           elite=elite_marker(cfg, env), on_metrics=_metrics_logger(tracker),
+                           elite=elite_marker(cfg, env), on_metrics=_both(_metrics_logger(tracker), on_metrics),
                            on_checkpoint=on_checkpoint)
     except BaseException:
         tracker.finish("KILLED")
@@ -171,6 +175,17 @@ def _describe(tracker: TrackedRun, summary: dict[str, Any], zeroshot: ZeroShot) 
     if zeroshot.links:
         lines.append("Baselines: " + ", ".join(f"[{name}]({url})" for name, url in zeroshot.links.items()) + ".")
     tracker.set_tags({"mlflow.note.content": "\n\n".join(lines)})
+
+
+def _both(first: Callable[[dict[str, float], int], None], second: Callable[[dict[str, float], int], None] | None
+          ) -> Callable[[dict[str, float], int], None]:
+    if second is None:
+        return first
+
+    def call(metrics: dict[str, float], frames: int) -> None:
+        first(metrics, frames)
+        second(metrics, frames)
+    return call
 
 
 def train_task(cfg: DictConfig) -> dict[str, Any]:

@@ -49,3 +49,50 @@ def xvfb_display():
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+# ---------------------------------------------------------------- studies (issue 10)
+from pathlib import Path  # noqa: E402
+
+import mlflow  # noqa: E402
+import optuna  # noqa: E402
+from hydra import compose, initialize_config_dir  # noqa: E402
+from hydra.core.hydra_config import HydraConfig  # noqa: E402
+
+STUDY_CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
+
+
+def tiny_overrides(tmp: Path, **extra: str) -> list[str]:
+    """A budget of seconds: 8 envs, 2048 frames, a 200-step cap (so random episodes finish, for ES)."""
+    args = {"env.n_envs": "8", "env.max_steps": "200", "train.frames": "2048", "algo.config.frames_per_batch": "1024",
+            "train.eval_every": "1", "train.progress": "false", "train.checkpoint_dir": str(tmp / "ckpt"),
+            "tracking.uri": f"sqlite:///{tmp}/mlflow.db", "study.storage": f"sqlite:///{tmp}/optuna.db",
+            "hydra.run.dir": str(tmp / "run")}
+    args.update(extra)
+    return [f"{k}={v}" for k, v in args.items()]
+
+
+@pytest.fixture
+def study_overrides():
+    """``study_overrides(tmp, **extra)``: tiny-budget command-line overrides for a study."""
+    return tiny_overrides
+
+
+@pytest.fixture
+def run_study(tmp_path, monkeypatch):
+    """Run ``study=<name>`` in-process with tiny budgets; returns (summary, optuna study)."""
+    monkeypatch.chdir(tmp_path)
+
+    from pipeline.run import run_task
+
+    def run(name: str, **extra: str):
+        with initialize_config_dir(config_dir=str(STUDY_CONF), version_base=None):
+            cfg = compose("config", overrides=[f"study={name}", *tiny_overrides(tmp_path, **extra)],
+                          return_hydra_config=True)
+        HydraConfig.instance().set_config(cfg)
+        try:
+            doc = run_task(cfg)
+        finally:
+            mlflow.end_run()
+        return doc, optuna.load_study(study_name=name, storage=f"sqlite:///{tmp_path}/optuna.db")
+    return run

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -17,6 +18,10 @@ from tqdm.auto import tqdm
 from components.training.elite_hold import EliteHold
 from components.training.episode_stats import EpisodeTracker, finite
 from components.training.greedy_eval import greedy_episodes
+
+
+class TrainingDiverged(FloatingPointError):
+    """A loss became NaN or infinite: the weights are lost, the run cannot go on."""
 
 
 class Trainer(Protocol):
@@ -149,6 +154,9 @@ def _learn(batch: TensorDictBase, trainer: Trainer, tracker: EpisodeTracker,
     stats = tracker.update(batch)
     state.episodes += int(stats.get("episodes", 0))
     losses = trainer.update(learn) if learn.batch_size.numel() else {}
+    bad = {k: v for k, v in losses.items() if not math.isfinite(v)}
+    if bad:
+        raise TrainingDiverged(f"non-finite loss {bad} after {state.frames + batch.numel()} frames: the run diverged")
     state.iteration += 1
     state.frames += batch.numel()
     trainer.step_schedules(state.frames)

@@ -6,6 +6,7 @@ defaults:
   - variant: all
   - algo: ppo
   - planners: registry
+  - study: none
   - _self_
 
 seed: 0
@@ -86,17 +87,6 @@ watch:
   # Scripted look: pause after this many steps, write the window's picture here, close.
   stop_after: null
   screenshot: null
-
-study:
-  name: shaping
-  # SQLite locally; postgresql://user:pass@host/db lets many workers share one study.
-  storage: sqlite:///optuna.db
-  n_trials: 8
-  base_low: 1.0
-  base_high: 3.0
-  metric: frames_to_solve
-  # A trial is solved once the greedy policy cleans the training map within this many steps.
-  target_steps: 26
 
 tracking:
   uri: sqlite:///mlflow.db

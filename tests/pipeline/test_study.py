@@ -1,43 +1,113 @@
-"""``task=study``: a real Optuna study on SQLite whose trials are tracked MLflow runs."""
+"""``study=shaping`` through the real command line: stored, tracked, continued, refused, failed."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import time
 from pathlib import Path
 
-import mlflow
 import optuna
-from hydra import compose, initialize_config_dir
+import pytest
 from mlflow.tracking import MlflowClient
 
-from pipeline.run import run_task
-from pipeline.study import trial_score
+from pipeline.study_storage import open_storage
 
-CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
+ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_study__trials_are_stored_and_tracked_and_can_be_continued(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    overrides = ["task=study", "study.n_trials=2", f"study.storage=sqlite:///{tmp_path}/optuna.db",
-                 "env.n_envs=8", "env.max_steps=60", "train.frames=1024", "algo.config.frames_per_batch=512",
-                 "train.eval_every=1", "train.progress=false", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db",
-                 f"train.checkpoint_dir={tmp_path}/ckpt"]
-    with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        cfg = compose("config", overrides=overrides)
-    try:
-        best = run_task(cfg)
-        best = run_task(cfg)  # the stored study is continued, not restarted
-    finally:
-        mlflow.end_run()
+def cli(args: list[str], cwd: Path, timeout: float = 400) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pipeline.run", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def shaping_args(tiny, tmp: Path, **extra: str) -> list[str]:
+    return ["study=shaping", "study.n_trials=2", "study.seeds=[0]", "study.zero_shot_map=empty5x5",
+            "study.zero_shot_episodes=1", *tiny(tmp, **extra)]
+
+
+def study_runs(tmp: Path, experiment: str = "cleaning-robot-shaping"):
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db")
+    runs = client.search_runs([client.get_experiment_by_name(experiment).experiment_id], max_results=1000)
+    roles = {}
+    for r in runs:
+        roles.setdefault(r.data.tags.get("study_role", "train"), []).append(r)
+    return roles
+
+
+def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, study_overrides):
+    first = cli(shaping_args(study_overrides, tmp_path), tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    assert "study shaping: 2 complete" in first.stdout
     study = optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db")
-    assert len(study.trials) == 4 and best["trials"] == 4
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.COMPLETE] * 2
     assert all(1.0 <= t.params["shaping.base"] <= 3.0 for t in study.trials)
+    roles = study_runs(tmp_path)
+    [parent] = roles["parent"]
+    assert len(roles["trial"]) == 2 and len(roles["train"]) == 2
+    assert {r.data.tags["mlflow.parentRunId"] for r in roles["trial"]} == {parent.info.run_id}
+    trial_ids = {r.info.run_id for r in roles["trial"]}
+    assert {r.data.tags["mlflow.parentRunId"] for r in roles["train"]} == trial_ids  # seeds nest under trials
+    for r in roles["trial"]:
+        assert r.info.status == "FINISHED" and "objective" in r.data.metrics and "frames_share" in r.data.metrics
+        assert 1.0 <= float(r.data.params["shaping.base"]) <= 3.0
+    assert parent.data.metrics["best_value"] == pytest.approx(study.best_value)
+    assert float(parent.data.tags["best.shaping.base"]) == pytest.approx(study.best_params["shaping.base"])
     client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
-    runs = client.search_runs([client.get_experiment_by_name("cleaning-robot-shaping").experiment_id])
-    assert sorted(int(r.data.tags["trial"]) for r in runs) == [0, 1, 2, 3]
-    assert sorted(r.info.run_name for r in runs)[0] == "ppo-all-empty5x5-s0-shaping-t0"
-    assert {t.user_attrs["run_id"] for t in study.trials} == {r.info.run_id for r in runs}
+    artefacts = {a.path for a in client.list_artifacts(parent.info.run_id)}
+    assert {"optuna", "figures", "trials.csv", "study.json"} <= artefacts
+    plots = {a.path for a in client.list_artifacts(parent.info.run_id, "optuna")}
+    assert {"optuna/history.png", "optuna/slice.png"} <= plots
+    assert "figures/shaping_R.png" in {a.path for a in client.list_artifacts(parent.info.run_id, "figures")}
+
+    again = cli(shaping_args(study_overrides, tmp_path), tmp_path)  # the same command continues the same study
+    assert again.returncode == 0, again.stderr[-3000:]
+    study = optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db")
+    assert [t.number for t in study.trials] == [0, 1, 2, 3]
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+    assert len({t.params["shaping.base"] for t in study.trials}) == 4
+    roles = study_runs(tmp_path)
+    assert len(roles["parent"]) == 1 and len(roles["trial"]) == 4
+    assert sorted(int(r.data.tags["trial"]) for r in roles["trial"]) == [0, 1, 2, 3]
+    assert {t.user_attrs["run_id"] for t in study.trials} == {r.info.run_id for r in roles["trial"]}
 
 
-def test_study__unsolved_trials_rank_after_every_solved_one():
-    assert trial_score({"solved_at_frames": None, "metrics": {}}, "frames_to_solve", 1000) == 1001
-    assert trial_score({"solved_at_frames": 512, "metrics": {}}, "frames_to_solve", 1000) == 512
+@pytest.mark.parametrize("arg, message", [
+    ("study=foo", "error: study: expected one of ['ablation', 'algorithms', 'none', 'shaping', 'sizes', 'table1'], "
+                  "got 'foo'"),
+    ("study.storage=mysql://x", "error: study.storage: expected sqlite:///FILE or postgresql://"),
+])
+def test_study_cli__bad_input_is_refused_in_one_line(tmp_path, study_overrides, arg, message):
+    result = cli(["study=shaping", *study_overrides(tmp_path), arg], tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.strip().startswith(message) and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_study__diverging_trials_are_recorded_failed_and_the_study_goes_on(run_study, tmp_path):
+    # A NaN turn reward makes the returns, then PPO's loss, non-finite: the run diverges.
+    doc, study = run_study("shaping", **{"study.n_trials": "2", "study.seeds": "[0]", "study.zero_shot_map": "null",
+                                         "variant": "no_es", "env.rewards.per_turn": "nan"})
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.FAIL] * 2
+    # Caught at the loss (TrainingDiverged) or, when NaN weights come first, where the policy samples.
+    assert all("non-finite loss" in t.user_attrs["error"] or "nan" in t.user_attrs["error"] for t in study.trials)
+    assert doc["failed"] == 2 and doc["complete"] == 0
+    roles = study_runs(tmp_path)
+    assert [r.info.status for r in roles["trial"]] == ["FAILED", "FAILED"]
+
+
+def test_study__a_dead_workers_trial_is_failed_and_retried_with_its_parameters(run_study, tmp_path):
+    from omegaconf import OmegaConf
+    settings = OmegaConf.create({"storage": f"sqlite:///{tmp_path}/optuna.db", "heartbeat_s": 1, "grace_s": 2,
+                                 "max_retry": 2})
+    storage = open_storage(settings)
+    study = optuna.create_study(study_name="shaping", storage=storage)
+    dead = study.ask({"shaping.base": optuna.distributions.FloatDistribution(1.0, 3.0)})
+    storage.record_heartbeat(dead._trial_id)  # a worker that beat once, then died (kill -9)
+    time.sleep(3)
+    run_study("shaping", **{"study.n_trials": "1", "study.seeds": "[0]", "study.zero_shot_map": "null",
+                            "study.heartbeat_s": "1", "study.grace_s": "2"})
+    study = optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db")
+    first, retry = study.trials
+    assert first.state == optuna.trial.TrialState.FAIL and retry.state == optuna.trial.TrialState.COMPLETE
+    assert retry.params == first.params and retry.system_attrs["failed_trial"] == first.number

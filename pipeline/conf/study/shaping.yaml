@@ -1,0 +1,28 @@
+# study=shaping: Optuna TPE over the stacked-value base R (the paper set R = 1.5 by hand).
+# Each trial trains on every seed of study.seeds; its score uses unshaped numbers only (R
+# changes the shaped return's scale): frames until the greedy policy solves env.map, as a
+# share of train.frames (budget + 1 when never), plus (1 - zero-shot coverage) on
+# zero_shot_map. Lower is better. The pruner reads the greedy checks during training.
+defaults:
+  - _common
+  - _self_
+name: shaping
+definition:
+  _target_: studies.shaping.ShapingStudy
+n_trials: 16
+seeds: [0, 1, 2]
+base_low: 1.0
+base_high: 3.0
+# Run the paper's R = 1.5 as the first trial of a new study.
+paper_first: true
+# Solved: the greedy policy cleans env.map within this many steps (empty5x5: optimum 24).
+target_steps: 26
+# Cap of the greedy checks, so an unsolved policy still reports how far it got.
+eval_max_steps: 100
+zero_shot_map: living20
+zero_shot_episodes: 3
+# MedianPruner: prune a trial whose greedy check is worse than the median of earlier trials at
+# the same frame count, once n_startup_trials have finished and past n_warmup_frames.
+pruner:
+  n_startup_trials: 4
+  n_warmup_frames: 40000

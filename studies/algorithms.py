@@ -1,0 +1,60 @@
+"""``study=algorithms``: PPO against DQN and Dueling DQN on ``env.map`` (Fig. 5). A grid.
+
+Each trial trains one algorithm (variant ``all``'s observation and rewards) on one seed
+for ``study.frames`` frames, stopping once the greedy policy solves the map. Objective:
+frames to solve as a share of the budget (budget + 1 when never).
+
+Figures: ``fig5_steps.png`` (steps per episode while training, per algorithm) and
+``algorithms.md`` (frames to solve per algorithm and seed).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import optuna
+from omegaconf import DictConfig
+
+from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
+from studies.figures import curves_figure, markdown_table
+from studies.runs import frames_share, mean, train_seed
+
+
+class AlgorithmsStudy(StudyDefinition):
+    """The algorithms grid; see the module docstring."""
+
+    def check(self, cfg: DictConfig) -> None:
+        listed(cfg.study.algos, "study.algos", str)
+        listed(cfg.study.seeds, "study.seeds", int)
+
+    def grid(self, cfg: DictConfig) -> dict[str, list[Any]]:
+        return {"algo": list(cfg.study.algos), "seed": list(cfg.study.seeds)}
+
+    def run_trial(self, ctx: TrialContext) -> TrialResult:
+        frames = int(ctx.cfg.study.frames)
+        record = train_seed(ctx, {"train": {"frames": frames}}, int(ctx.params["seed"]),
+                            groups={"algo": str(ctx.params["algo"])})
+        share = frames_share(record, frames)
+        return TrialResult(share, {"frames_share": share}, {"seed_record": record})
+
+    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
+        trials = completed(study)
+        if not trials:
+            return []
+        algos = [a for a in cfg.study.algos if any(t.params["algo"] == a for t in trials)]
+        by = {a: sorted((t for t in trials if t.params["algo"] == a), key=lambda t: t.params["seed"]) for a in algos}
+        out = [curves_figure({a: [t.user_attrs["seed_record"]["curve"] for t in ts] for a, ts in by.items()},
+                             out_dir / "fig5_steps.png", f"Fig. 5 (ours): steps per episode on {cfg.env.map}",
+                             note="paper: PPO converges fastest")]
+        rows = []
+        for a, ts in by.items():
+            recs = [t.user_attrs["seed_record"] for t in ts]
+            solved = [r["solved_at_frames"] for r in recs]
+            rows.append([a, len(recs), sum(x is not None for x in solved),
+                         ", ".join("-" if x is None else f"{x:,}" for x in solved),
+                         mean([x for x in solved if x is not None]), mean([r["wall_s"] for r in recs])])
+        table = out_dir / "algorithms.md"
+        table.write_text(markdown_table(["algo", "seeds", "solved", "frames to solve (per seed)", "mean frames",
+                                         "mean wall s"], rows))
+        return [*out, table]

@@ -1,0 +1,103 @@
+"""One seed of a trial: train with the trial's overrides, then evaluate the policy zero-shot.
+
+Every seed is an ordinary training run (``pipeline.train.train``), nested in MLflow under
+the trial's run. What the study's figures need later (the steps-per-episode curve, the
+zero-shot numbers and path) comes back as plain JSON, to be stored with the trial.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from pipeline.cli_checks import CONF_DIR, group_options
+from pipeline.errors import ConfigError
+from pipeline.evaluate_policy import evaluate_trained
+from pipeline.train import train
+from studies.base import TrialContext
+
+#: Last-iteration metrics kept with a seed's record.
+LAST = ("train/episode_steps", "train/cleaned_all", "losses/entropy", "eval/steps", "eval/cleaned_all")
+#: Per-planner numbers kept from a zero-shot evaluation (the path is kept apart).
+KEPT = ("cleaned_all", "coverage", "steps", "distance_m", "rotations", "collisions", "revisits")
+
+
+def with_groups(cfg: DictConfig, groups: Mapping[str, str]) -> DictConfig:
+    """``cfg`` with config-group options swapped, as ``variant=no_rs algo=dqn`` would on the command line."""
+    out = cfg.copy()
+    for group, option in groups.items():
+        options = group_options(group)
+        if option not in options:
+            raise ConfigError(f"study: {group} expected one of {options}, got {option!r}")
+        OmegaConf.update(out, group, OmegaConf.load(CONF_DIR / group / f"{option}.yaml"), merge=False)
+    return out
+
+
+def seed_config(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, zero_shot: Sequence[str],
+                episodes: int, groups: Mapping[str, str] | None = None) -> DictConfig:
+    """The trial's config for one seed: group options, overrides, the seed, nesting, zero-shot maps."""
+    s = ctx.cfg.study
+    return OmegaConf.merge(with_groups(ctx.cfg, groups or {}), dict(overrides), {
+        "seed": int(seed),
+        "tracking": {"experiment": str(s.experiment), "run_suffix": f"-{s.name}-t{ctx.trial.number}",
+                     "parent_run_id": ctx.run_id},
+        "train": {"eval_maps": list(zero_shot), "eval_planners": [], "eval_episodes": int(episodes),
+                  "resume": False, "progress": False},
+        "eval": {"pictures": False},
+    })
+
+
+def frames_share(summary: Mapping[str, Any], budget: int) -> float:
+    """Frames until solved as a share of the budget; ``(budget + 1) / budget`` when never solved."""
+    solved = summary.get("solved_at_frames")
+    return float(solved) / budget if solved is not None else (budget + 1) / budget
+
+
+def train_seed(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, *, zero_shot: Sequence[str] = (),
+               episodes: int = 1, on_metrics: Callable[[dict[str, float], int], None] | None = None,
+               groups: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """Train one seed, evaluate it zero-shot on ``zero_shot``; the seed's JSON record."""
+    cfg = seed_config(ctx, overrides, seed, zero_shot, episodes, groups)
+    curve: list[list[float]] = []
+    checks: list[list[float]] = []
+
+    def hook(metrics: dict[str, float], frames: int) -> None:
+        if "train/episode_steps" in metrics:
+            curve.append([frames, round(metrics["train/episode_steps"], 2)])
+        if "eval/steps" in metrics:
+            checks.append([frames, metrics["eval/steps"], metrics.get("eval/cleaned_all", 0.0)])
+        if on_metrics is not None:
+            on_metrics(metrics, frames)
+
+    result = train(cfg, on_metrics=hook)
+    summary, tracker = result["summary"], result["tracker"]
+    try:
+        docs = evaluate_trained(cfg, Path(summary["checkpoint"]), ctx.out_dir / f"s{seed}", tracker) if zero_shot else []
+        tracker.finish()
+    except BaseException:
+        tracker.finish("FAILED")
+        raise
+    zero = {}
+    for doc in docs:
+        policy = next(p for p in doc["planners"] if p["planner"] == "policy")
+        zero[str(doc["map"])] = {**{k: float(policy[k]) for k in KEPT}, "path": policy["path"],
+                                 "reachable_tiles": int(doc["reachable_tiles"]),
+                                 "lower_bound_m": float(doc["lower_bound_m"])}
+    return {"seed": int(seed), "run_id": summary["run_id"], "frames": summary["frames"],
+            "solved_at_frames": summary["solved_at_frames"], "wall_s": summary["wall_s"],
+            "checkpoint": summary["checkpoint"], "curve": curve, "checks": checks, "zero_shot": zero,
+            "last": {k: v for k, v in summary["metrics"].items() if k in LAST}}
+
+
+def mean(values: Sequence[float]) -> float:
+    values = list(values)
+    return sum(values) / len(values) if values else float("nan")
+
+
+def without_paths(seed_record: Mapping[str, Any]) -> dict[str, Any]:
+    """A seed's record minus the zero-shot paths (long; a study keeps the one it draws)."""
+    zero = {m: {k: v for k, v in d.items() if k != "path"} for m, d in seed_record["zero_shot"].items()}
+    return {**seed_record, "zero_shot": zero}

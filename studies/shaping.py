@@ -1,0 +1,104 @@
+"""``study=shaping``: Optuna TPE over the stacked-value base R (the paper: 1.5, set by hand).
+
+Search space: ``shaping.base`` uniform in ``[study.base_low, study.base_high]``.
+
+Objective (lower is better), from unshaped numbers only, since R rescales the shaped
+return: the mean over ``study.seeds`` of
+
+    frames until the greedy policy solves env.map / train.frames  (budget + 1 when never)
+  + (1 - zero-shot coverage on study.zero_shot_map)
+
+Pruning: every greedy check during training reports its steps (capped at
+``study.eval_max_steps``) at the trial's frame count so far (seed after seed), and a
+``MedianPruner`` stops a trial that is behind the median of earlier trials there.
+
+Figure: the objective and its two parts against R, the paper's 1.5 marked.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import optuna  # noqa: E402
+from omegaconf import DictConfig  # noqa: E402
+
+from pipeline.errors import ConfigError  # noqa: E402
+from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed  # noqa: E402
+from studies.runs import frames_share, mean, train_seed, without_paths  # noqa: E402
+
+PAPER_R = 1.5
+
+
+class ShapingStudy(StudyDefinition):
+    """Tune R; see the module docstring for the objective and the pruner."""
+
+    def check(self, cfg: DictConfig) -> None:
+        s = cfg.study
+        listed(s.seeds, "study.seeds", int)
+        low, high = s.base_low, s.base_high
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high)) or not 0 < low < high:
+            raise ConfigError(f"study.base_low/base_high: expected 0 < low < high, got {low!r}, {high!r}")
+
+    def pruner(self, cfg: DictConfig) -> optuna.pruners.BasePruner:
+        p = cfg.study.pruner
+        return optuna.pruners.MedianPruner(n_startup_trials=int(p.n_startup_trials),
+                                           n_warmup_steps=int(p.n_warmup_frames))
+
+    def initial_trials(self, cfg: DictConfig) -> list[dict[str, Any]]:
+        """The paper's R = 1.5 first (when in range), so the study measures it beside its own picks."""
+        s = cfg.study
+        return [{"shaping.base": PAPER_R}] if bool(s.paper_first) and s.base_low <= PAPER_R <= s.base_high else []
+
+    def suggest(self, trial: optuna.Trial, cfg: DictConfig) -> dict[str, Any]:
+        s = cfg.study
+        return {"shaping.base": trial.suggest_float("shaping.base", float(s.base_low), float(s.base_high))}
+
+    def run_trial(self, ctx: TrialContext) -> TrialResult:
+        s, budget = ctx.cfg.study, int(ctx.cfg.train.frames)
+        overrides = {"shaping": {"base": ctx.params["shaping.base"]},
+                     "train": {"target_steps": float(s.target_steps), "eval_max_steps": int(s.eval_max_steps)}}
+        zero_shot = [str(s.zero_shot_map)] if s.zero_shot_map else []
+        seeds = []
+        for k, seed in enumerate(s.seeds):
+            def report(metrics: dict[str, float], frames: int, offset: int = k * budget) -> None:
+                if "eval/steps" in metrics:
+                    ctx.report(metrics["eval/steps"], offset + frames)
+            seeds.append(train_seed(ctx, overrides, int(seed), zero_shot=zero_shot,
+                                    episodes=int(s.zero_shot_episodes), on_metrics=report))
+        solve = mean([frames_share(r, budget) for r in seeds])
+        coverage = mean([r["zero_shot"][zero_shot[0]]["coverage"] for r in seeds]) if zero_shot else 1.0
+        metrics = {"frames_share": solve, "solved_seeds": sum(r["solved_at_frames"] is not None for r in seeds)}
+        if zero_shot:
+            z = zero_shot[0]
+            metrics.update({f"zero_shot/{z}/coverage": coverage,
+                            f"zero_shot/{z}/distance_m": mean([r["zero_shot"][z]["distance_m"] for r in seeds])})
+        attrs = {"seeds": [without_paths(r) for r in seeds], "frames_share": solve, "zero_shot_coverage": coverage}
+        return TrialResult(solve + (1.0 - coverage), metrics, attrs)
+
+    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
+        trials = completed(study)
+        if not trials:
+            return []
+        r = [t.params["shaping.base"] for t in trials]
+        parts = [("objective", [t.value for t in trials]),
+                 ("frames to solve / budget", [t.user_attrs.get("frames_share") for t in trials]),
+                 (f"zero-shot coverage ({cfg.study.zero_shot_map})", [t.user_attrs.get("zero_shot_coverage")
+                                                                      for t in trials])]
+        fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+        for ax, (label, values) in zip(axes, parts):
+            ax.scatter(r, values, c=[t.number for t in trials], cmap="viridis")
+            ax.axvline(PAPER_R, color="tab:red", ls="--", label="paper: R = 1.5")
+            ax.set_xlabel("shaping base R")
+            ax.set_title(label)
+        axes[0].legend()
+        fig.suptitle(f"study=shaping: {len(trials)} trials, best R = {study.best_params['shaping.base']:.3f}")
+        fig.tight_layout()
+        path = out_dir / "shaping_R.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return [path]
