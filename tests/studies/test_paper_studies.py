@@ -53,6 +53,7 @@ def test_sizes__empty_room_file_is_an_open_square_starting_top_left(tmp_path):
     assert gmap.obstacles.shape == (3, 3) and not gmap.obstacles.any() and tuple(gmap.start) == (0, 0)
 
 
+@pytest.mark.slow
 def test_table1__planners_and_policy_on_two_rooms_beside_the_papers_numbers(run_study, tmp_path):
     doc, study = run_study("table1", **{"study.maps": "[living20,corridor4x30]", "study.planners": "[zigzag]",
                                         "study.episodes": "1", "eval.max_steps": "400"})
