@@ -19,8 +19,10 @@ from pipeline.evaluate_policy import evaluate_trained
 from pipeline.train import train
 from studies.base import TrialContext
 
+#: The greedy check's steps, as the training loop logs them (the pruner's signal).
+GREEDY_STEPS = "greedy/steps"
 #: Last-iteration metrics kept with a seed's record.
-LAST = ("train/episode_steps", "train/cleaned_all", "losses/entropy", "eval/steps", "eval/cleaned_all")
+LAST = ("train/episode_steps", "train/cleaned_all", "losses/entropy", "greedy/steps", "greedy/cleaned_all")
 #: Per-planner numbers kept from a zero-shot evaluation (the path is kept apart).
 KEPT = ("cleaned_all", "coverage", "steps", "distance_m", "rotations", "collisions", "revisits")
 
@@ -42,8 +44,7 @@ def seed_config(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, zero
     s = ctx.cfg.study
     return OmegaConf.merge(with_groups(ctx.cfg, groups or {}), dict(overrides), {
         "seed": int(seed),
-        "tracking": {"experiment": str(s.experiment), "run_suffix": f"-{s.name}-t{ctx.trial.number}",
-                     "parent_run_id": ctx.run_id},
+        "tracking": {"experiment": str(s.experiment), "run_suffix": f"-{s.name}-t{ctx.trial.number}"},
         "train": {"eval_maps": list(zero_shot), "eval_planners": [], "eval_episodes": int(episodes),
                   "resume": False, "progress": False},
         "eval": {"pictures": False},
@@ -67,15 +68,16 @@ def train_seed(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, *, ze
     def hook(metrics: dict[str, float], frames: int) -> None:
         if "train/episode_steps" in metrics:
             curve.append([frames, round(metrics["train/episode_steps"], 2)])
-        if "eval/steps" in metrics:
-            checks.append([frames, metrics["eval/steps"], metrics.get("eval/cleaned_all", 0.0)])
+        if GREEDY_STEPS in metrics:
+            checks.append([frames, metrics[GREEDY_STEPS], metrics.get("greedy/cleaned_all", 0.0)])
         if on_metrics is not None:
             on_metrics(metrics, frames)
 
-    result = train(cfg, on_metrics=hook)
+    result = train(cfg, parent_run_id=ctx.run_id, on_metrics=hook)
     summary, tracker = result["summary"], result["tracker"]
     try:
-        docs = evaluate_trained(cfg, Path(summary["checkpoint"]), ctx.out_dir / f"s{seed}", tracker) if zero_shot else []
+        docs = evaluate_trained(cfg, Path(summary["checkpoint"]), ctx.out_dir / f"s{seed}", tracker,
+                                obs_dim=result["trainer"].obs_dim, frames=summary["frames"]).documents if zero_shot else []
         tracker.finish()
     except BaseException:
         tracker.finish("FAILED")

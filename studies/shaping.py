@@ -29,7 +29,7 @@ from omegaconf import DictConfig  # noqa: E402
 
 from pipeline.errors import ConfigError  # noqa: E402
 from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed  # noqa: E402
-from studies.runs import frames_share, mean, train_seed, without_paths  # noqa: E402
+from studies.runs import GREEDY_STEPS, frames_share, mean, train_seed, without_paths  # noqa: E402
 
 PAPER_R = 1.5
 
@@ -66,8 +66,8 @@ class ShapingStudy(StudyDefinition):
         seeds = []
         for k, seed in enumerate(s.seeds):
             def report(metrics: dict[str, float], frames: int, offset: int = k * budget) -> None:
-                if "eval/steps" in metrics:
-                    ctx.report(metrics["eval/steps"], offset + frames)
+                if GREEDY_STEPS in metrics:
+                    ctx.report(metrics[GREEDY_STEPS], offset + frames)
             seeds.append(train_seed(ctx, overrides, int(seed), zero_shot=zero_shot,
                                     episodes=int(s.zero_shot_episodes), on_metrics=report))
         solve = mean([frames_share(r, budget) for r in seeds])

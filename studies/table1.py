@@ -37,13 +37,16 @@ def policy_checkpoint(ctx: TrialContext) -> Path:
             raise FileNotFoundError(f"study.checkpoint: no checkpoint at {str(path)!r}")
         return path
     cfg = OmegaConf.merge(ctx.cfg, {"seed": 0, "tracking": {"experiment": str(s.experiment),
-                                                            "run_suffix": "-table1-policy", "parent_run_id": ctx.run_id},
+                                                            "run_suffix": "-table1-policy"},
                                     "train": {"resume": False, "progress": False}})
-    path = Path(str(cfg.train.checkpoint_dir)) / run_name(cfg) / "last.pt"
-    if not path.is_file():
-        result = train(cfg)
-        result["tracker"].finish()
-    return path
+    marker = Path(str(cfg.train.checkpoint_dir)) / f"{run_name(cfg)}.path"  # where the study's policy lies
+    if marker.is_file() and Path(marker.read_text().strip()).is_file():
+        return Path(marker.read_text().strip())
+    result = train(cfg, parent_run_id=ctx.run_id)
+    result["tracker"].finish()
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.write_text(result["summary"]["checkpoint"])
+    return Path(result["summary"]["checkpoint"])
 
 
 class Table1Study(StudyDefinition):
