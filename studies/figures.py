@@ -69,7 +69,7 @@ def side_by_side(pictures: Mapping[str, Path], path: Path, title: str) -> Path:
         ax.axis("off")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
 

@@ -88,7 +88,7 @@ class Table1Study(StudyDefinition):
                 bound = info["lower_bound_m"]
                 rows.append([m, planner, f"{100 * d['cleaned_all']:.0f}%", f"{100 * d['coverage']:.1f}%", d["steps"],
                              d["distance_m"], f"{d['distance_m'] / bound:.2f}x" if bound else "-", d["rotations"],
-                             paper[1] if paper else "", paper[2] if paper else ""])
+                             f"{paper[1]:,.1f}" if paper else "", f"{paper[2]:,}" if paper else ""])
                 ratio.setdefault(planner, []).append(d["distance_m"] / bound if bound else float("nan"))
         table = out_dir / "table1.md"
         table.write_text(markdown_table(head, rows) + "\nPaper: Table I, its own 20x20 room (Random / Zigzag / "

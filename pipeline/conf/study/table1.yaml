@@ -8,7 +8,7 @@ name: table1
 definition:
   _target_: studies.table1.Table1Study
 maps: [living20, empty5x5, kitchen12x8, bedroom10x14, office16x24, apartment24x32, corridor4x30, lshaped14x18]
-planners: [random, zigzag, greedy, tour]
+planners: [random, zigzag, greedy, tour, boustrophedon]
 checkpoint: null
 episodes: 3
 n_trials: null
