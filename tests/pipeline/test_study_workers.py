@@ -63,7 +63,7 @@ def mlflow_server(tmp_path):
                              str(store / "artefacts"), "--workers", "1"], cwd=store, stdout=subprocess.DEVNULL,
                             stderr=open(store / "server.log", "w"))
     url = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 120
+    deadline = time.time() + 300  # a loaded 2-core machine takes minutes; an idle one seconds
     while True:
         try:
             urllib.request.urlopen(f"{url}/health", timeout=2)
