@@ -22,7 +22,7 @@ TINY_PPO = '["algo.config.frames_per_batch=1024", "env.max_steps=100", "eval.max
 TINY = {
     "01_environment.ipynb": 'PLANNER_MAP = "kitchen12x8"\nEPISODE_CAP = 300',
     "02_training.ipynb": f'FRAMES = 2048\nN_ENVS = 32\nEVAL_MAP = "kitchen12x8"\nEVAL_EPISODES = 1\nEXTRA = {TINY_PPO}',
-    "03_shaping_study.ipynb": 'N_TRIALS = 2\nFRAMES = 2048\nN_ENVS = 32\n'
+    "03_shaping_study.ipynb": 'N_TRIALS = 2\nFRAMES = 2048\nN_ENVS = 32\nZERO_SHOT_CAP = 100\n'
                               'EXTRA = ["algo.config.frames_per_batch=1024", "env.max_steps=60"]',
     "04_ablation_and_transfer.ipynb": f'VARIANTS = ["original", "all"]\nFRAMES = 2048\nN_ENVS = 32\n'
                                       f'EVAL_MAP = "kitchen12x8"\nZERO_SHOT_CAP = 200\nEXTRA = {TINY_PPO}',
