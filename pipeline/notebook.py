@@ -47,8 +47,10 @@ def config(*overrides: str, work: str | Path | None = None, uri: str | None = No
     base = work_dir(work)
     given = {o.split("=", 1)[0].lstrip("+~") for o in overrides}
     defaults = {"tracking.uri": tracking_uri(uri, base), "train.checkpoint_dir": str(base / "checkpoints"),
-                "study.storage": f"sqlite:///{base / 'optuna.db'}", "hydra.run.dir": str(base / "outputs" / run),
-                "train.progress": "false"}
+                "hydra.run.dir": str(base / "outputs" / run), "train.progress": "false"}
+    studies = [o for o in overrides if o == "task=study" or (o.startswith("study=") and o != "study=none")]
+    if studies:  # only a study's config has a storage
+        defaults["study.storage"] = f"sqlite:///{base / 'optuna.db'}"
     extra = [f"{k}={v}" for k, v in defaults.items() if k not in given]
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose("config", overrides=[*overrides, *extra], return_hydra_config=True)
