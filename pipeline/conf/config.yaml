@@ -1,6 +1,6 @@
 # The root config of `python -m pipeline.run`. Public keys (a contract): task, variant, algo,
 # env.map, env.n_envs, env.max_steps, train.frames, seed, train.resume, train.init_from,
-# tracking.uri, shaping.base, eval.planners, eval.episodes, eval.checkpoint.
+# tracking.uri, shaping.base, eval.planners, eval.episodes, eval.checkpoint, study (a group: none, shaping, ...).
 defaults:
   - task: train
   - variant: all

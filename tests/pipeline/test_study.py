@@ -111,3 +111,10 @@ def test_study__a_dead_workers_trial_is_failed_and_retried_with_its_parameters(r
     first, retry = study.trials
     assert first.state == optuna.trial.TrialState.FAIL and retry.state == optuna.trial.TrialState.COMPLETE
     assert retry.params == first.params and retry.system_attrs["failed_trial"] == first.number
+
+
+def test_study_alias__task_study_is_study_shaping_unless_a_study_is_named():
+    from pipeline.cli_checks import study_alias
+    assert study_alias(["task=study", "seed=1"]) == ["seed=1", "study=shaping"]
+    assert study_alias(["task=study", "study=ablation"]) == ["study=ablation"]
+    assert study_alias(["task=train"]) == ["task=train"]
