@@ -1,2 +1,6 @@
 # No study: `task` runs once. `study=<name>` runs a study instead (pipeline/study.py, studies/).
+# The shared keys stay (study.storage, ...), so tools may set them whatever the study.
+defaults:
+  - _common
+  - _self_
 name: none
