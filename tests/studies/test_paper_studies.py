@@ -38,6 +38,7 @@ def test_algorithms__ppo_and_dqn_grid_draws_fig_5(run_study, tmp_path):
     assert {"figures/fig5_steps.png", "figures/algorithms.md"} <= parent_artefacts(tmp_path, doc)
 
 
+@pytest.mark.slow
 def test_sizes__full_grid_and_tl_dnut_on_an_empty_3x3_draw_fig_6(run_study, tmp_path):
     doc, study = run_study("sizes", **{"study.variants": "[original,all]", "study.sizes": "[3]",
                                        "study.frames": "2048"})
