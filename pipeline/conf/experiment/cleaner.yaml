@@ -13,15 +13,19 @@ env:
     height: [8, 24]
     width: [8, 24]
     partitions: [0, 4]
-    furniture_density: 0.1
+    furniture_density: [0.0, 0.2]
   generator_bank: 256
 algo:
   config:
     frames_per_batch: 16384
     minibatch_size: 4096
     epochs: 2
-    lr: 0.001
-    entropy_coeff: 0.003
+    lr: 0.0001
+    entropy_coeff: 0.001
+    # The actor keeps its cloned weights while PPO fits the critic to it: actor updates after
+    # cloning were measured to trade distance for turns (benchmarks/RESULTS.md). Lower this
+    # (with a larger train.frames) to let PPO move the actor.
+    critic_warmup: 1000000
     networks:
       _target_: components.training.move_scorer.ScorerNetworks
       window: 7
@@ -29,19 +33,19 @@ algo:
       context: 16
       critic_hidden: [128, 128]
 train:
-  frames: 6000000
+  frames: 500000
   target_steps: null
   max_seconds: 1800
   eval_every: 0
   checkpoint_every: 20
   eval_maps: [living20]
-  eval_planners: [zigzag]
+  eval_planners: [zigzag, boustrophedon]
   eval_episodes: 1
   # Behaviour cloning on the LKH tour's paths in the first training rooms, then PPO.
   warm_start:
     planner: tour
-    rooms: 64
-    epochs: 30
+    rooms: 192
+    epochs: 40
     batch_size: 1024
     lr: 0.003
 tracking:
