@@ -89,7 +89,7 @@ def quality(policies: dict[str, PolicyPlanner], suite: str, max_rooms: int | Non
     """One aggregate line per policy, each with its targets."""
     planners = {**policies, **_classical(list(CLASSICAL))}
     t0 = time.perf_counter()
-    doc = evaluate_suite(suite, planners, max_rooms=max_rooms, progress=None)
+    doc = evaluate_suite(suite, planners, max_rooms=max_rooms, progress=None, batched=True)
     lines = []
     for agg in doc["aggregates"]:
         line = {"bench": "policy_quality", "suite": suite, "rooms": agg["rooms"], **agg,

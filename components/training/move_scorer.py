@@ -48,10 +48,14 @@ def _gather_index(window: int) -> torch.Tensor:
     return torch.tensor(index, dtype=torch.int64)
 
 
-def _window_order(window: int) -> torch.Tensor:
-    """int64 ``[k*k - 1]``: the flat ``k x k`` position of each ``LocalTileRewards`` entry."""
+def _patch_columns(window: int) -> torch.Tensor:
+    """int64 ``[8, 11]``: :func:`_gather_index` as columns of the ``LocalTileRewards`` values
+    with the robot's own tile appended last (column ``k*k - 1``)."""
     half = window // 2
-    return torch.tensor([(r + half) * window + (c + half) for r, c in window_offsets(window)], dtype=torch.int64)
+    column = {(int(r) + half) * window + (int(c) + half): i for i, (r, c) in enumerate(window_offsets(window))}
+    centre = window * window - 1
+    return torch.tensor([[column.get(int(f), centre) for f in row] for row in _gather_index(window)],
+                        dtype=torch.int64)
 
 
 class MoveScorer(nn.Module):
@@ -75,8 +79,7 @@ class MoveScorer(nn.Module):
                              f"(LocalTileRewards({self.window}), heading, DirtDistance), got {obs_dim}")
         self.obs_dim = int(obs_dim)
         self.centre_value = float(centre_value)
-        self.register_buffer("gather", _gather_index(self.window), persistent=False)
-        self.register_buffer("order", _window_order(self.window), persistent=False)
+        self.register_buffer("gather", _patch_columns(self.window).reshape(-1), persistent=False)
         turns = torch.zeros(N_HEADINGS, N_HEADINGS, 5)
         for a in range(N_HEADINGS):
             for h in range(N_HEADINGS):
@@ -97,12 +100,11 @@ class MoveScorer(nn.Module):
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         lead = observation.shape[:-1]
         obs = observation.reshape(-1, observation.shape[-1])
-        b, k2 = obs.shape[0], self.window * self.window
-        tiles = obs.new_full((b, k2), self.centre_value)
-        tiles[:, self.order] = obs[:, :self.tiles]
+        b = obs.shape[0]
+        tiles = nn.functional.pad(obs[:, :self.tiles], (0, 1), value=self.centre_value)
         heading = obs[:, self.tiles:self.tiles + HEADING_SIZE]
         dirt = obs[:, self.tiles + HEADING_SIZE:self.tiles + HEADING_SIZE + 8]
-        patch = tiles[:, self.gather]                                   # [B, 8, 11]
+        patch = tiles.index_select(1, self.gather).reshape(b, N_HEADINGS, 11)  # [B, 8, 11]
         turn = torch.einsum("bh,ahk->bak", heading, self.turns)          # [B, 8, 5]
         level = (dirt.unsqueeze(-1) == self.levels).to(obs.dtype)       # [B, 8, 4]
         static = self.static.unsqueeze(0).expand(b, -1, -1)
