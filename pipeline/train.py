@@ -132,6 +132,7 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
         tracker.log_metrics({f"warm_start/{k}": v for k, v in cloned.items()}, 0)
 
     def on_checkpoint(part: dict[str, Any]) -> None:
+        tracker.flush()  # the metrics up to this checkpoint are in the store before it is
         save_checkpoint(ckpt_path, {**part, "rng": rng_state(env.base_env._rng), "run_id": tracker.run_id,
                                     "config": resolved, "variant": resolved["variant"]})
 
@@ -143,6 +144,7 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     except BaseException:
         tracker.finish("KILLED")
         raise
+    tracker.flush()
     tracker.log_summary(train_summary(state.frames, state.wall_s, state.solved_at_frames, state.solved_at_s),
                         step=state.frames)
     summary = {"frames": state.frames, "iterations": state.iteration, "wall_s": round(state.wall_s, 2),

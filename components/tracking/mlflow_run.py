@@ -10,11 +10,13 @@ logged twice and nothing logged is lost.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import mlflow
+from mlflow.entities import Metric
 from mlflow.tracking import MlflowClient
 from torchrl.record.loggers.mlflow import MLFlowLogger
 
@@ -24,6 +26,10 @@ from components.tracking.store import experiment_id
 DEFAULT_URI = "sqlite:///mlflow.db"
 #: Metric whose history tells how far a run got (every iteration logs it).
 PROGRESS_METRIC = "perf/frames_per_s"
+#: Per-step metrics wait in memory this long (or up to this many values) and then go in
+#: one ``log_batch`` call: a store write per training iteration cost ~8% of training time.
+FLUSH_EVERY_S = 5.0
+FLUSH_AT_VALUES = 900  # MLflow takes at most 1000 metrics per batch
 
 
 class _RunLogger(MLFlowLogger):
@@ -99,6 +105,8 @@ class TrackedRun:
         self.run_name: str = self.logger.experiment.info.run_name
         self.client = MlflowClient(tracking_uri=uri)
         self.resumed_after = self._last_logged_step() if run_id is not None else -1
+        self._pending: list[Metric] = []
+        self._flushed_at = time.monotonic()
 
     def _last_logged_step(self) -> int:
         history = self.client.get_metric_history(self.run_id, PROGRESS_METRIC)
@@ -121,10 +129,23 @@ class TrackedRun:
             step: the x value (frames, or an episode count for ``episodes/*``).
             at: the frame count this point belongs to (default ``step``), which decides
                 whether a resumed run logged it already.
+
+        They are sent in batches (every few seconds, at ``flush()`` and ``finish()``); the
+        training loop flushes before every checkpoint, so a resume never misses a point.
         """
         if (step if at is None else at) <= self.resumed_after or not metrics:
             return
-        self.logger.log_metrics(dict(metrics), step=step)
+        stamp = int(time.time() * 1000)
+        self._pending.extend(Metric(k, float(v), stamp, int(step)) for k, v in metrics.items())
+        if len(self._pending) >= FLUSH_AT_VALUES or time.monotonic() - self._flushed_at >= FLUSH_EVERY_S:
+            self.flush()
+
+    def flush(self) -> None:
+        """Send the metrics still waiting (one ``log_batch`` per 1000 values)."""
+        pending, self._pending = self._pending, []
+        for start in range(0, len(pending), 1000):
+            self.client.log_batch(self.run_id, metrics=pending[start:start + 1000])
+        self._flushed_at = time.monotonic()
 
     def log_summary(self, metrics: Mapping[str, float], step: int | None = None) -> None:
         """End-of-run metrics (one value each), at ``step`` (the final frame count) when given."""
@@ -139,6 +160,7 @@ class TrackedRun:
         mlflow.set_tags({k: str(v) for k, v in tags.items()})
 
     def finish(self, status: str = "FINISHED") -> None:
+        self.flush()
         if mlflow.active_run() is not None:
             mlflow.end_run(status=status)
 

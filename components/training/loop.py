@@ -25,7 +25,11 @@ class TrainingDiverged(FloatingPointError):
 
 
 class Trainer(Protocol):
-    """What the loop needs of an algorithm (``PPOTrainer``, ``DQNTrainer``)."""
+    """What the loop needs of an algorithm (``PPOTrainer``, ``DQNTrainer``).
+
+    A trainer may also have ``learn_keys``: the batch keys its ``update`` reads; the loop
+    then hands on only those (the ES hold copies every key it holds).
+    """
 
     algo: str
     frames_per_batch: int
@@ -113,8 +117,11 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
         on_checkpoint: called with the loop's part of a checkpoint (trainer, counters).
     """
     state = state or LoopState()
+    # The batch is used up before the next one is collected: no copy of it (return_same_td),
+    # and no trajectory ids (nothing reads them).
     collector = Collector(env, trainer.collect_policy, frames_per_batch=trainer.frames_per_batch,
-                          total_frames=-1, auto_register_policy_transforms=False)
+                          total_frames=-1, auto_register_policy_transforms=False, return_same_td=True,
+                          track_traj_ids=False)
     tracker = EpisodeTracker(env.batch_size[0], env.base_env.bank.reachable)
     bar = tqdm(total=config.frames, initial=state.frames, unit="frames", disable=not config.progress,
                dynamic_ncols=True, desc=trainer.algo)
@@ -145,9 +152,11 @@ def _learn(batch: TensorDictBase, trainer: Trainer, tracker: EpisodeTracker,
            elite: EliteHold | None, state: LoopState,
            start: float) -> tuple[dict[str, float], dict[str, float]]:
     """One iteration's learning: mark the elite set, update, advance the counters."""
-    learn, elite_stats = batch, {}
+    # Only what the update reads travels on (the ES hold copies every key it holds).
+    keys = getattr(trainer, "learn_keys", None)
+    learn, elite_stats = (batch if keys is None else batch.select(*keys, strict=False)), {}
     if elite is not None:  # ES: learn only from whole episodes that finished (EliteHold)
-        learn = elite(batch)
+        learn = elite(learn)
         elite_stats = {"train/elite_dropped": float(elite.batch_dropped),
                        "train/elite_kept_share": elite.batch_released / max(elite.batch_released
                                                                             + elite.batch_discarded, 1)}

@@ -13,11 +13,17 @@ from torchrl.data import Categorical, TensorSpec
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from components.training.fast_policy import sampler_for
 from components.training.networks import ExportedPolicy, make_actor, make_critic
+from components.training.ppo_batch import gae_keys, loss_keys, write_values
 
 #: ClipPPOLoss outputs logged (as ``losses/<name>``).
 _LOGGED = {"loss_objective": "objective", "loss_critic": "critic", "loss_entropy": "entropy_bonus",
            "entropy": "entropy", "kl_approx": "kl_approx", "clip_fraction": "clip_fraction"}
+
+
+#: Time steps from which GAE runs vectorised rather than as a loop over time.
+VECTORIZED_GAE_FROM = 64
 
 
 @dataclass
@@ -96,21 +102,32 @@ class PPOTrainer:
         else:
             self.actor = config.networks.actor(obs_dim, action_spec).to(device)
             self.critic = config.networks.critic(obs_dim).to(device)
+        # functional=False: the loss calls the networks as they are instead of swapping
+        # their parameters in at every call (TorchRL's option; up to 2x per minibatch here).
         self.loss = ClipPPOLoss(self.actor, self.critic, clip_epsilon=config.clip_epsilon,
                                 entropy_coeff=config.entropy_coeff, critic_coeff=config.critic_coeff,
-                                normalize_advantage=True)
-        self.gae = GAE(gamma=config.gamma, lmbda=config.lmbda, value_network=self.critic,
-                       average_gae=False)
+                                normalize_advantage=True, functional=False)
+        # No value network: ``write_values`` gives GAE the values in one critic pass.
+        self.gae = GAE(gamma=config.gamma, lmbda=config.lmbda, value_network=None, average_gae=False)
         self.optim = torch.optim.Adam(self.loss.parameters(), lr=config.lr)
         self._actor_learns = config.critic_warmup <= 0
+        self._sampler = sampler_for(self.actor)
+        self._gae_keys = gae_keys(self.critic, self.loss)
+        self._loss_keys = loss_keys(self.loss)
 
     @property
     def frames_per_batch(self) -> int:
         return self.config.frames_per_batch
 
     @property
+    def learn_keys(self) -> list:
+        """The keys of a collected batch that ``update`` reads (the loop drops the rest)."""
+        return list(self._gae_keys)
+
+    @property
     def collect_policy(self) -> nn.Module:
-        return self.actor
+        """What the Collector runs: the actor's network with a lean categorical sampler."""
+        return self._sampler
 
     @property
     def policy(self) -> nn.Module:
@@ -126,19 +143,28 @@ class PPOTrainer:
         """The actor learns once ``critic_warmup`` frames have passed."""
         self._actor_learns = frames >= self.config.critic_warmup
 
+    @torch.no_grad()
+    def advantage(self, batch: TensorDictBase) -> TensorDictBase:
+        """Write values, ``"advantage"`` and ``"value_target"`` (GAE) into a ``[..., T]`` batch."""
+        # TorchRL's loop over time is the faster GAE for a collector's [N, 16]; the ES hold hands
+        # over whole episodes as one [1, L] sequence, where the loop ran L steps (57% of
+        # training time at L ~ 8k) and the vectorised form takes one pass (measured ~10x).
+        self.gae.vectorized = batch.shape[-1] > VECTORIZED_GAE_FROM
+        return self.gae(write_values(batch, self.critic))
+
     def update(self, batch: TensorDictBase, keep: torch.Tensor | None = None) -> dict[str, float]:
-        """One PPO update on a ``[N, T]`` batch; ``keep`` ``[N, T]`` selects transitions to learn."""
+        """One PPO update on a time-contiguous ``[..., T]`` batch; ``keep`` ``[..., T]`` selects
+        the transitions to learn from (GAE still runs over the whole batch)."""
         if keep is not None and not keep.any():
             return {}
-        with torch.no_grad():
-            self.gae(batch)
-        flat = batch.reshape(-1)
+        data = self.advantage(batch.select(*self._gae_keys, strict=False))
+        flat = data.select(*self._loss_keys).reshape(-1)
         if keep is not None:
             flat = flat[keep.reshape(-1)]
         size = flat.numel()
         mb = min(self.config.minibatch_size, size)
-        sums: dict[str, float] = {}
-        count = 0
+        logged: list[torch.Tensor] = []
+        names: list[str] = []
         params = list(self.loss.parameters())
         for _ in range(self.config.epochs):
             perm = torch.randperm(size, device=flat.device)
@@ -151,11 +177,11 @@ class PPOTrainer:
                 total.backward()
                 nn.utils.clip_grad_norm_(params, self.config.max_grad_norm)
                 self.optim.step()
-                for key, name in _LOGGED.items():
-                    if key in out.keys():
-                        sums[name] = sums.get(name, 0.0) + float(out[key].detach())
-                count += 1
-        return {k: v / count for k, v in sums.items()}
+                names = [k for k in _LOGGED if k in out.keys()]
+                logged.append(torch.stack([out[k].detach().float().reshape(()) for k in names]))
+        # One conversion at the end: a float() per loss term and minibatch cost more than the term.
+        means = torch.stack(logged).mean(0).tolist()
+        return {_LOGGED[k]: v for k, v in zip(names, means)}
 
     def state_dict(self) -> dict:
         return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),

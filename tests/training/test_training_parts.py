@@ -128,7 +128,7 @@ def test_ppo__truncation_bootstraps_and_termination_does_not():
     batch["next", "terminated"][:] = torch.tensor([[[True]], [[False]]])
     batch["next", "truncated"][:] = torch.tensor([[[False]], [[True]]])
     with torch.no_grad():
-        trainer.gae(batch)
+        trainer.advantage(batch)
         next_value = trainer.critic(batch["next"].clone())["state_value"]
     target = batch["value_target"]
     assert target[0, 0].item() == pytest.approx(0.0)  # terminated: nothing after it

@@ -1,0 +1,1 @@
+"""Adapters that let other RL libraries train on this project's envs (optional extra ``peers``)."""
