@@ -99,7 +99,7 @@ def test_train_compose__dqn_family_end_to_end(tmp_path, algo, monkeypatch):
 
 
 @pytest.mark.parametrize("arg, message", [
-    ("variant=foo", "variant: expected one of ['all', 'no_dnut', 'no_es', 'no_rs', 'original'], got 'foo'"),
+    ("variant=foo", "variant: expected one of ['all', 'cleaner', 'no_dnut', 'no_es', 'no_rs', 'original'], got 'foo'"),
     ("shaping.base=-1", "shaping.base: expected a positive number"),
     ("env.n_envs=0", "env.n_envs: expected a positive integer, got 0"),
 ])
