@@ -148,6 +148,9 @@ class CleaningEnv(EnvBase):
         self._steps = torch.zeros((n,), dtype=torch.int64, device=dev)
         self._dirty = torch.zeros((n,), dtype=torch.int64, device=dev)
         self._map_id = torch.arange(n, device=dev) % len(self.bank)
+        # Rows that have been reset at least once: stepping any other row reads no state.
+        self._started = torch.zeros((n,), dtype=torch.bool, device=dev)
+        self._all_started = False
 
     def _set_seed(self, seed: int | None) -> None:
         # Generator.seed() draws a fresh seed for this generator only (torch.seed() would
@@ -192,6 +195,9 @@ class CleaningEnv(EnvBase):
         else:
             kernel_torch.reset_torch(mask, self._map_id, start, heading, bank.grid, bank.reachable, *state)
         self._grid, self._pos, self._heading, self._steps, self._dirty = state
+        if not self._all_started:
+            self._started |= mask
+            self._all_started = bool(self._started.all())
         col = (n, 1)
         zeros_f = torch.zeros(col, dtype=torch.float32, device=self.device)
         false = torch.zeros(col, dtype=torch.bool, device=self.device)
@@ -220,7 +226,22 @@ class CleaningEnv(EnvBase):
             raise TypeError(f"action: expected an integer tensor of headings 0..7, got {action.dtype}")
         return action if action.dtype == torch.int64 else action.long()
 
+    def _check_started(self) -> None:
+        if not self._all_started:
+            rows = (~self._started).nonzero().flatten().tolist()
+            shown = ", ".join(map(str, rows[:8])) + (", ..." if len(rows) > 8 else "")
+            raise RuntimeError(f"step: expected reset() before step(), got step() with {len(rows)} of "
+                               f"{self.n_envs} rows never reset (rows {shown}); call env.reset() first")
+
+    def rollout(self, max_steps: int | None, *args, **kwargs) -> TensorDictBase:
+        """TorchRL's ``rollout``, with ``max_steps`` checked first (``rollout(0)`` has no steps to stack)."""
+        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int)
+                                      or max_steps < 1):
+            raise ValueError(f"rollout: expected max_steps a positive integer (steps to play), got {max_steps!r}")
+        return super().rollout(max_steps, *args, **kwargs)
+
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self._check_started()
         action = self._action(tensordict)
         if self.backend == "numba":
             out = self._step_numba(action)
