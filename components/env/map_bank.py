@@ -60,8 +60,7 @@ class MapBank:
         for m in maps:
             if not isinstance(m, GridMap):
                 raise TypeError(f"expected GridMap instances, got {type(m).__name__}")
-        maps = tuple(m if m.block_corner_cutting == block_corner_cutting else
-                     GridMap(m.obstacles, m.start, m.heading, m.name, block_corner_cutting) for m in maps)
+        maps = tuple(m.with_rule(block_corner_cutting) for m in maps)
         h = max(m.height for m in maps)
         w = max(m.width for m in maps)
         if pad_to is not None:

@@ -41,13 +41,41 @@ def reachable_mask(obstacles: np.ndarray, start: tuple[int, int],
     return seen
 
 
+def default_start(obstacles: np.ndarray, block_corner_cutting: bool = False) -> tuple[int, int] | None:
+    """Where a map with no start puts the robot (SPEC section 9), or ``None`` with no free tile.
+
+    The first free tile in reading order (top row first, left to right) of the largest
+    connected part of the free floor, connected by the move rules (8 neighbours; with
+    ``block_corner_cutting`` no diagonal past an obstacle side tile). Ties go to the part
+    whose first tile comes first. Real floor plans hold small pockets (a cupboard, a
+    scanning artefact): the first free tile overall can lie in one of them.
+    """
+    obstacles = np.asarray(obstacles, dtype=bool)
+    free = ~obstacles
+    left = int(free.sum())
+    seen = np.zeros_like(free)
+    best: tuple[int, tuple[int, int]] | None = None
+    width = obstacles.shape[1]
+    while left and (best is None or left > best[0]):  # a part larger than the best may remain
+        first = int(np.flatnonzero(free & ~seen)[0])
+        tile = divmod(first, width)
+        part = reachable_mask(obstacles, tile, block_corner_cutting)
+        size = int(part.sum())
+        if best is None or size > best[0]:
+            best = (size, (int(tile[0]), int(tile[1])))
+        seen |= part
+        left -= size
+    return None if best is None else best[1]
+
+
 @dataclass(frozen=True, eq=False)
 class GridMap:
     """A room: ``obstacles[row, col]`` is True for an obstacle; outside the map is wall.
 
     Args:
         obstacles: bool array ``[H, W]``.
-        start: ``(row, col)`` of the start tile (free).
+        start: ``(row, col)`` of the start tile (free); ``None``: :func:`default_start` under
+            this map's diagonal rule (``auto_start`` is then True).
         heading: start heading, 0..7 counter-clockwise from east (0 = east).
         name: a label used in reports and pictures.
         block_corner_cutting: the diagonal rule used for reachability (see SPEC section 2).
@@ -57,10 +85,11 @@ class GridMap:
     """
 
     obstacles: np.ndarray
-    start: tuple[int, int]
+    start: tuple[int, int] | None
     heading: int = 0
     name: str = "map"
     block_corner_cutting: bool = field(default=False)
+    auto_start: bool = field(default=False, init=False)
 
     def __post_init__(self) -> None:
         obstacles = np.asarray(self.obstacles)
@@ -71,7 +100,14 @@ class GridMap:
         object.__setattr__(self, "obstacles", obstacles)
         if not (~obstacles).any():
             raise MapError(f"map {self.name!r}: expected at least one free tile, got none")
-        start = (int(self.start[0]), int(self.start[1]))
+        if self.start is None:
+            object.__setattr__(self, "auto_start", True)
+            object.__setattr__(self, "start", default_start(obstacles, bool(self.block_corner_cutting)))
+        try:
+            start = (int(self.start[0]), int(self.start[1]))
+        except (TypeError, ValueError, IndexError) as err:
+            raise MapError(f"map {self.name!r}: expected the start as (row, col) integers, got {self.start!r}") \
+                from err
         object.__setattr__(self, "start", start)
         h, w = obstacles.shape
         if not (0 <= start[0] < h and 0 <= start[1] < w):
@@ -125,6 +161,18 @@ class GridMap:
         """A copy of this map with another start (and heading)."""
         return GridMap(self.obstacles, start, self.heading if heading is None else heading,
                        self.name, self.block_corner_cutting)
+
+    def with_rule(self, block_corner_cutting: bool) -> "GridMap":
+        """This map under another diagonal rule; a default start is chosen again under it."""
+        if bool(block_corner_cutting) == self.block_corner_cutting:
+            return self
+        return GridMap(self.obstacles, None if self.auto_start else self.start, self.heading, self.name,
+                       bool(block_corner_cutting))
+
+    @property
+    def reachable_share(self) -> float:
+        """Share of the free floor the start can reach (coverage counts only those tiles)."""
+        return self.reachable_tiles / self.free_tiles
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, GridMap):

@@ -12,7 +12,8 @@ The file starts with a header, then the rows::
 
 ``.`` and ``G`` (ground) and ``S`` (swamp) are free; ``@`` ``O`` (out of bounds), ``T``
 (trees) and ``W`` (water) are blocked. The format has no start: the robot starts on the
-first free tile in reading order facing east, unless a start is given.
+first free tile in reading order of the largest connected part of the floor, facing east,
+unless a start is given.
 """
 
 from __future__ import annotations
@@ -107,7 +108,8 @@ def parse_movingai(text: str, name: str = "map", source: str = "<string>",
         text: The file contents.
         name: Name of the resulting map.
         source: What to call the text in error messages.
-        start: ``(row, col)`` of the start; default the first free tile in reading order.
+        start: ``(row, col)`` of the start; default the first free tile in reading order of the
+            largest connected part (``default_start``).
         heading: Start heading, 0..7 (default east).
 
     Returns:
@@ -120,11 +122,9 @@ def parse_movingai(text: str, name: str = "map", source: str = "<string>",
     lines = text.splitlines()
     height, width, first = _parse_header(lines, source)
     obstacles = _parse_rows(lines, first, height, width, source)
-    if start is None:
-        start = first_free_tile(obstacles)
-        if start is None:
-            raise MapFormatError(f"expected at least one free tile ({', '.join(FREE_CHARS)}), got none",
-                                 source)
+    if first_free_tile(obstacles) is None:
+        raise MapFormatError(f"expected at least one free tile ({', '.join(FREE_CHARS)}), got none",
+                             source)
     try:
         return GridMap(obstacles, start, heading, name)
     except MapError as exc:
@@ -137,7 +137,8 @@ def read_movingai(path: str | os.PathLike[str], start: tuple[int, int] | None = 
 
     Args:
         path: The ``.map`` file.
-        start: ``(row, col)`` of the start; default the first free tile in reading order.
+        start: ``(row, col)`` of the start; default the first free tile in reading order of the
+            largest connected part (``default_start``).
         heading: Start heading, 0..7 (default east).
 
     Raises:

@@ -272,7 +272,8 @@ def read_rosmap(yaml_path: str | os.PathLike[str], tile_size_m: float = TILE_SIZ
     Args:
         yaml_path: The YAML file; its ``image`` is relative to the YAML's folder.
         tile_size_m: Tile size in metres (the SPEC's 0.5 m by default).
-        start: ``(row, col)`` tile of the start; default the first free tile in reading order.
+        start: ``(row, col)`` tile of the start; default the first free tile in reading order of the
+            largest connected part (``default_start``).
         heading: Start heading, 0..7 (default east).
 
     Returns:
@@ -299,11 +300,9 @@ def read_rosmap(yaml_path: str | os.PathLike[str], tile_size_m: float = TILE_SIZ
                              source, *marks.get("image", (None, None)))
     free = _free_pixels(read_image(image_path), config, marks, source)
     obstacles = resample_free(free, resolution, float(tile_size_m))
-    if start is None:
-        start = first_free_tile(obstacles)
-        if start is None:
-            raise MapFormatError(f"expected at least one free {tile_size_m} m tile, got none "
-                                 f"({obstacles.shape[0]}x{obstacles.shape[1]} tiles)", source)
+    if first_free_tile(obstacles) is None:
+        raise MapFormatError(f"expected at least one free {tile_size_m} m tile, got none "
+                             f"({obstacles.shape[0]}x{obstacles.shape[1]} tiles)", source)
     try:
         return GridMap(obstacles, start, heading, yaml_path.stem)
     except MapError as exc:

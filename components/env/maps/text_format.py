@@ -11,8 +11,10 @@ no arrow, so that ``parse_text(to_text(m)) == m`` for every map. Example::
     .##.
     ^...
 
-A map without a start puts the robot on the first free tile in reading order (top row
-first, left to right), facing east.
+A map without a start puts the robot, facing east, on the first free tile in reading order
+(top row first, left to right) of the largest connected part of the free floor
+(:func:`~components.env.maps.grid_map.default_start`). A UTF-8 byte order mark, as some
+editors write, is skipped.
 """
 
 from __future__ import annotations
@@ -42,7 +44,8 @@ def _allowed_list() -> str:
 
 
 def read_file_text(path: str | os.PathLike[str]) -> str:
-    """The UTF-8 text of a map file, with read problems raised as :class:`MapFormatError`.
+    """The UTF-8 text of a map file (a leading BOM dropped), with read problems raised as
+    :class:`MapFormatError`.
 
     Args:
         path: The file to read.
@@ -54,7 +57,7 @@ def read_file_text(path: str | os.PathLike[str]) -> str:
         MapFormatError: the file is missing, unreadable or not UTF-8 text.
     """
     try:
-        return Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8-sig")  # -sig: a leading BOM is not a tile
     except FileNotFoundError as exc:
         raise MapFormatError("expected an existing map file, got no such file", str(path)) from exc
     except UnicodeDecodeError as exc:
@@ -161,7 +164,7 @@ def parse_text(text: str, name: str = "map", source: str = "<string>") -> GridMa
         source: What to call the text in error messages (usually the file path).
 
     Returns:
-        The map, with the start from the file or the first free tile facing east.
+        The map, with the start from the file or the default start facing east.
 
     Raises:
         MapFormatError: an unknown character, a ragged row, two starts, a bad or
@@ -178,8 +181,8 @@ def parse_text(text: str, name: str = "map", source: str = "<string>") -> GridMa
     if parser.start is not None:
         start: tuple[int, int] | None = (parser.start[0], parser.start[1])
     else:
-        start = first_free_tile(obstacles)
-    if start is None:
+        start = None  # GridMap picks the default start
+    if first_free_tile(obstacles) is None:
         raise MapFormatError(f"expected at least one free tile ({FREE_CHAR!r} or a start), got none", source)
     try:
         return GridMap(obstacles, start, heading, name)
