@@ -4,7 +4,8 @@ TorchRL's logger always starts a new run; ``TrackedRun`` starts one with a name 
 (variant, algo, map, seed) for the MLflow UI's compare view, or reattaches to an existing
 run by id. After a crash, metrics logged past the last checkpoint are already in the
 store: a resumed run skips every step at or below the last one stored, so nothing is
-logged twice and nothing logged is lost.
+logged twice and nothing logged is lost; final (step-less) metrics a crashed attempt
+already stored are not logged again either.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 
 import mlflow
 from mlflow.entities import Metric
+from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 from torchrl.record.loggers.mlflow import MLFlowLogger
 
@@ -74,6 +76,16 @@ def flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
     return out
 
 
+class TrackingError(ValueError):
+    """A tracking store that cannot be opened, or a run to resume that it does not hold."""
+
+
+def _gist(err: Exception) -> str:
+    """The first sentence of an MLflow error, on one line."""
+    text = " ".join(str(err).split())
+    return text.split(". ")[0][:200]
+
+
 class TrackedRun:
     """One MLflow run: params, per-step metrics, artefacts, the model, and resume.
 
@@ -88,25 +100,45 @@ class TrackedRun:
         artifacts: artefact root of a new experiment (``None``: beside a local store).
         description: the run's description (Markdown, shown on its page).
         system_metrics: sample CPU, memory and disk as ``system/*`` metrics every 10 s.
+
+    Raises:
+        TrackingError: the store cannot be opened (an unknown scheme, an unreachable
+            server), or it holds no run ``run_id``.
     """
 
     def __init__(self, uri: str, experiment: str, run_name: str, tags: Mapping[str, Any] | None = None,
                  run_id: str | None = None, *, parent_run_id: str | None = None, artifacts: str | None = None,
                  description: str | None = None, system_metrics: bool = False) -> None:
-        if not uri:
-            raise ValueError(f"tracking.uri: expected a tracking URI such as {DEFAULT_URI!r}, got {uri!r}")
+        if not uri or not isinstance(uri, str):
+            raise TrackingError(f"tracking.uri: expected a tracking URI such as {DEFAULT_URI!r}, got {uri!r}")
         self.uri = uri
         options = {"parent_run_id": parent_run_id, "artifacts": artifacts, "description": description,
                    "system_metrics": bool(system_metrics)}
-        self.logger = _RunLogger(experiment, uri, run_name, {k: str(v) for k, v in (tags or {}).items()}, run_id,
-                                 options)
+        try:
+            self.client = MlflowClient(tracking_uri=uri)
+            if run_id is not None:
+                self._check_run(run_id)
+            self.logger = _RunLogger(experiment, uri, run_name, {k: str(v) for k, v in (tags or {}).items()},
+                                     run_id, options)
+        except MlflowException as err:
+            raise TrackingError(f"tracking.uri: expected an MLflow store such as {DEFAULT_URI!r}, a folder or "
+                                f"an http(s):// server, got {uri!r} ({_gist(err)})") from err
         self.run_id: str = self.logger.experiment.info.run_id
         self.experiment_id: str = self.logger.experiment.info.experiment_id
         self.run_name: str = self.logger.experiment.info.run_name
-        self.client = MlflowClient(tracking_uri=uri)
         self.resumed_after = self._last_logged_step() if run_id is not None else -1
         self._pending: list[Metric] = []
         self._flushed_at = time.monotonic()
+        self._stored_final: set[str] = set(self.client.get_run(self.run_id).data.metrics) if run_id else set()
+
+    def _check_run(self, run_id: str) -> None:
+        try:
+            self.client.get_run(run_id)
+        except MlflowException as err:
+            if err.error_code != "RESOURCE_DOES_NOT_EXIST":
+                raise
+            raise TrackingError(f"tracking.uri: the run to resume ({run_id}) is not in the store {self.uri!r}; "
+                                "expected the tracking.uri the run was started with") from err
 
     def _last_logged_step(self) -> int:
         history = self.client.get_metric_history(self.run_id, PROGRESS_METRIC)
@@ -148,9 +180,13 @@ class TrackedRun:
         self._flushed_at = time.monotonic()
 
     def log_summary(self, metrics: Mapping[str, float], step: int | None = None) -> None:
-        """End-of-run metrics (one value each), at ``step`` (the final frame count) when given."""
-        if metrics:
-            mlflow.log_metrics({k: float(v) for k, v in metrics.items()}, step=step)
+        """End-of-run metrics (one value each), at ``step`` (the final frame count) when given; on
+        resume, metrics the crashed attempt already stored are skipped (each would otherwise
+        appear twice)."""
+        fresh = {k: float(v) for k, v in metrics.items() if k not in self._stored_final}
+        if fresh:
+            mlflow.log_metrics(fresh, step=step)
+            self._stored_final.update(fresh)
 
     def log_artifact(self, path: str | Path, folder: str | None = None) -> None:
         if Path(path).exists():

@@ -115,8 +115,13 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
             episodes (``EliteHold``); ``None`` learns from every transition as collected.
         on_metrics: called with ``(metrics, frames)`` after every iteration.
         on_checkpoint: called with the loop's part of a checkpoint (trainer, counters).
+
+    A ``state`` that already meets a stop condition (a resumed run whose training had
+    finished) is returned as it is: no batch is collected, nothing is logged.
     """
     state = state or LoopState()
+    if _should_stop(config, state):
+        return state
     # The batch is used up before the next one is collected: no copy of it (return_same_td),
     # and no trajectory ids (nothing reads them).
     collector = Collector(env, trainer.collect_policy, frames_per_batch=trainer.frames_per_batch,

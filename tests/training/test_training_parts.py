@@ -8,7 +8,7 @@ from tensordict import TensorDict
 from torchrl.envs import TransformedEnv
 
 from components.env.env import CleaningEnv
-from components.training.checkpoint import load_checkpoint, save_checkpoint
+from components.training.checkpoint import load_checkpoint, load_latest, previous_path, save_checkpoint
 from components.training.dqn import DQNConfig, DQNTrainer
 from components.training.episode_stats import EpisodeTracker
 from components.training.loop import LoopConfig, LoopState, train_loop
@@ -133,3 +133,33 @@ def test_ppo__truncation_bootstraps_and_termination_does_not():
     target = batch["value_target"]
     assert target[0, 0].item() == pytest.approx(0.0)  # terminated: nothing after it
     assert target[1, 0].item() == pytest.approx(0.5 * next_value[1, 0].item(), abs=1e-5)  # truncated: bootstrap
+
+
+def test_checkpoint__keeps_the_previous_one_and_falls_back_to_it(tmp_path):
+    last = tmp_path / "run" / "last.pt"
+    save_checkpoint(last, {"loop": {"frames": 1}})
+    save_checkpoint(last, {"loop": {"frames": 2}})
+    assert previous_path(last).name == "last.prev.pt"
+    assert load_checkpoint(previous_path(last))["loop"]["frames"] == 1
+    assert load_latest(last)[0]["loop"]["frames"] == 2
+    last.write_bytes(last.read_bytes()[:40])  # cut short (a full disk, a copy interrupted)
+    state, used = load_latest(last)
+    assert state["loop"]["frames"] == 1 and used == previous_path(last)
+    previous_path(last).write_bytes(b"garbage")
+    with pytest.raises(ValueError, match=r"last.pt.*cannot be read.*last.prev.pt.*cannot be read"):
+        load_latest(last)
+    with pytest.raises(FileNotFoundError):
+        load_latest(tmp_path / "none" / "last.pt")
+    assert not list((tmp_path / "run").glob("*.tmp"))
+
+
+def test_loop__a_finished_state_collects_nothing_more():
+    env = tiny_env(16)
+    trainer = PPOTrainer(18, env.action_spec, PPOConfig(frames_per_batch=256, minibatch_size=128, epochs=1))
+    seen: list[int] = []
+    before = params(trainer.actor)
+    done = LoopState(iteration=2, frames=512)
+    state = train_loop(env, trainer, LoopConfig(frames=512, progress=False), state=done,
+                       on_metrics=lambda m, step: seen.append(step), on_checkpoint=seen.append)
+    assert state.frames == 512 and state.iteration == 2 and seen == []
+    assert torch.equal(params(trainer.actor), before)
