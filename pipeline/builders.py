@@ -19,7 +19,8 @@ from components.env.maps.suites import is_suite, training_room_seeds
 from components.training.elite_hold import EliteHold
 from components.transforms.compose import find_transform, make_transforms
 from components.transforms.elite_set import EliteSet
-from pipeline.envs import make_base_env
+from components.transforms.stacked_shaping import check_base
+from pipeline.envs import apply_start, make_base_env, start_tile
 from pipeline.errors import ConfigError
 
 #: ``env.map`` value that trains on generated rooms (a new bank of rooms drawn by seed).
@@ -46,7 +47,10 @@ def training_maps(cfg: DictConfig) -> list[GridMap]:
         raise ConfigError(f"env.map: {spec!r} is an evaluation suite (task=evaluate); train on a room, "
                           f"a map file or {GENERATED!r}")
     if spec != GENERATED:
-        return [load_map(spec)]
+        return [apply_start(cfg.env, load_map(spec))]
+    if start_tile(cfg.env) is not None:
+        raise ConfigError(f"env.start: a tile needs one map, got env.map={GENERATED!r} (a new room each reset); "
+                          "expected env.start=fixed or random")
     generator = _instantiate(cfg.env.generator, "env.generator")
     try:
         seeds = training_room_seeds(cfg.seed, cfg.env.generator_bank)
@@ -56,9 +60,11 @@ def training_maps(cfg: DictConfig) -> list[GridMap]:
 
 
 def check_shaping(cfg: DictConfig) -> None:
-    base = cfg.shaping.base
-    if isinstance(base, bool) or not isinstance(base, (int, float)) or base <= 0:
-        raise ConfigError(f"shaping.base: expected a positive number (the paper's R = 1.5), got {base!r}")
+    """``shaping.base`` is checked under its own name, whatever the variant does with it."""
+    try:
+        check_base(cfg.shaping.base)
+    except ValueError as err:
+        raise ConfigError(f"shaping.{err}") from err
 
 
 def make_env(cfg: DictConfig, maps: list[GridMap], *, n_envs: int | None = None, max_steps: int | None = None,

@@ -13,6 +13,66 @@ def group_options(group: str, conf_dir: Path = CONF_DIR) -> list[str]:
     return sorted(p.stem for p in (conf_dir / group).glob("*.yaml") if not p.stem.startswith("_"))
 
 
+def one_line(text: object, limit: int = 400) -> str:
+    """``text`` on one line (a message over several lines joined), at most ``limit`` characters."""
+    flat = " ".join(str(text).split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
+def _looks_applicable(overrides: Sequence[str], conf_dir: Path) -> bool:
+    """A cheap first look: every plain ``key=value`` names a key of the raw config tree (root
+    config plus the default group options) and sets no section to a scalar."""
+    from omegaconf import DictConfig, OmegaConf
+
+    root = OmegaConf.load(conf_dir / "config.yaml")
+    for entry in root.get("defaults", []):
+        if isinstance(entry, DictConfig):
+            for group, option in entry.items():
+                node = OmegaConf.load(conf_dir / group / f"{option}.yaml")
+                root[group] = node[group] if group in node and len(node) == 1 else node
+    for arg in overrides:
+        key, _, value = arg.partition("=")
+        if key[:1] in "+~" or key.startswith("hydra") or (conf_dir / key).is_dir():
+            continue
+        node = OmegaConf.select(root, key, default="@@missing@@", throw_on_missing=False)
+        if isinstance(node, str) and node == "@@missing@@":
+            return False
+        if isinstance(node, DictConfig) and not value.lstrip().startswith("{"):
+            return False
+    return True
+
+
+def check_overrides(argv: Sequence[str], conf_dir: Path = CONF_DIR) -> str | None:
+    """The error line for overrides Hydra cannot parse or apply (an unknown key, bad syntax), or None.
+
+    Syntax is checked one override at a time; when a key looks unknown (or ``+experiment``
+    may add keys), the config is composed once with Hydra's compose API: what fails there
+    fails the same way in ``@hydra.main``, which would print it over several lines with
+    exit status 1.
+    """
+    from hydra import compose, initialize_config_dir
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException, OverrideParseException
+    from omegaconf.errors import OmegaConfBaseException
+
+    overrides = [a for a in argv if not a.startswith("-")]
+    parser = OverridesParser.create()
+    for arg in overrides:
+        try:
+            parser.parse_overrides([arg])
+        except OverrideParseException as err:
+            reason = one_line(err).split(" See https://")[0]
+            return f"cannot read the override {arg!r}: {reason} (expected key=value; quote lists as 'key=[a,b]')"
+    if _looks_applicable(overrides, conf_dir):
+        return None
+    try:
+        with initialize_config_dir(config_dir=str(conf_dir.resolve()), version_base=None):
+            compose("config", overrides=overrides, return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as err:
+        return one_line(err)
+    return None
+
+
 def check_group_choices(argv: Sequence[str], conf_dir: Path = CONF_DIR) -> str | None:
     """The error line for the first ``group=option`` naming no option of that group, or None."""
     groups = {p.name for p in conf_dir.iterdir() if p.is_dir()}

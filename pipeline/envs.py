@@ -2,11 +2,50 @@
 
 from __future__ import annotations
 
-from omegaconf import DictConfig
+from collections.abc import Sequence
 
-from components.env.env import CleaningEnv
+from omegaconf import DictConfig, ListConfig
+
+from components.env.env import STARTS, CleaningEnv
+from components.env.maps.errors import MapError
 from components.env.maps.grid_map import GridMap
 from pipeline.errors import ConfigError, positive_int
+
+
+def start_tile(env_cfg: DictConfig) -> tuple[int, int] | None:
+    """``env.start`` as a ``(row, col)`` tile when it names one (``env.start=[row,col]``), else None.
+
+    Raises:
+        ConfigError: neither one of the start modes nor two integers >= 0.
+    """
+    value = env_cfg.start
+    if isinstance(value, str) and value in STARTS:
+        return None
+    if isinstance(value, (ListConfig, Sequence)) and not isinstance(value, str) and len(value) == 2 \
+            and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value):
+        return (int(value[0]), int(value[1]))
+    raise ConfigError(f"env.start: expected one of {list(STARTS)} or a tile [row,col] of integers >= 0, "
+                      f"got {value!r}")
+
+
+def start_mode(env_cfg: DictConfig) -> str:
+    """The env's start mode: ``env.start``, or ``"fixed"`` when it names a tile (the map carries it)."""
+    return "fixed" if start_tile(env_cfg) is not None else str(env_cfg.start)
+
+
+def apply_start(env_cfg: DictConfig, gmap: GridMap) -> GridMap:
+    """``gmap`` with the tile ``env.start`` names as its start (heading kept); unchanged otherwise.
+
+    Raises:
+        ConfigError: the tile is outside the map or on an obstacle.
+    """
+    tile = start_tile(env_cfg)
+    if tile is None:
+        return gmap
+    try:
+        return gmap.with_start(tile)
+    except MapError as err:
+        raise ConfigError(f"env.start: {err}") from err
 
 
 def make_base_env(env_cfg: DictConfig, maps: GridMap | list[GridMap], *, n_envs: int | None = None,
@@ -27,7 +66,7 @@ def make_base_env(env_cfg: DictConfig, maps: GridMap | list[GridMap], *, n_envs:
     rewards = env_cfg.rewards
     try:
         return CleaningEnv(
-            maps, n, max_steps=cap, start=str(env_cfg.start), map_sampling=map_sampling,
+            maps, n, max_steps=cap, start=start_mode(env_cfg), map_sampling=map_sampling,
             block_corner_cutting=bool(env_cfg.block_corner_cutting),
             reward_dirty=float(rewards.dirty), reward_clean=float(rewards.clean),
             reward_obstacle=float(rewards.obstacle), reward_per_turn=float(rewards.per_turn),

@@ -29,7 +29,7 @@ from components.evaluation.report import PAPER_MAP, format_table, results_docume
 from components.evaluation.table_i import write_table_i
 from components.evaluation.runner import Policy, evaluate_planner
 from components.planners.base import PlannerContext
-from pipeline.envs import make_base_env
+from pipeline.envs import apply_start, make_base_env
 from pipeline.errors import ConfigError, positive_int
 from pipeline.outputs import output_dir
 from pipeline.params import evaluate_params
@@ -90,14 +90,44 @@ def build_planners(cfg: DictConfig, names: Sequence[str] | None = None,
     return planners
 
 
-def _env_max_steps_overridden() -> bool:
-    """Whether ``env.max_steps`` was given on the command line of this Hydra run."""
+def _overridden(key: str) -> bool:
+    """Whether ``key`` was given on the command line of this Hydra run."""
     from hydra.core.hydra_config import HydraConfig
 
     if not HydraConfig.initialized():
         return False
     overrides = HydraConfig.get().overrides.task
-    return any(o.split("=", 1)[0].lstrip("+~") == "env.max_steps" for o in overrides)
+    return any(o.split("=", 1)[0].lstrip("+~") == key for o in overrides)
+
+
+def _env_max_steps_overridden() -> bool:
+    """Whether ``env.max_steps`` was given on the command line of this Hydra run."""
+    return _overridden("env.max_steps")
+
+
+def check_checkpoint_variant(cfg: DictConfig) -> None:
+    """A policy is evaluated with the observations of the variant it was trained with (its
+    checkpoint's); a different ``variant=`` given on the command line is refused, not ignored.
+
+    Raises:
+        ConfigError: ``variant=`` given and not the checkpoint's, or an unreadable checkpoint.
+    """
+    from components.training.checkpoint import load_checkpoint
+
+    checkpoint = cfg.eval.get("checkpoint")
+    if checkpoint is None:
+        return
+    try:
+        trained = load_checkpoint(str(checkpoint)).get("variant")
+    except (FileNotFoundError, ValueError) as err:
+        raise ConfigError(f"eval.checkpoint: {err}") from err
+    name = trained.get("name") if isinstance(trained, Mapping) else None
+    if name is not None and name != cfg.variant.name:
+        if _overridden("variant"):
+            raise ConfigError(f"variant={cfg.variant.name}: the policy in eval.checkpoint was trained with "
+                              f"variant={name} and reads that variant's observations; expected variant={name} "
+                              "or no variant= at all")
+        log.info("policy: using the checkpoint's variant=%s (its observations)", name)
 
 
 def eval_max_steps(cfg: DictConfig, gmap: GridMap, *, env_override: bool = True) -> int:
@@ -174,19 +204,18 @@ def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env_cfg: Dict
 
 
 def eval_map(cfg: DictConfig) -> GridMap:
-    """The one room ``env.map`` names (a built-in room or a map file), under the env's diagonal rule.
+    """The one room ``env.map`` names (a built-in room or a map file), under the env's diagonal rule,
+    with the start ``env.start=[row,col]`` names (if it names a tile).
 
     Raises:
-        ConfigError: ``env.map`` is not a non-empty string.
+        ConfigError: ``env.map`` is not a non-empty string, or a bad ``env.start`` tile.
         MapError, FileNotFoundError: a bad or missing map file.
     """
     spec = cfg.env.map
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"env.map: expected a built-in room name, a map file or suite:<name>, got {spec!r}")
     gmap = load_map(spec)
-    if bool(cfg.env.block_corner_cutting) != gmap.block_corner_cutting:
-        gmap = GridMap(gmap.obstacles, gmap.start, gmap.heading, gmap.name, bool(cfg.env.block_corner_cutting))
-    return gmap
+    return apply_start(cfg.env, gmap.with_rule(bool(cfg.env.block_corner_cutting)))
 
 
 def evaluate_task(cfg: DictConfig) -> dict[str, object]:
@@ -200,6 +229,8 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     gmap = eval_map(cfg)
     episodes = positive_int(cfg.eval.episodes, "eval.episodes")
     max_steps = eval_max_steps(cfg, gmap)
+    if "policy" in names:
+        check_checkpoint_variant(cfg)
     planners = build_planners(cfg, names)
     log.info("evaluate %s on %s: %d episodes, cap %d steps", names, spec, episodes, max_steps)
     out = output_dir()

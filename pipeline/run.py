@@ -15,8 +15,9 @@ from hydra.utils import get_method
 from omegaconf import DictConfig
 
 from components.env.maps.errors import MapError
-from pipeline.cli_checks import check_group_choices, study_alias
+from pipeline.cli_checks import check_group_choices, check_overrides, one_line, study_alias
 from pipeline.errors import ConfigError
+from pipeline.run_checks import check_run_config
 
 log = logging.getLogger(__name__)
 #: Errors that come from what the user asked for: reported in one line, exit status 2.
@@ -24,7 +25,9 @@ USER_ERRORS = (ConfigError, MapError, FileNotFoundError)
 
 
 def run_task(cfg: DictConfig) -> dict:
-    """Run the study named by ``cfg.study`` (unless ``none``), else the task named by ``cfg.task``."""
+    """Run the study named by ``cfg.study`` (unless ``none``), else the task named by ``cfg.task``
+    (the keys every task shares are checked first)."""
+    check_run_config(cfg)
     if cfg.study.name != "none":
         return get_method("pipeline.study.study_task")(cfg)
     return get_method(cfg.task._target_)(cfg)
@@ -35,14 +38,16 @@ def main(cfg: DictConfig) -> None:
     try:
         run_task(cfg)
     except USER_ERRORS as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {one_line(err, limit=1000)}", file=sys.stderr)
         sys.exit(2)
 
 
 def cli() -> None:
-    """Entry point: refuse unknown group options in one line, then hand over to Hydra."""
+    """Entry point: refuse unknown group options and overrides Hydra cannot apply in one line,
+    then hand over to Hydra."""
     sys.argv[1:] = study_alias(sys.argv[1:])
-    problem = check_group_choices(sys.argv[1:])
+    argv = sys.argv[1:]
+    problem = check_group_choices(argv) or (check_overrides(argv) if "--help" not in argv else None)
     if problem is not None:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)

@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from components.env.maps.grid_map import GridMap
 from components.tracking.evaluation_runs import EvaluationRuns, evaluation_key, log_evaluation
 from components.tracking.mlflow_run import TrackedRun, default_uri
+from components.training.checkpoint import previous_path
 from components.tracking.store import RUN_KEY_TAG, experiment_id, runs_with_tags, unique_run_name
 from pipeline.errors import ConfigError
 from pipeline.params import planner_params
@@ -57,7 +58,7 @@ def resume_run(cfg: DictConfig, run_key: str) -> tuple[str, Path]:
                           f"{cfg.tracking.experiment!r}); run without train.resume=true to start one")
     run_id = runs[0].info.run_id
     path = checkpoint_path(cfg, run_key, run_id)
-    if not path.is_file():
+    if not (path.is_file() or previous_path(path).is_file()):
         raise ConfigError(f"train.resume: run {runs[0].info.run_name!r} ({run_id}) has no checkpoint at "
                           f"{str(path)!r}; run without train.resume=true to start a new one")
     return run_id, path

@@ -11,19 +11,22 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
 
 from components.evaluation.table_i import write_table_i
 from components.tracking.curves import learning_curves_png
-from components.tracking.mlflow_run import TrackedRun
+from components.tracking.mlflow_run import TrackedRun, store_error
 from components.tracking.schema import EPISODES, FIG9_STEPS, train_summary
-from components.training.checkpoint import load_checkpoint, restore_rng, rng_state, save_checkpoint
-from components.training.loop import LoopConfig, LoopState, train_loop
+from components.training.checkpoint import load_checkpoint, load_latest, restore_rng, rng_state, save_checkpoint
+from components.training.loop import LoopConfig, LoopState, loop_checkpoint, train_loop
 from pipeline.builders import elite_marker, make_env, make_trainer, plain, training_maps
+from pipeline.envs import start_mode
 from pipeline.errors import ConfigError
 from pipeline.evaluate_policy import ZeroShot, evaluate_trained
 from pipeline.outputs import output_dir
 from pipeline.params import train_params
+from pipeline.run_checks import check_run_config
 from pipeline.policy_model import log_policy
 from pipeline.tracking import checkpoint_path, open_train_run, resume_run
 from pipeline.warm_start import warm_start
@@ -71,7 +74,13 @@ def _resume_state(cfg: DictConfig) -> tuple[str | None, dict | None]:
     if not bool(cfg.train.resume):
         return None, None
     run_id, path = resume_run(cfg, run_name(cfg))
-    return run_id, load_checkpoint(path)
+    try:
+        state, _ = load_latest(path)  # last.pt, or the previous one when last.pt is damaged
+    except (FileNotFoundError, ValueError) as err:
+        raise ConfigError(f"train.resume: {err}; run without train.resume=true to start a new run") from err
+    if not isinstance(state.get("loop"), dict) or "trainer" not in state:
+        raise ConfigError(f"train.resume: {str(path)!r} is not a training checkpoint (no trainer or counters)")
+    return run_id, state
 
 
 def init_weights(cfg: DictConfig, trainer) -> None:
@@ -79,13 +88,24 @@ def init_weights(cfg: DictConfig, trainer) -> None:
     source = cfg.train.init_from
     if source is None:
         return
-    state = load_checkpoint(source)
+    try:
+        state = load_checkpoint(str(source))
+    except (FileNotFoundError, ValueError) as err:
+        raise ConfigError(f"train.init_from: {err}") from err
     if state.get("algo") != trainer.algo:
         raise ConfigError(f"train.init_from: expected a {trainer.algo!r} checkpoint, got {state.get('algo')!r}")
     try:
         trainer.load_state_dict(state["trainer"], weights_only=True)
-    except RuntimeError as err:
+    except (RuntimeError, KeyError) as err:
         raise ConfigError(f"train.init_from: the checkpoint's network does not fit this variant ({err})") from err
+
+
+def store_call(cfg: DictConfig, call, *args, **kwargs):
+    """``call(*args, **kwargs)`` with an MLflow store that cannot be opened reported in one line."""
+    try:
+        return call(*args, **kwargs)
+    except MlflowException as err:
+        raise ConfigError(str(store_error(str(cfg.tracking.get("uri")), err))) from err
 
 
 def _metrics_logger(tracker: TrackedRun):
@@ -103,17 +123,22 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
 
     ``parent_run_id`` nests the training run under another run (a study's).
     ``on_metrics(metrics, frames)`` is called after every iteration too (studies report the
-    greedy checks to their pruner from it; an exception it raises stops the run).
+    greedy checks to their pruner from it; an exception it raises stops the run). Everything
+    the user gave is checked before the MLflow run is made, so a bad value leaves no empty
+    run behind. A resumed run whose training had finished (killed during the final
+    evaluation) trains no further.
     """
+    check_run_config(cfg)
     torch.manual_seed(int(cfg.seed))
     maps = training_maps(cfg)
+    loop_cfg = loop_config(cfg, maps)
     env = make_env(cfg, maps, seed=int(cfg.seed))
     eval_env = None
     if int(cfg.train.eval_every) > 0:  # its transforms build path tables: only when checks run
-        eval_env = make_env(cfg, maps, n_envs=1 if cfg.env.start == "fixed" and len(maps) == 1 else 32,
+        eval_env = make_env(cfg, maps, n_envs=1 if start_mode(cfg.env) == "fixed" and len(maps) == 1 else 32,
                             seed=int(cfg.seed) + 1)
     trainer = make_trainer(cfg, env)
-    run_id, resumed = _resume_state(cfg)
+    run_id, resumed = store_call(cfg, _resume_state, cfg)
     state, cloned = LoopState(), None
     if resumed is not None:
         trainer.load_state_dict(resumed["trainer"])
@@ -123,7 +148,9 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     else:
         init_weights(cfg, trainer)
         cloned = warm_start(cfg, trainer, maps)
-    tracker = open_train_run(cfg, run_name(cfg), run_tags(cfg), run_id=run_id, parent_run_id=parent_run_id)
+    elite = elite_marker(cfg, env)
+    tracker = store_call(cfg, open_train_run, cfg, run_name(cfg), run_tags(cfg), run_id=run_id,
+                         parent_run_id=parent_run_id)
     ckpt_path = checkpoint_path(cfg, run_name(cfg), tracker.run_id)
     tracker.set_tags({"checkpoint": str(ckpt_path)})
     tracker.log_params(train_params(cfg))
@@ -136,10 +163,12 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
         save_checkpoint(ckpt_path, {**part, "rng": rng_state(env.base_env._rng), "run_id": tracker.run_id,
                                     "config": resolved, "variant": resolved["variant"]})
 
+    if resumed is None:  # from now on a kill at any moment can resume into this run
+        on_checkpoint(loop_checkpoint(trainer, state))
     start = time.perf_counter()
     try:
-        state = train_loop(env, trainer, loop_config(cfg, maps), state=state, eval_env=eval_env,
-                           elite=elite_marker(cfg, env), on_metrics=_both(_metrics_logger(tracker), on_metrics),
+        state = train_loop(env, trainer, loop_cfg, state=state, eval_env=eval_env,
+                           elite=elite, on_metrics=_both(_metrics_logger(tracker), on_metrics),
                            on_checkpoint=on_checkpoint)
     except BaseException:
         tracker.finish("KILLED")

@@ -80,6 +80,12 @@ class TrackingError(ValueError):
     """A tracking store that cannot be opened, or a run to resume that it does not hold."""
 
 
+def store_error(uri: str, err: Exception) -> TrackingError:
+    """The one-line error for a tracking store MLflow cannot open (``err`` its reason)."""
+    return TrackingError(f"tracking.uri: expected an MLflow store such as {DEFAULT_URI!r}, a folder or an "
+                         f"http(s):// server, got {uri!r} ({_gist(err)})")
+
+
 def _gist(err: Exception) -> str:
     """The first sentence of an MLflow error, on one line."""
     text = " ".join(str(err).split())
@@ -121,8 +127,7 @@ class TrackedRun:
             self.logger = _RunLogger(experiment, uri, run_name, {k: str(v) for k, v in (tags or {}).items()},
                                      run_id, options)
         except MlflowException as err:
-            raise TrackingError(f"tracking.uri: expected an MLflow store such as {DEFAULT_URI!r}, a folder or "
-                                f"an http(s):// server, got {uri!r} ({_gist(err)})") from err
+            raise store_error(uri, err) from err
         self.run_id: str = self.logger.experiment.info.run_id
         self.experiment_id: str = self.logger.experiment.info.experiment_id
         self.run_name: str = self.logger.experiment.info.run_name

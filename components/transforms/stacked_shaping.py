@@ -19,6 +19,26 @@ _F32_MAX = float(torch.finfo(torch.float32).max)
 HEADROOM = 1e3
 
 
+def max_base() -> float:
+    """The largest base whose first bonus ``base**1`` fits: past it even ``k = 1`` overflows."""
+    return _F32_MAX / HEADROOM
+
+
+def check_base(base: object) -> float:
+    """``base`` as a float if it is a usable ``R``: finite, > 0 and at most :func:`max_base`.
+
+    Raises:
+        ValueError: anything else (a larger base would cap the streak at 0, i.e. a constant
+            ``+1`` bonus, silently).
+    """
+    if isinstance(base, bool) or not isinstance(base, (int, float)) or not math.isfinite(base) or base <= 0:
+        raise ValueError(f"base: expected a positive number (finite; the paper's R = 1.5), got {base!r}")
+    if base > max_base():
+        raise ValueError(f"base: expected at most {max_base():.3g} (a larger R overflows float32 at the first "
+                         f"step of a streak), got {base!r}")
+    return float(base)
+
+
 def auto_cap(base: float) -> int | None:
     """The largest ``k`` with ``base**k <= float32 max / HEADROOM``; None when ``base <= 1``."""
     if base <= 1.0:
@@ -62,8 +82,7 @@ class StackedValueShaping(Transform):
 
     def __init__(self, base: float = 1.5, *, streak_source: str = "reward", max_streak: int | None = None,
                  in_keys: list[str] | None = None, out_keys: list[str] | None = None) -> None:
-        if isinstance(base, bool) or not isinstance(base, (int, float)) or not math.isfinite(base) or base <= 0:
-            raise ValueError(f"base: expected a finite number > 0, got {base!r}")
+        base = check_base(base)
         if max_streak is not None and (isinstance(max_streak, bool) or not isinstance(max_streak, int)
                                        or max_streak < 0):
             raise ValueError(f"max_streak: expected None or an integer >= 0, got {max_streak!r}")
@@ -73,7 +92,7 @@ class StackedValueShaping(Transform):
             raise ValueError(f"expected 2 in_keys (reward, tile reward) and 3 out_keys (shaped, unshaped, "
                              f"streak), got in_keys={in_keys}, out_keys={out_keys}")
         super().__init__(in_keys=in_keys, out_keys=out_keys)
-        self.base = float(base)
+        self.base = base
         self.streak_source = check_choice("streak_source", streak_source, STREAK_SOURCES)
         caps = [c for c in (auto_cap(self.base), max_streak) if c is not None]
         self.k_cap: int | None = min(caps) if caps else None

@@ -122,6 +122,16 @@ def test_stacked_shaping__bad_arguments_raise(kwargs, error):
         StackedValueShaping(**kwargs)
 
 
+def test_stacked_shaping__a_base_whose_first_bonus_overflows_is_refused():
+    # 1e308 used to give a streak cap of 0: a constant +1 bonus, silently.
+    with pytest.raises(ValueError, match=r"base: expected at most 3.4e\+35 .*got 1e\+308"):
+        StackedValueShaping(1e308)
+    near = StackedValueShaping(1e35)
+    assert near.k_cap == 1
+    with pytest.raises(ValueError, match=r"base: expected a positive number .*got nan"):
+        StackedValueShaping(math.nan)
+
+
 @pytest.mark.parametrize("n", [1, 64])
 def test_stacked_shaping__specs_pass_check_env_specs(drawn_map, n):
     env = _env(drawn_map, ("....", "..#."), n=n)

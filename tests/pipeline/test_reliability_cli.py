@@ -1,0 +1,156 @@
+"""Bad input through the real command line: one line, exit status 2, nothing half written;
+and a finished run that is resumed trains no further and logs nothing twice."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from mlflow.tracking import MlflowClient
+
+from cli_inprocess import assert_one_line_error, run_cli
+from components.training.checkpoint import load_checkpoint, previous_path
+
+RUN = "ppo-all-empty5x5-s0"
+
+
+def tiny(tmp: Path, **extra: str) -> list[str]:
+    args = {
+        "env.n_envs": "8", "env.max_steps": "60", "train.frames": "2048", "algo.config.frames_per_batch": "1024",
+        "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_every": "1",
+        "train.eval_episodes": "1", "train.progress": "false", "train.target_steps": "null",
+        "tracking.uri": f"sqlite:///{tmp}/mlflow.db", "train.checkpoint_dir": str(tmp / "ckpt"),
+        "hydra.run.dir": str(tmp / "run"), "eval.pictures": "false",
+    }
+    args.update(extra)
+    return [f"{k}={v}" for k, v in args.items()]
+
+
+def runs(tmp: Path) -> list:
+    if not (tmp / "mlflow.db").exists():
+        return []
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db")
+    experiment = client.get_experiment_by_name("cleaning-robot")
+    return client.search_runs([experiment.experiment_id]) if experiment else []
+
+
+@pytest.fixture(scope="module")
+def corrupt(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("bad") / "corrupt.pt"
+    path.write_bytes(bytes(range(256)) * 2)
+    return path
+
+
+BAD = [
+    (["seed=abc"], "seed: expected an integer >= 0, got 'abc'"),
+    (["seed=-1", "env.map=generated"], "seed: expected an integer >= 0, got -1"),
+    (["tracking.uri=garbage://x"], "tracking.uri: expected an MLflow store such as"),
+    (["train.init_from=CORRUPT"], "train.init_from: checkpoint"),
+    (["device=cuda"], "device: expected 'cpu' here"),
+    (["device=tpu"], "device: expected one of ['cpu', 'cuda', 'mps']"),
+    (["train.frames=0"], "train.frames: expected a positive integer, got 0"),
+    (["shaping.base=1e308"], "shaping.base: expected at most 3.4e+35"),
+    (["shaping.base=nan"], "shaping.base: expected a positive number"),
+    (["foo=1"], "Could not override 'foo'"),
+    (["env.map=["], "cannot read the override 'env.map=['"),
+    (["env.start=[9,9]"], "env.start: map 'empty5x5': start (9, 9) is outside the 5x5 map"),
+    (["env.start=[1]"], "env.start: expected one of ['fixed', 'random'] or a tile [row,col]"),
+    (["env.start=[0,0]", "env.map=generated"], "env.start: a tile needs one map"),
+    (["train.resume=true"], "train.resume: no checkpoint at"),
+    (["task=evaluate", "seed=abc"], "seed: expected an integer >= 0"),
+    (["task=evaluate", "env.start=[0,1]", "env.map=kitchen12x8"], "env.start: map 'kitchen12x8': start (0, 1)"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_cli__bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, corrupt, args, message):
+    if args == ["device=cuda"] and torch.cuda.is_available():
+        pytest.skip("this torch sees a GPU")
+    args = [a.replace("CORRUPT", str(corrupt)) for a in args]
+    code, err = run_cli(tiny(tmp_path) + args, tmp_path)
+    assert_one_line_error(code, err, message)
+    assert not (tmp_path / "ckpt").exists() and runs(tmp_path) == []
+
+
+def test_cli__a_truncated_checkpoint_without_a_previous_one_is_one_line(tmp_path):
+    last = tmp_path / "ckpt" / RUN / "last.pt"
+    last.parent.mkdir(parents=True)
+    last.write_bytes(b"PK\x03\x04 cut short")
+    code, err = run_cli(tiny(tmp_path, **{"train.resume": "true"}), tmp_path)
+    assert_one_line_error(code, err, "train.resume: checkpoint")
+    assert "no readable previous checkpoint" in err and runs(tmp_path) == []
+
+
+def _history(client: MlflowClient, run_id: str, key: str) -> list[tuple[int, float]]:
+    return [(m.step, m.value) for m in client.get_metric_history(run_id, key)]
+
+
+def test_cli__a_finished_run_resumed_trains_no_further_and_logs_nothing_twice(tmp_path):
+    args = tiny(tmp_path)
+    assert run_cli(args, tmp_path)[0] == 0
+    [run] = runs(tmp_path)
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    eval_keys = sorted(k for k in run.data.metrics if k.startswith("eval/empty5x5/"))
+    before = {k: _history(client, run.info.run_id, k) for k in [*eval_keys, "perf/frames_per_s"]}
+    assert eval_keys and before["perf/frames_per_s"][-1][0] == 2048
+    ckpt = tmp_path / "ckpt" / RUN / "last.pt"
+    assert load_checkpoint(ckpt)["loop"]["frames"] == 2048 and previous_path(ckpt).is_file()
+    first = json.loads((tmp_path / "run" / "results.json").read_text())["evaluations"]
+
+    # A resume (as after a kill during the final evaluation) evaluates again, trains nothing.
+    assert run_cli(args + ["train.resume=true"], tmp_path)[0] == 0
+    [again] = runs(tmp_path)
+    assert again.info.run_id == run.info.run_id and again.info.status == "FINISHED"
+    assert {k: _history(client, run.info.run_id, k) for k in before} == before
+    doc = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert doc["train"]["frames"] == 2048 and doc["train"]["iterations"] == 2
+    assert doc["evaluations"] == first  # the same weights, the same seeded evaluation
+    assert load_checkpoint(ckpt)["loop"]["frames"] == 2048
+
+    # Another tracking store does not hold the run: one line, no new run anywhere.
+    other = tiny(tmp_path, **{"tracking.uri": f"sqlite:///{tmp_path}/other.db", "train.resume": "true"})
+    code, err = run_cli(other, tmp_path)
+    assert_one_line_error(code, err, f"the run to resume ({run.info.run_id}) is not in the store")
+    assert f"sqlite:///{tmp_path}/mlflow.db" in err
+
+    # A damaged last.pt: resume goes on from the previous checkpoint; steps already logged are not sent again.
+    ckpt.write_bytes(ckpt.read_bytes()[:100])
+    code, err = run_cli(args + ["train.resume=true"], tmp_path)
+    assert code == 0, err[-2000:]
+    assert len(runs(tmp_path)) == 1 and load_checkpoint(ckpt)["loop"]["frames"] == 2048
+    assert {k: _history(client, run.info.run_id, k) for k in before} == before
+
+    # Its policy evaluated under another variant= is refused; with none, the checkpoint's is used.
+    evaluate = ["task=evaluate", "eval.planners=[policy]", f"eval.checkpoint={ckpt}", "eval.pictures=false",
+                f"hydra.run.dir={tmp_path / 'eval'}"]
+    code, err = run_cli(evaluate + ["variant=no_dnut"], tmp_path)
+    assert_one_line_error(code, err, "variant=no_dnut: the policy in eval.checkpoint was trained with variant=all")
+    assert run_cli(evaluate, tmp_path)[0] == 0
+
+
+POCKET = "..#.....\n###.....\n........\n"
+
+
+def test_cli__a_room_with_a_pocket_starts_in_the_floor_and_the_table_says_how_much(tmp_path, capsys):
+    (tmp_path / "pocket.txt").write_text(POCKET)
+    base = ["task=evaluate", f"env.map={tmp_path / 'pocket.txt'}", "eval.planners=[zigzag]",
+            "eval.pictures=false", f"hydra.run.dir={tmp_path / 'a'}"]
+    code, err = run_cli(base, tmp_path)
+    assert code == 0, err[-2000:]
+    doc = json.loads((tmp_path / "a" / "results.json").read_text())
+    assert (doc["free_tiles"], doc["reachable_tiles"]) == (20, 18)
+    assert doc["planners"][0]["path"][0] == [0, 3, 0] and doc["planners"][0]["coverage"] == 1.0
+    table = capsys.readouterr().out
+    header = next(line for line in table.splitlines() if line.startswith("planner"))
+    row = next(line for line in table.splitlines() if line.startswith("zigzag"))
+    assert "of floor" in header and "100.0%" in row and "90.0%" in row
+    assert "coverage counts the 18 tiles the start reaches, 90.0% of the 20 free tiles" in table
+
+    # env.start=[row,col] puts the robot on that tile: here in the pocket, 2 of 20 tiles.
+    code, err = run_cli(base[:-1] + ["env.start=[0,1]", f"hydra.run.dir={tmp_path / 'b'}"], tmp_path)
+    assert code == 0, err[-2000:]
+    doc = json.loads((tmp_path / "b" / "results.json").read_text())
+    assert doc["reachable_tiles"] == 2 and doc["planners"][0]["path"][0] == [0, 1, 0]
+    assert "10.0%" in next(line for line in capsys.readouterr().out.splitlines() if line.startswith("zigzag"))
