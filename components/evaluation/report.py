@@ -102,14 +102,18 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
         paper: add the paper's Table I columns; default: when the map is ``living20``.
     """
     paper = doc["map"] == PAPER_MAP if paper is None else paper
-    head = ["planner", "episodes", "cleaned", "coverage", "steps", "distance m", "vs bound",
+    # coverage counts reachable tiles; "of floor" says what that is of the whole free floor
+    # (a start in a pocket reports 100% coverage of a sliver of the room).
+    floor = doc["reachable_tiles"] / doc["free_tiles"] if doc["free_tiles"] else 1.0
+    head = ["planner", "episodes", "cleaned", "coverage", "of floor", "steps", "distance m", "vs bound",
             "rotations", "collisions", "revisits", "capped"]
     if paper:
         head += ["paper m", "paper rot"]
     rows: list[Sequence[str]] = []
     for p in doc["planners"]:
         row = [p["planner"], str(p["episodes"]), f"{100 * p['cleaned_all']:.0f}%", f"{100 * p['coverage']:.1f}%",
-               f"{p['steps']:.1f}", f"{p['distance_m']:.1f}", _gap(p["distance_m"], doc["lower_bound_m"]),
+               f"{100 * p['coverage'] * floor:.1f}%", f"{p['steps']:.1f}", f"{p['distance_m']:.1f}",
+               _gap(p["distance_m"], doc["lower_bound_m"]),
                f"{p['rotations']:.1f}", f"{p['collisions']:.1f}", f"{p['revisits']:.1f}", str(p["capped"])]
         if paper:
             ref = PAPER_TABLE_I.get(p["planner"])
@@ -118,6 +122,9 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
     title = (f"{doc['map']}: {doc['height']}x{doc['width']} tiles, {doc['reachable_tiles']} reachable of "
              f"{doc['free_tiles']} free, lower bound {doc['lower_bound_m']:.1f} m")
     lines = [title, *table_lines(head, rows)]
+    if doc["reachable_tiles"] < doc["free_tiles"]:
+        lines.append(f"coverage counts the {doc['reachable_tiles']} tiles the start reaches, {100 * floor:.1f}% "
+                     f"of the {doc['free_tiles']} free tiles; 'of floor' is the share of all free tiles cleaned")
     if paper:
         lines.append("paper: Table I of the paper, its own 20x20 room (Random / Zigzag / ALL(PPO)); "
                      "ours is the built-in living20")
