@@ -1,0 +1,81 @@
+"""Soak (slow): kill -9 a training-plus-evaluation run at 10 random moments, resume each time,
+then let it finish. No MLflow metric step is missing or duplicated and the frame count is the
+budget's. (Resume is not bit-exact, see components/training/checkpoint.py, so the final
+metrics are not compared with an uninterrupted run's.)"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from components.training.checkpoint import load_checkpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN = "ppo-all-empty5x5-s0"
+FRAMES, BATCH = 8192, 1024
+
+
+def _args(tmp: Path, resume: bool) -> list[str]:
+    args = {
+        "env.n_envs": "8", "env.max_steps": "60", "train.frames": str(FRAMES),
+        "algo.config.frames_per_batch": str(BATCH), "train.checkpoint_every": "1", "train.eval_every": "2",
+        "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_episodes": "2",
+        "train.progress": "false", "train.target_steps": "null", "tracking.uri": f"sqlite:///{tmp}/mlflow.db",
+        "train.checkpoint_dir": str(tmp / "ckpt"), "hydra.run.dir": str(tmp / "run"),
+        "train.resume": "true" if resume else "false",
+    }
+    return [f"{k}={v}" for k, v in args.items()]
+
+
+def _start(tmp: Path) -> subprocess.Popen:
+    resume = (tmp / "ckpt" / RUN / "last.pt").is_file() or (tmp / "ckpt" / RUN / "last.prev.pt").is_file()
+    return subprocess.Popen([sys.executable, "-m", "pipeline.run", *_args(tmp, resume)], cwd=tmp,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+@pytest.mark.slow
+def test_resume_soak__ten_kills_then_the_run_ends_whole(tmp_path):
+    rng = random.Random(12)
+    kills = 0
+    for _ in range(10):
+        proc = _start(tmp_path)
+        time.sleep(rng.uniform(2.0, 25.0))
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGKILL)
+            kills += 1
+        proc.wait()
+        if proc.returncode == 0:  # it finished before the kill: later starts resume a finished run
+            continue
+    final = _start(tmp_path)
+    _, err = final.communicate(timeout=600)
+    assert final.returncode == 0, err.decode()[-3000:]
+    assert kills >= 5  # most attempts really were cut short
+
+    state = load_checkpoint(tmp_path / "ckpt" / RUN / "last.pt")
+    assert state["loop"]["frames"] == FRAMES
+    doc = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert doc["train"]["frames"] == FRAMES and doc["train"]["run_id"] == state["run_id"]
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    run = client.get_run(state["run_id"])
+    assert run.info.status == "FINISHED"
+    steps = [m.step for m in client.get_metric_history(run.info.run_id, "perf/frames_per_s")]
+    assert steps == list(range(BATCH, FRAMES + 1, BATCH))
+    for key in run.data.metrics:
+        history = [m.step for m in client.get_metric_history(run.info.run_id, key)]
+        assert len(history) == len(set(history)), (key, history)
+        if key.startswith("eval/empty5x5/"):
+            assert history == [0], (key, history)
+    # Any other run is one a kill cut before its first checkpoint: it holds no metric.
+    experiment = client.get_experiment_by_name("cleaning-robot").experiment_id
+    others = [r for r in client.search_runs([experiment]) if r.info.run_id != run.info.run_id]
+    assert all(not r.data.metrics for r in others)
