@@ -58,7 +58,7 @@ BAD = [
     (["env.start=[9,9]"], "env.start: map 'empty5x5': start (9, 9) is outside the 5x5 map"),
     (["env.start=[1]"], "env.start: expected one of ['fixed', 'random'] or a tile [row,col]"),
     (["env.start=[0,0]", "env.map=generated"], "env.start: a tile needs one map"),
-    (["train.resume=true"], "train.resume: no checkpoint at"),
+    (["train.resume=true"], "train.resume: no earlier run 'ppo-all-empty5x5-s0'"),
     (["task=evaluate", "seed=abc"], "seed: expected an integer >= 0"),
     (["task=evaluate", "env.start=[0,1]", "env.map=kitchen12x8"], "env.start: map 'kitchen12x8': start (0, 1)"),
 ]
@@ -74,15 +74,6 @@ def test_cli__bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, corrupt,
     assert not (tmp_path / "ckpt").exists() and runs(tmp_path) == []
 
 
-def test_cli__a_truncated_checkpoint_without_a_previous_one_is_one_line(tmp_path):
-    last = tmp_path / "ckpt" / RUN / "last.pt"
-    last.parent.mkdir(parents=True)
-    last.write_bytes(b"PK\x03\x04 cut short")
-    code, err = run_cli(tiny(tmp_path, **{"train.resume": "true"}), tmp_path)
-    assert_one_line_error(code, err, "train.resume: checkpoint")
-    assert "no readable previous checkpoint" in err and runs(tmp_path) == []
-
-
 def _history(client: MlflowClient, run_id: str, key: str) -> list[tuple[int, float]]:
     return [(m.step, m.value) for m in client.get_metric_history(run_id, key)]
 
@@ -92,12 +83,14 @@ def test_cli__a_finished_run_resumed_trains_no_further_and_logs_nothing_twice(tm
     assert run_cli(args, tmp_path)[0] == 0
     [run] = runs(tmp_path)
     client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
-    eval_keys = sorted(k for k in run.data.metrics if k.startswith("eval/empty5x5/"))
+    eval_keys = sorted(k for k in run.data.metrics if k.startswith("zeroshot/"))
     before = {k: _history(client, run.info.run_id, k) for k in [*eval_keys, "perf/frames_per_s"]}
     assert eval_keys and before["perf/frames_per_s"][-1][0] == 2048
-    ckpt = tmp_path / "ckpt" / RUN / "last.pt"
+    ckpt = tmp_path / "ckpt" / RUN / run.info.run_id / "last.pt"
     assert load_checkpoint(ckpt)["loop"]["frames"] == 2048 and previous_path(ckpt).is_file()
     first = json.loads((tmp_path / "run" / "results.json").read_text())["evaluations"]
+    good = tmp_path / "good.pt"
+    good.write_bytes(ckpt.read_bytes())
 
     # A resume (as after a kill during the final evaluation) evaluates again, trains nothing.
     assert run_cli(args + ["train.resume=true"], tmp_path)[0] == 0
@@ -112,8 +105,7 @@ def test_cli__a_finished_run_resumed_trains_no_further_and_logs_nothing_twice(tm
     # Another tracking store does not hold the run: one line, no new run anywhere.
     other = tiny(tmp_path, **{"tracking.uri": f"sqlite:///{tmp_path}/other.db", "train.resume": "true"})
     code, err = run_cli(other, tmp_path)
-    assert_one_line_error(code, err, f"the run to resume ({run.info.run_id}) is not in the store")
-    assert f"sqlite:///{tmp_path}/mlflow.db" in err
+    assert_one_line_error(code, err, f"train.resume: no earlier run {RUN!r} in 'sqlite:///{tmp_path}/other.db'")
 
     # A damaged last.pt: resume goes on from the previous checkpoint; steps already logged are not sent again.
     ckpt.write_bytes(ckpt.read_bytes()[:100])
@@ -122,8 +114,15 @@ def test_cli__a_finished_run_resumed_trains_no_further_and_logs_nothing_twice(tm
     assert len(runs(tmp_path)) == 1 and load_checkpoint(ckpt)["loop"]["frames"] == 2048
     assert {k: _history(client, run.info.run_id, k) for k in before} == before
 
+    # Neither checkpoint readable: one line, nothing trained.
+    ckpt.write_bytes(b"PK\x03\x04 cut short")
+    previous_path(ckpt).write_bytes(b"garbage")
+    code, err = run_cli(args + ["train.resume=true"], tmp_path)
+    assert_one_line_error(code, err, "train.resume: checkpoint")
+    assert "no readable previous checkpoint" in err
+
     # Its policy evaluated under another variant= is refused; with none, the checkpoint's is used.
-    evaluate = ["task=evaluate", "eval.planners=[policy]", f"eval.checkpoint={ckpt}", "eval.pictures=false",
+    evaluate = ["task=evaluate", "eval.planners=[policy]", f"eval.checkpoint={good}", "eval.pictures=false",
                 f"hydra.run.dir={tmp_path / 'eval'}"]
     code, err = run_cli(evaluate + ["variant=no_dnut"], tmp_path)
     assert_one_line_error(code, err, "variant=no_dnut: the policy in eval.checkpoint was trained with variant=all")

@@ -37,7 +37,7 @@ def _args(tmp: Path, resume: bool) -> list[str]:
 
 
 def _start(tmp: Path) -> subprocess.Popen:
-    resume = (tmp / "ckpt" / RUN / "last.pt").is_file() or (tmp / "ckpt" / RUN / "last.prev.pt").is_file()
+    resume = any((tmp / "ckpt" / RUN).glob("*/last*.pt"))
     return subprocess.Popen([sys.executable, "-m", "pipeline.run", *_args(tmp, resume)], cwd=tmp,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -61,9 +61,9 @@ def test_resume_soak__ten_kills_then_the_run_ends_whole(tmp_path):
     assert final.returncode == 0, err.decode()[-3000:]
     assert kills >= 5  # most attempts really were cut short
 
-    state = load_checkpoint(tmp_path / "ckpt" / RUN / "last.pt")
-    assert state["loop"]["frames"] == FRAMES
     doc = json.loads((tmp_path / "run" / "results.json").read_text())
+    state = load_checkpoint(doc["train"]["checkpoint"])
+    assert state["loop"]["frames"] == FRAMES
     assert doc["train"]["frames"] == FRAMES and doc["train"]["run_id"] == state["run_id"]
     client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
     run = client.get_run(state["run_id"])
@@ -73,8 +73,8 @@ def test_resume_soak__ten_kills_then_the_run_ends_whole(tmp_path):
     for key in run.data.metrics:
         history = [m.step for m in client.get_metric_history(run.info.run_id, key)]
         assert len(history) == len(set(history)), (key, history)
-        if key.startswith("eval/empty5x5/"):
-            assert history == [0], (key, history)
+        if key.startswith("zeroshot/"):  # the final evaluation, logged once at the final frame count
+            assert history == [FRAMES], (key, history)
     # Any other run is one a kill cut before its first checkpoint: it holds no metric.
     experiment = client.get_experiment_by_name("cleaning-robot").experiment_id
     others = [r for r in client.search_runs([experiment]) if r.info.run_id != run.info.run_id]
