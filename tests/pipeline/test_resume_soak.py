@@ -43,19 +43,41 @@ def _start(tmp: Path) -> subprocess.Popen:
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
 
 
+def _frames(tmp: Path) -> int:
+    """Frames of the newest readable checkpoint (-1: none yet)."""
+    best = -1
+    for path in (tmp / "ckpt" / RUN).glob("*/last.pt"):
+        try:
+            best = max(best, int(load_checkpoint(path)["loop"]["frames"]))
+        except (ValueError, KeyError, FileNotFoundError):
+            continue
+    return best
+
+
+def _kill_at(proc: subprocess.Popen, tmp: Path, frames: int, extra_s: float, deadline_s: float = 300) -> bool:
+    """Kill ``proc`` ``extra_s`` after a checkpoint of at least ``frames`` exists (machine speed
+    does not matter: the moments are tied to the run's progress). True if it was killed."""
+    end = time.time() + deadline_s
+    while proc.poll() is None and time.time() < end and _frames(tmp) < frames:
+        time.sleep(0.05)
+    time.sleep(extra_s)
+    if proc.poll() is not None:
+        return False
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    return True
+
+
 @pytest.mark.slow
 def test_resume_soak__ten_kills_then_the_run_ends_whole(tmp_path):
     rng = random.Random(12)
     kills = 0
     for _ in range(10):
-        proc = _start(tmp_path)
-        time.sleep(rng.uniform(2.0, 25.0))
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGKILL)
-            kills += 1
-        proc.wait()
-        if proc.returncode == 0:  # it finished before the kill: later starts resume a finished run
-            continue
+        # A moment: after checkpoint k (0 = the one written when the run is made; the last one
+        # is written when training stops, so that kill lands in the final evaluation), plus up
+        # to 3 s, which also hits checkpoint writes and metric logging.
+        kills += _kill_at(_start(tmp_path), tmp_path, rng.choice(range(0, FRAMES + 1, BATCH)),
+                          rng.uniform(0.0, 3.0))
     final = _start(tmp_path)
     _, err = final.communicate(timeout=600)
     assert final.returncode == 0, err.decode()[-3000:]
