@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import time
 import warnings
 from typing import Any
 
@@ -13,6 +14,8 @@ from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from pipeline.errors import ConfigError
 
 SCHEMES = ("sqlite", "postgresql")
+#: Tries to open a storage whose tables another worker may be creating at the same moment.
+SCHEMA_ATTEMPTS = 4
 
 
 def _check_url(url: str) -> str:
@@ -46,15 +49,27 @@ def open_storage(s: DictConfig) -> RDBStorage:
         raise ConfigError(f"study.grace_s: expected more than study.heartbeat_s ({heartbeat}), got {grace}")
     # SQLite: wait for the file lock instead of failing when another process writes.
     engine = {"connect_args": {"timeout": 60}} if scheme == "sqlite" else {"pool_pre_ping": True}
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # heartbeats: stable since 2.8
-            retry = RetryHeartbeatStaleTrialCallback(max_retry=int(s.max_retry))
-            return RDBStorage(url, engine_kwargs=engine, heartbeat_interval=heartbeat, grace_period=grace,
-                              heartbeat_stale_trial_callback=retry)
-    except Exception as err:  # sqlalchemy's errors: a bad host, password or path
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise ConfigError(f"study.storage: cannot open {url!r}: {first}") from err
+    for attempt in range(SCHEMA_ATTEMPTS):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # heartbeats: stable since 2.8
+                retry = RetryHeartbeatStaleTrialCallback(max_retry=int(s.max_retry))
+                return RDBStorage(url, engine_kwargs=engine, heartbeat_interval=heartbeat, grace_period=grace,
+                                  heartbeat_stale_trial_callback=retry)
+        except Exception as err:  # sqlalchemy's errors: a bad host, password or path
+            # Workers that start together on a new database race to create Optuna's tables;
+            # the losers see a duplicate-key error and find the tables there on a retry.
+            if _schema_race(err) and attempt + 1 < SCHEMA_ATTEMPTS:
+                time.sleep(0.5 * (attempt + 1))
+                continue
+            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            raise ConfigError(f"study.storage: cannot open {url!r}: {first}") from err
+    raise AssertionError("unreachable")  # pragma: no cover - the loop returns or raises
+
+
+def _schema_race(err: Exception) -> bool:
+    text = str(err).lower()
+    return "duplicate key" in text or "already exists" in text
 
 
 def open_study(storage: RDBStorage, name: str, direction: str) -> tuple[optuna.Study, bool]:

@@ -74,7 +74,7 @@ def test_connected_free_finds_components() -> None:
         ({"width": (9, 5)}, "min <= max, got (9, 5)"),
         ({"width": "wide"}, "expected width"),
         ({"partitions": -1}, "expected partitions as an int >= 0"),
-        ({"furniture_density": 0.95}, "expected furniture_density as a number in [0, 0.9], got 0.95"),
+        ({"furniture_density": 0.95}, "expected furniture_density as a number in [0, 0.9] or a (min, max) pair of them, got 0.95"),
         ({"furniture_size": (0, 2)}, "furniture_size"),
         ({"door_width": 0}, "expected door_width as an int >= 1, got 0"),
         ({"min_room_size": 2.5}, "min_room_size"),
