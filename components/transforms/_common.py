@@ -79,3 +79,38 @@ class StateObservation(Transform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         return self._call(tensordict_reset)
+
+
+class GridPositionObservation(StateObservation):
+    """Base of the observations computed from the env's grid and position alone.
+
+    Subclasses implement :meth:`compute` on ``[..., H, W]`` grids and ``[..., 2]`` positions;
+    ``in_keys`` are the grid and position keys, ``out_keys[0]`` receives the result.
+
+    Args:
+        in_keys: the grid and position keys (None: ``["grid", "position"]``).
+        out_keys: the one output key (None: ``[default_out]``).
+        default_out: the output key's default name.
+    """
+
+    def __init__(self, in_keys: Sequence[str] | None, out_keys: Sequence[str] | None, default_out: str) -> None:
+        in_keys = list(in_keys) if in_keys is not None else ["grid", "position"]
+        out_keys = list(out_keys) if out_keys is not None else [default_out]
+        if len(in_keys) != 2 or len(out_keys) != 1:
+            raise ValueError(f"expected in_keys (grid, position) and one out_key, got {in_keys}, {out_keys}")
+        super().__init__(in_keys=in_keys, out_keys=out_keys)
+
+    def compute(self, grid: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError(f"{type(self).__name__} must implement compute")
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        grid_key, pos_key = self.in_keys
+        next_tensordict.set(self.out_keys[0], self.compute(batch_rows(next_tensordict, grid_key),
+                                                           batch_rows(next_tensordict, pos_key)))
+        return next_tensordict
+
+
+def flat_cpu(grid: torch.Tensor, pos: torch.Tensor) -> tuple[torch.Size, torch.device, torch.Tensor, torch.Tensor]:
+    """Leading shape, device, and ``[B, H, W]`` / ``[B, 2]`` contiguous CPU views for a numba kernel."""
+    return (grid.shape[:-2], grid.device, grid.reshape(-1, *grid.shape[-2:]).cpu().contiguous(),
+            pos.reshape(-1, 2).cpu().contiguous())

@@ -6,14 +6,13 @@ from collections.abc import Sequence
 
 import numpy as np
 import torch
-from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite
 
 from components.transforms import _coverage_kernels
-from components.transforms._common import StateObservation, batch_rows
+from components.transforms._common import GridPositionObservation, flat_cpu
 
 
-class CoarseMaps(StateObservation):
+class CoarseMaps(GridPositionObservation):
     """Where dirt and obstacles lie around the robot, at several scales (Jonnarth et al. 2024).
 
     For each scale ``s`` a ``k x k`` window of ``s x s`` blocks centred on the robot: the
@@ -36,16 +35,12 @@ class CoarseMaps(StateObservation):
 
     def __init__(self, scales: Sequence[int] = (3, 9), window: int = 5, *,
                  in_keys: Sequence[str] | None = None, out_keys: Sequence[str] | None = None) -> None:
-        in_keys = list(in_keys) if in_keys is not None else ["grid", "position"]
-        out_keys = list(out_keys) if out_keys is not None else ["coarse_maps"]
-        if len(in_keys) != 2 or len(out_keys) != 1:
-            raise ValueError(f"expected in_keys (grid, position) and one out_key, got {in_keys}, {out_keys}")
         scales = list(scales)
         if not scales or any(isinstance(s, bool) or not isinstance(s, int) or s < 1 or s % 2 == 0 for s in scales):
             raise ValueError(f"scales: expected a non-empty list of odd integers >= 1, got {scales!r}")
         if isinstance(window, bool) or not isinstance(window, int) or window < 1 or window % 2 == 0:
             raise ValueError(f"window: expected an odd integer >= 1, got {window!r}")
-        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        super().__init__(in_keys, out_keys, "coarse_maps")
         self.scales = tuple(scales)
         self.window = window
         self._scales_np = np.array(self.scales, dtype=np.int64)
@@ -62,19 +57,11 @@ class CoarseMaps(StateObservation):
 
     def compute(self, grid: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
         """``[..., size]`` maps of grids ``[..., H, W]`` at positions ``[..., 2]``."""
-        lead, device = grid.shape[:-2], grid.device
-        g = grid.reshape(-1, *grid.shape[-2:]).cpu().contiguous()
-        p = pos.reshape(-1, 2).cpu().contiguous()
+        lead, device, g, p = flat_cpu(grid, pos)
         k = self.window
         out = torch.empty((g.shape[0], len(self.scales), 2, k, k), dtype=torch.float32)
         _coverage_kernels.coarse_maps_kernel(g.numpy(), p.numpy(), self._scales_np, k, out.numpy())
         return out.reshape(*lead, self.size).to(device)
-
-    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        grid_key, pos_key = self.in_keys
-        next_tensordict.set(self.out_keys[0], self.compute(batch_rows(next_tensordict, grid_key),
-                                                           batch_rows(next_tensordict, pos_key)))
-        return next_tensordict
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         observation_spec[self.out_keys[0]] = Bounded(0.0, 1.0, shape=(*observation_spec.shape, self.size),

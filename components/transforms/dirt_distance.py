@@ -5,14 +5,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite
 
 from components.transforms import _coverage_kernels
-from components.transforms._common import StateObservation, batch_rows, block_corner_cutting_of
+from components.transforms._common import GridPositionObservation, block_corner_cutting_of, flat_cpu
 
 
-class DirtDistance(StateObservation):
+class DirtDistance(GridPositionObservation):
     """The path distance to the nearest dirty tile, read at the robot's 3 x 3 window.
 
     A crop of the geodesic distance field "moves to the nearest dirty tile" (8-connected
@@ -40,13 +39,9 @@ class DirtDistance(StateObservation):
 
     def __init__(self, scale: float = 4.0, *, block_corner_cutting: bool | None = None,
                  in_keys: Sequence[str] | None = None, out_keys: Sequence[str] | None = None) -> None:
-        in_keys = list(in_keys) if in_keys is not None else ["grid", "position"]
-        out_keys = list(out_keys) if out_keys is not None else ["dirt_distance"]
-        if len(in_keys) != 2 or len(out_keys) != 1:
-            raise ValueError(f"expected in_keys (grid, position) and one out_key, got {in_keys}, {out_keys}")
         if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not scale > 0:
             raise ValueError(f"scale: expected a number > 0, got {scale!r}")
-        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        super().__init__(in_keys, out_keys, "dirt_distance")
         self.scale = float(scale)
         self._block_given = block_corner_cutting
 
@@ -57,9 +52,7 @@ class DirtDistance(StateObservation):
 
     def compute(self, grid: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
         """``[..., 9]`` encoded distances of grids ``[..., H, W]`` at positions ``[..., 2]``."""
-        lead, device = grid.shape[:-2], grid.device
-        g = grid.reshape(-1, *grid.shape[-2:]).cpu().contiguous()
-        p = pos.reshape(-1, 2).cpu().contiguous()
+        lead, device, g, p = flat_cpu(grid, pos)
         raw = torch.empty((g.shape[0], 9), dtype=torch.int32)
         block = block_corner_cutting_of(self, self._block_given)
         _coverage_kernels.dirt_distance_kernel(g.numpy(), p.numpy(), block, raw.numpy())
@@ -69,12 +62,6 @@ class DirtDistance(StateObservation):
         out = torch.cat((rel, squashed), dim=-1)
         out = torch.where(centre < 0, torch.zeros_like(out), out)
         return out.reshape(*lead, 9).to(device)
-
-    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        grid_key, pos_key = self.in_keys
-        next_tensordict.set(self.out_keys[0], self.compute(batch_rows(next_tensordict, grid_key),
-                                                           batch_rows(next_tensordict, pos_key)))
-        return next_tensordict
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         observation_spec[self.out_keys[0]] = Bounded(-1.0, 2.0, shape=(*observation_spec.shape, 9),

@@ -5,15 +5,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from tensordict import TensorDictBase
 from torchrl.data import Binary, Composite
 
 from components.env.constants import N_HEADINGS
 from components.transforms import _coverage_kernels
-from components.transforms._common import StateObservation, batch_rows, block_corner_cutting_of
+from components.transforms._common import GridPositionObservation, block_corner_cutting_of, flat_cpu
 
 
-class MoveMask(StateObservation):
+class MoveMask(GridPositionObservation):
     """The legal moves: True where the move's target is free (the env's diagonal rule).
 
     A policy that samples or takes its argmax among these moves only (TorchRL's
@@ -34,11 +33,7 @@ class MoveMask(StateObservation):
 
     def __init__(self, *, block_corner_cutting: bool | None = None, in_keys: Sequence[str] | None = None,
                  out_keys: Sequence[str] | None = None) -> None:
-        in_keys = list(in_keys) if in_keys is not None else ["grid", "position"]
-        out_keys = list(out_keys) if out_keys is not None else ["action_mask"]
-        if len(in_keys) != 2 or len(out_keys) != 1:
-            raise ValueError(f"expected in_keys (grid, position) and one out_key, got {in_keys}, {out_keys}")
-        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        super().__init__(in_keys, out_keys, "action_mask")
         self._block_given = block_corner_cutting
 
     @property
@@ -48,19 +43,11 @@ class MoveMask(StateObservation):
 
     def compute(self, grid: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
         """bool ``[..., 8]`` of grids ``[..., H, W]`` at positions ``[..., 2]``."""
-        lead, device = grid.shape[:-2], grid.device
-        g = grid.reshape(-1, *grid.shape[-2:]).cpu().contiguous()
-        p = pos.reshape(-1, 2).cpu().contiguous()
+        lead, device, g, p = flat_cpu(grid, pos)
         out = torch.empty((g.shape[0], N_HEADINGS), dtype=torch.bool)
         block = block_corner_cutting_of(self, self._block_given)
         _coverage_kernels.move_mask_kernel(g.numpy(), p.numpy(), block, out.numpy())
         return out.reshape(*lead, N_HEADINGS).to(device)
-
-    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        grid_key, pos_key = self.in_keys
-        next_tensordict.set(self.out_keys[0], self.compute(batch_rows(next_tensordict, grid_key),
-                                                           batch_rows(next_tensordict, pos_key)))
-        return next_tensordict
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         observation_spec[self.out_keys[0]] = Binary(n=N_HEADINGS, shape=(*observation_spec.shape, N_HEADINGS),
