@@ -207,5 +207,21 @@ class TrackedRun:
 
 
 def default_uri(uri: str | None) -> str:
-    """The tracking URI to use: the given one, ``MLFLOW_TRACKING_URI``, or local SQLite."""
-    return uri or os.environ.get("MLFLOW_TRACKING_URI") or DEFAULT_URI
+    """The tracking URI to use: the given one, ``MLFLOW_TRACKING_URI``, or local SQLite.
+
+    A relative SQLite path is made absolute against the working directory now. MLflow caches
+    one store (and its open connections) per URI string, so ``sqlite:///mlflow.db`` used from
+    two working directories in one process would write to the first directory's file.
+    """
+    return absolute_sqlite(uri or os.environ.get("MLFLOW_TRACKING_URI") or DEFAULT_URI)
+
+
+def absolute_sqlite(uri: str) -> str:
+    """``sqlite:///rel/path.db`` as ``sqlite:////abs/rel/path.db``; any other URI unchanged."""
+    prefix = "sqlite:///"
+    if not uri.startswith(prefix):
+        return uri
+    path, sep, query = uri[len(prefix):].partition("?")
+    if path in ("", ":memory:") or path.startswith("/"):
+        return uri
+    return f"{prefix}{Path(path).absolute()}{sep}{query}"

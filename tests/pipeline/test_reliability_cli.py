@@ -4,6 +4,7 @@ and a finished run that is resumed trains no further and logs nothing twice."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -153,3 +154,19 @@ def test_cli__a_room_with_a_pocket_starts_in_the_floor_and_the_table_says_how_mu
     doc = json.loads((tmp_path / "b" / "results.json").read_text())
     assert doc["reachable_tiles"] == 2 and doc["planners"][0]["path"][0] == [0, 1, 0]
     assert "10.0%" in next(line for line in capsys.readouterr().out.splitlines() if line.startswith("zigzag"))
+
+
+def test_cli__the_default_store_follows_the_working_directory_in_one_process(tmp_path):
+    # MLflow caches a store per URI string: a relative sqlite:///mlflow.db must not keep
+    # writing to the first directory's file after that directory is gone.
+    base = ["task=evaluate", "env.map=empty5x5", "eval.planners=[zigzag]", "eval.pictures=false"]
+    first, second = tmp_path / "first", tmp_path / "second"
+    first.mkdir(), second.mkdir()
+    assert run_cli(base + [f"hydra.run.dir={first / 'run'}"], first)[0] == 0
+    shutil.rmtree(first)
+    code, err = run_cli(base + [f"hydra.run.dir={second / 'run'}"], second)
+    assert code == 0, err[-2000:]
+    client = MlflowClient(tracking_uri=f"sqlite:///{second}/mlflow.db")
+    [room] = [r for r in client.search_runs([e.experiment_id for e in client.search_experiments()])
+              if "mlflow.parentRunId" not in r.data.tags]
+    assert room.info.run_name == "evaluate-empty5x5-s0" and str(second) in room.info.artifact_uri
