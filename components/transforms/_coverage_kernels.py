@@ -9,11 +9,13 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from components.env.constants import DELTAS, DIRTY, OBSTACLE
+from components.env.constants import CLEAN, DELTAS, DIRTY, OBSTACLE
 from components.env.kernel_numba import move_blocked
 from components.transforms._kernels import _serial_or_parallel
 
 _DELTAS = np.array(DELTAS, dtype=np.int64)
+#: Envs per parallel task: scratch is allocated once per chunk, not once per env.
+_CHUNK = 64
 
 
 @numba.njit(inline="always")
@@ -56,19 +58,21 @@ def dirt_distance_kernel(grid, pos, block, out):
     each of its 8 neighbours (columns 0..7, action order); -1 for a blocked neighbour or
     when no dirty tile is reachable."""
     n, h, w = grid.shape
-    for i in numba.prange(n):
-        g = grid[i]
-        d = np.full(h * w, -1, dtype=np.int32)
+    for chunk in numba.prange((n + _CHUNK - 1) // _CHUNK):
+        d = np.full(h * w, -1, dtype=np.int32)  # _moves_to_dirt leaves it all -1 again
         queue = np.empty(h * w, dtype=np.int32)
-        r, c = pos[i, 0], pos[i, 1]
-        centre = _moves_to_dirt(g, r, c, block, d, queue, h * w)
-        out[i, 8] = centre
-        for a in range(8):
-            if move_blocked(g, r, c, a, block) or centre < 0:
-                out[i, a] = -1
-            else:
-                # A neighbour is one move from the robot: its distance is centre +- 1.
-                out[i, a] = _moves_to_dirt(g, r + _DELTAS[a, 0], c + _DELTAS[a, 1], block, d, queue, centre + 2)
+        for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
+            g = grid[i]
+            r, c = pos[i, 0], pos[i, 1]
+            centre = _moves_to_dirt(g, r, c, block, d, queue, h * w)
+            out[i, 8] = centre
+            for a in range(8):
+                if move_blocked(g, r, c, a, block) or centre < 0:
+                    out[i, a] = -1
+                else:
+                    # A neighbour is one move from the robot: its distance is centre +- 1.
+                    out[i, a] = _moves_to_dirt(g, r + _DELTAS[a, 0], c + _DELTAS[a, 1], block, d, queue,
+                                               centre + 2)
 
 
 @numba.njit(inline="always")
@@ -83,36 +87,42 @@ def _box(sat, top, left, s, h, w):
     return total, (r1 - r0) * (c1 - c0)
 
 
+#: One summed-area table counts both: dirty tiles in the low 32 bits, obstacles above.
+_WALL_UNIT = np.int64(1) << np.int64(32)
+_LOW = _WALL_UNIT - np.int64(1)
+#: A tile's share of the table, by tile code (branch-free in the inner loop).
+_TILE_COUNT = np.zeros(max(DIRTY, OBSTACLE, CLEAN) + 1, dtype=np.int64)
+_TILE_COUNT[DIRTY], _TILE_COUNT[OBSTACLE] = 1, _WALL_UNIT
+
+
 @_serial_or_parallel
 def coarse_maps_kernel(grid, pos, scales, window, out):
     """``out [N, S, 2, k, k]``: per scale ``s`` the share of dirty and of obstacle tiles in
     each ``s x s`` block of a ``k x k`` block window centred on the robot's block.
-    Outside the map counts as obstacle. Summed-area tables make a block 4 reads."""
+    Outside the map counts as obstacle. A summed-area table makes a block 4 reads; dirty
+    and obstacle counts share one table (one pass over the grid, one read per corner)."""
     n, h, w = grid.shape
     half = window // 2
-    for i in numba.prange(n):
-        g = grid[i]
-        dirty_sat = np.zeros((h + 1, w + 1), dtype=np.int32)
-        wall_sat = np.zeros((h + 1, w + 1), dtype=np.int32)
-        for r in range(h):
-            for c in range(w):
-                t = g[r, c]
-                dirty_sat[r + 1, c + 1] = (dirty_sat[r, c + 1] + dirty_sat[r + 1, c] - dirty_sat[r, c]
-                                           + (1 if t == DIRTY else 0))
-                wall_sat[r + 1, c + 1] = (wall_sat[r, c + 1] + wall_sat[r + 1, c] - wall_sat[r, c]
-                                          + (1 if t == OBSTACLE else 0))
-        r0, c0 = pos[i, 0], pos[i, 1]
-        for si in range(scales.shape[0]):
-            s = scales[si]
-            inv = 1.0 / (s * s)
-            for br in range(window):
-                for bc in range(window):
-                    top = r0 + (br - half) * s - s // 2
-                    left = c0 + (bc - half) * s - s // 2
-                    dirty, inside = _box(dirty_sat, top, left, s, h, w)
-                    walls, _ = _box(wall_sat, top, left, s, h, w)
-                    out[i, si, 0, br, bc] = dirty * inv
-                    out[i, si, 1, br, bc] = (walls + s * s - inside) * inv
+    for chunk in numba.prange((n + _CHUNK - 1) // _CHUNK):
+        sat = np.zeros((h + 1, w + 1), dtype=np.int64)  # row 0 and column 0 stay 0
+        for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
+            g = grid[i]
+            for r in range(h):
+                row = np.int64(0)
+                for c in range(w):
+                    row += _TILE_COUNT[g[r, c]]
+                    sat[r + 1, c + 1] = sat[r, c + 1] + row
+            r0, c0 = pos[i, 0], pos[i, 1]
+            for si in range(scales.shape[0]):
+                s = scales[si]
+                inv = 1.0 / (s * s)
+                for br in range(window):
+                    for bc in range(window):
+                        top = r0 + (br - half) * s - s // 2
+                        left = c0 + (bc - half) * s - s // 2
+                        both, inside = _box(sat, top, left, s, h, w)
+                        out[i, si, 0, br, bc] = (both & _LOW) * inv
+                        out[i, si, 1, br, bc] = ((both >> np.int64(32)) + s * s - inside) * inv
 
 
 @_serial_or_parallel
