@@ -68,3 +68,24 @@ def test_policy__bad_checkpoints_are_refused_clearly(tmp_path):
     torch.save({"format": "something-else"}, junk)
     with pytest.raises(ValueError, match="expected format"):
         PolicyPlanner.from_checkpoint(junk)
+
+
+def test_policy__greedy_through_the_logits_acts_as_the_actor_does():
+    # The greedy fast path (argmax of the masked logits) must pick the actor's own
+    # deterministic action at every step (the shipped cleaner on the smoke rooms).
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from components.env.maps.suites import suite_rooms
+    from components.planners.policy import greedy_head
+
+    fast = PolicyPlanner.from_shipped(PlannerContext(), "cleaner")
+    assert greedy_head(fast.net) is not None
+    slow = PolicyPlanner(fast.net, fast.make_transforms, mode="greedy")
+    slow._greedy_head = None
+    env = fast.wrap_env(CleaningEnv(list(suite_rooms("smoke")), 16, max_steps=400, seed=3, start="random"))
+    td = env.reset()
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(60):
+            action = fast(td.clone())["action"]
+            assert torch.equal(action, slow(td.clone())["action"])
+            td = env.step(td.set("action", action)).get("next")
