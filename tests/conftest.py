@@ -27,14 +27,14 @@ def drawn_map():
 def xvfb_display():
     """A virtual X display (``":N"``) from Xvfb for the whole session; skips when Xvfb is absent.
 
-    setup.sh installs Debian's ``xvfb`` package where apt-get can, so CI always has it.
+    ``.ci/run`` installs Debian's ``xvfb`` package first (``.ci/system-packages.sh``), so CI always has it.
     """
     import shutil
     import subprocess
 
     exe = shutil.which("Xvfb")
     if exe is None:
-        pytest.skip("Xvfb is not installed (setup.sh installs it with apt-get: package xvfb)")
+        pytest.skip("Xvfb is not installed (.ci/system-packages.sh installs it: Debian package xvfb)")
     read, write = os.pipe()
     proc = subprocess.Popen([exe, "-displayfd", str(write), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
                             pass_fds=(write,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -67,10 +67,12 @@ class MoveScorer(nn.Module):
         hidden: hidden sizes of the per-move network.
         context: size of the context vector read from the whole observation.
         centre_value: the tile reward the robot's own tile counts as (clean).
+        turn_penalty: subtracted from a move's logit per 45-degree turn it needs (a fixed
+            prior, not learned; 0 leaves the learned scores as they are).
     """
 
     def __init__(self, obs_dim: int, window: int = 7, hidden: Sequence[int] = (64, 64), context: int = 32,
-                 centre_value: float = -1.0) -> None:
+                 centre_value: float = -1.0, turn_penalty: float = 0.0) -> None:
         super().__init__()
         self.window = int(window)
         self.tiles = self.window * self.window - 1
@@ -85,6 +87,9 @@ class MoveScorer(nn.Module):
             for h in range(N_HEADINGS):
                 turns[a, h, turn_units(h, a)] = 1.0
         self.register_buffer("turns", turns, persistent=False)
+        self.turn_penalty = float(turn_penalty)
+        # [heading, move]: the 45-degree turns a move needs from a heading.
+        self.register_buffer("turn_cost", turns.permute(1, 0, 2) @ torch.arange(5.0), persistent=False)
         static = torch.tensor([[a % 2, float(a in (0, 4))] for a in range(N_HEADINGS)], dtype=torch.float32)
         self.register_buffer("static", static, persistent=False)
         self.register_buffer("levels", torch.tensor(_DIRT_LEVELS), persistent=False)
@@ -110,6 +115,8 @@ class MoveScorer(nn.Module):
         static = self.static.unsqueeze(0).expand(b, -1, -1)
         first = self.move_in(torch.cat((patch, turn, static, level), dim=-1)) + self.context(obs).unsqueeze(1)
         logits = self.score(first).squeeze(-1)
+        if self.turn_penalty:
+            logits = logits - self.turn_penalty * (heading @ self.turn_cost)
         return logits.reshape(*lead, N_HEADINGS)
 
 

@@ -65,3 +65,16 @@ def test_scorer_networks__policy_spec_rebuilds_the_same_actor():
     td["action_mask"][:, 0] = True
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         assert torch.equal(actor(td.clone())["action"], rebuilt(td.clone())["action"])
+
+
+def test_move_scorer__turn_penalty_lowers_each_move_by_its_turns_from_the_heading():
+    torch.manual_seed(0)
+    plain, penalised = MoveScorer(OBS_DIM), MoveScorer(OBS_DIM, turn_penalty=0.5)
+    penalised.load_state_dict(plain.state_dict())
+    obs = torch.rand(3, OBS_DIM)
+    obs[:, 48:56] = torch.nn.functional.one_hot(torch.tensor([0, 2, 5]), 8).float()  # headings E, N, SW
+    gap = plain(obs) - penalised(obs)
+    # From east (0): move 0 needs no turn, moves 1/7 one, 2/6 two, 3/5 three, 4 (west) four.
+    assert torch.allclose(gap[0], 0.5 * torch.tensor([0.0, 1, 2, 3, 4, 3, 2, 1]))
+    assert torch.allclose(gap[1], 0.5 * torch.tensor([2.0, 1, 0, 1, 2, 3, 4, 3]))
+    assert gap[2, 5].item() == 0.0 and gap[2, 1].item() == 2.0

@@ -13,6 +13,8 @@ suite      rooms
            columns, furniture density 0..0.2, 0..5 inner walls with 2-tile doors (1 to
            6 sub-rooms; fewer where sub-rooms would get thinner than 3 tiles), random
            start; then every built-in room (:data:`BUILTIN_ROOMS`): 108 rooms
+``dev``    40 generated rooms (seeds 1_000_002_000..1_000_002_039) drawn like ``test``'s,
+           no built-in room: for choosing settings, so ``test`` stays unseen until the end
 ``smoke``  4 small generated rooms (seeds 1_000_001_000..1_000_001_003, 6..10 tiles a
            side, at most 2 inner walls) and ``empty5x5``: for fast tests
 ``builtin`` every built-in room
@@ -95,6 +97,7 @@ class Suite:
 #: The suites ``env.map=suite:<name>`` may name.
 SUITES: dict[str, Suite] = {
     "test": Suite("test", range(SUITE_SEED_FLOOR, SUITE_SEED_FLOOR + 100), builtin=BUILTIN_ROOMS),
+    "dev": Suite("dev", range(SUITE_SEED_FLOOR + 2000, SUITE_SEED_FLOOR + 2040)),
     "smoke": Suite("smoke", range(SUITE_SEED_FLOOR + 1000, SUITE_SEED_FLOOR + 1004), height=(6, 10),
                    width=(6, 10), walls=(0, 2), builtin=("empty5x5",)),
     "builtin": Suite("builtin", builtin=BUILTIN_ROOMS),
