@@ -45,7 +45,7 @@ def test_suite__test_has_100_generated_rooms_in_range_then_the_builtin_rooms():
 
 
 def test_suite__unknown_names_say_which_exist():
-    with pytest.raises(MapError, match=r"unknown suite 'suite:nope'.*'builtin', 'smoke', 'test'"):
+    with pytest.raises(MapError, match=r"unknown suite 'suite:nope'.*'builtin', 'dev', 'smoke', 'test'"):
         get_suite("suite:nope")
 
 
