@@ -5,7 +5,9 @@ Libraries such as stable-baselines3 expect ``reset() -> obs`` and
 themselves when an episode ends. ``NumpyBatchedEnv`` gives exactly that over any batched
 TorchRL env (a ``CleaningEnv`` under its transforms), through TorchRL's own
 ``step_and_maybe_reset``: the observations, rewards and terminations are the env's own,
-value for value. It needs no peer library itself (tests compare it without one).
+value for value. With ``mask_key`` it also gives the env's own mask of legal actions
+(``variant=cleaner``'s ``"action_mask"``), for peers that mask their policy (sb3-contrib's
+``MaskablePPO``). It needs no peer library itself (tests compare it without one).
 """
 
 from __future__ import annotations
@@ -41,9 +43,11 @@ class NumpyBatchedEnv:
     Args:
         env: a batched env (``batch_size = [N]``) writing ``obs_key``.
         obs_key: the observation the policy reads (float ``[N, D]``).
+        mask_key: the env's bool ``[N, n_actions]`` mask of legal actions, which
+            :meth:`action_masks` returns; None: the env has none.
     """
 
-    def __init__(self, env: EnvBase, obs_key: str = "observation") -> None:
+    def __init__(self, env: EnvBase, obs_key: str = "observation", mask_key: str | None = None) -> None:
         if len(env.batch_size) != 1:
             raise ValueError(f"env: expected a batched env with batch_size [N], got {tuple(env.batch_size)}")
         if obs_key not in env.observation_spec.keys(True):
@@ -54,6 +58,15 @@ class NumpyBatchedEnv:
         self.num_envs = int(env.batch_size[0])
         self.obs_shape = tuple(env.observation_spec[obs_key].shape[1:])
         self.n_actions = int(env.action_spec.space.n)
+        if mask_key is not None:
+            if mask_key not in env.observation_spec.keys(True):
+                raise KeyError(f"mask_key: expected one of the env's observations "
+                               f"{sorted(map(str, env.observation_spec.keys(True)))}, got {mask_key!r}")
+            shape = tuple(env.observation_spec[mask_key].shape)
+            if shape != (self.num_envs, self.n_actions):
+                raise ValueError(f"mask_key: expected a mask of shape {(self.num_envs, self.n_actions)}, "
+                                 f"got {mask_key!r} of shape {shape}")
+        self.mask_key = mask_key
         self._td: TensorDictBase | None = None
 
     def seed(self, seed: int) -> None:
@@ -62,6 +75,15 @@ class NumpyBatchedEnv:
     def reset(self) -> np.ndarray:
         self._td = self.env.reset()
         return self._td.get(self.obs_key).numpy().copy()
+
+    def action_masks(self) -> np.ndarray:
+        """bool ``[N, n_actions]``: the legal actions of the current state of each row (where
+        the last step ended an episode, of its reset state), the env's ``mask_key`` as it is."""
+        if self.mask_key is None:
+            raise ValueError("action_masks: expected an env with a mask (mask_key), got mask_key=None")
+        if self._td is None:
+            raise RuntimeError("expected reset() before action_masks(), got an env never reset")
+        return self._td.get(self.mask_key).numpy().astype(bool, copy=True)
 
     def step(self, actions: np.ndarray) -> NumpyStep:
         """Step every row with ``actions`` (int ``[N]``); rows that end are reset."""

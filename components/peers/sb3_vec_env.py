@@ -2,7 +2,10 @@
 
 Needs the optional extra ``peers`` (``pip install -e '.[peers]'``). SB3 steps the very
 env this project trains on (a ``CleaningEnv`` under its variant's transforms), one
-batched call per step, so a comparison of trainers compares trainers, not envs.
+batched call per step, so a comparison of trainers compares trainers, not envs. Over an
+env with a mask of legal actions (``NumpyBatchedEnv(..., mask_key="action_mask")``) it
+serves sb3-contrib's ``MaskablePPO``, which reads the masks through
+``env_method("action_masks")``.
 """
 
 from __future__ import annotations
@@ -58,7 +61,17 @@ class CleaningVecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
         setattr(self.inner, attr_name, value)
 
+    def has_attr(self, attr_name: str) -> bool:
+        if attr_name == "action_masks":  # what sb3-contrib's is_masking_supported asks
+            return self.inner.mask_key is not None
+        return super().has_attr(attr_name)
+
     def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list[Any]:
+        """The inner env's method, called once for the whole batch; ``action_masks`` gives one
+        bool row per env of ``indices`` (the per-env list that ``get_action_masks`` stacks)."""
+        if method_name == "action_masks":
+            masks = self.inner.action_masks()
+            return list(masks[np.asarray(self._indices(indices), dtype=np.int64)])
         return [getattr(self.inner, method_name)(*args, **kwargs)]
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
