@@ -1,7 +1,8 @@
-"""A tiny ``benchmarks/vs_peers.py`` run through its command line (slow; needs the extra ``peers``)."""
+"""``benchmarks/vs_peers.py``: tiny runs through its command line (slow; need the extra ``peers``), its summary."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -13,14 +14,26 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def _vs_peers():
+    spec = importlib.util.spec_from_file_location("vs_peers", ROOT / "benchmarks" / "vs_peers.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["vs_peers"] = module  # its dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def _tiny_run(tmp_path: Path, task: str) -> list[dict]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "vs_peers.py"), "--tiny", "--seeds", "0",
+                           "--tasks", task], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+
+
 @pytest.mark.slow
 def test_vs_peers__tiny_run_prints_a_row_per_trainer_and_the_ratios(tmp_path):
     pytest.importorskip("stable_baselines3")
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "vs_peers.py"), "--tiny", "--seeds", "0"],
-                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    rows = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    rows = _tiny_run(tmp_path, "empty5x5")
     runs = [r for r in rows if "trainer" in r]
     assert {(r["trainer"], r["env"]) for r in runs} == {("this", "default"), ("sb3", "transforms")}
     assert all(r["frames_per_s"] > 0 for r in runs)
@@ -29,3 +42,49 @@ def test_vs_peers__tiny_run_prints_a_row_per_trainer_and_the_ratios(tmp_path):
     assert summary["frames_per_s_vs_sb3_best"] == pytest.approx(
         summary["this"]["frames_per_s"] / summary["sb3_best_frames_per_s"], rel=1e-2)
     assert {"solve_time_vs_sb3_best", "sb3_best_seconds_to_solve"} <= set(summary)
+
+
+@pytest.mark.slow
+def test_vs_peers__tiny_cleaner_run_gives_frames_per_s_against_maskable_ppo(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("sb3_contrib")
+    rows = _tiny_run(tmp_path, "cleaner")
+    runs = [r for r in rows if "trainer" in r]
+    assert [(r["trainer"], r["env"]) for r in runs] == [("this", "default"), ("sb3", "transforms")]
+    assert runs[1]["algo"] == "MaskablePPO"
+    for r in runs:
+        assert r["task"] == "cleaner" and r["frames_per_s"] > 0
+        assert r["solved"] is None and r["seconds_to_solve"] is None and r["frames_to_solve"] is None
+    summary = rows[-1]
+    assert summary["task"] == "cleaner" and summary["sb3_algo"] == "MaskablePPO"
+    assert summary["solve_time_vs_sb3_best"] is None and summary["sb3_best_seconds_to_solve"] is None
+    assert summary["sb3_best_frames_per_s"] == runs[1]["frames_per_s"]
+    assert summary["frames_per_s_vs_sb3_best"] == pytest.approx(runs[0]["frames_per_s"] / runs[1]["frames_per_s"],
+                                                                rel=1e-2)
+
+
+def test_vs_peers__summary_of_a_task_without_solve_runs_gives_frames_per_s_alone():
+    vp = _vs_peers()
+    rows = [{"trainer": "this", "env": "default", "seconds_to_solve": None, "frames_to_solve": None,
+             "frames_per_s": fps} for fps in (300.0, 100.0, 200.0)]
+    rows += [{"trainer": "sb3", "env": "transforms", "algo": "MaskablePPO", "seconds_to_solve": None,
+              "frames_to_solve": None, "frames_per_s": fps} for fps in (80.0, 100.0, 120.0)]
+    s = vp.summary("cleaner", rows)
+    assert s["seeds"] == 3 and s["this"] == {"seconds_to_solve": None, "frames_to_solve": None, "frames_per_s": 200.0}
+    assert s["sb3_best_frames_per_s"] == 100.0 and s["frames_per_s_vs_sb3_best"] == 2.0
+    assert s["sb3_best_seconds_to_solve"] is None and s["solve_time_vs_sb3_best"] is None
+    assert s["sb3_algo"] == "MaskablePPO"
+    with pytest.raises(ValueError, match="expected runs"):
+        vp.summary("cleaner", rows[:3])
+
+
+def test_vs_peers__tiny_cleaner_is_a_few_small_batches_of_the_recipe_without_warm_start():
+    vp = _vs_peers()
+    task = vp.TASKS["cleaner"]
+    assert task.target_steps is None and task.masked
+    cfg = vp._config(Path("/nonexistent"), 0, vp.plan(task, tiny=True).overrides)
+    assert cfg.variant.name == "cleaner" and cfg.train.warm_start is None and cfg.algo.config.critic_warmup == 0
+    assert cfg.algo.config.networks._target_.endswith("ScorerNetworks")
+    assert vp.plan(task, tiny=True).steady_frames // cfg.algo.config.frames_per_batch == 3
+    assert vp.plan(task, tiny=True).modes == ("steady",) and vp.plan(vp.TASKS["empty5x5"], False).modes == (
+        "solve", "steady")
