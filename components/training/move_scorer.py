@@ -25,6 +25,7 @@ from torchrl.data import TensorSpec
 from torchrl.modules import MaskedCategorical, ProbabilisticActor, ValueOperator
 
 from components.env.constants import DELTAS, N_HEADINGS, turn_units
+from components.training.map_context import MapContext
 from components.training.networks import mlp
 from components.transforms.local_view import window_offsets
 
@@ -69,10 +70,16 @@ class MoveScorer(nn.Module):
         centre_value: the tile reward the robot's own tile counts as (clean).
         turn_penalty: subtracted from a move's logit per 45-degree turn it needs (a fixed
             prior, not learned; 0 leaves the learned scores as they are).
+        map_cnn: channels of a CNN over the ``CoarseMaps`` maps (every value after
+            ``DirtDistance``'s) in the context network
+            (:class:`~components.training.map_context.MapContext`); empty: an MLP reads
+            the whole observation.
+        map_window: with ``map_cnn``, the maps' side in blocks.
     """
 
     def __init__(self, obs_dim: int, window: int = 7, hidden: Sequence[int] = (64, 64), context: int = 32,
-                 centre_value: float = -1.0, turn_penalty: float = 0.0) -> None:
+                 centre_value: float = -1.0, turn_penalty: float = 0.0, map_cnn: Sequence[int] = (),
+                 map_window: int = 5) -> None:
         super().__init__()
         self.window = int(window)
         self.tiles = self.window * self.window - 1
@@ -98,7 +105,10 @@ class MoveScorer(nn.Module):
             raise ValueError("hidden: expected at least one hidden layer, got []")
         # The first layer is linear in [move features, context]: the context's share is the
         # same for all 8 moves, so it is computed once per state (8x fewer products).
-        self.context = nn.Sequential(mlp(obs_dim, context, [64], "relu"), nn.ReLU(), nn.Linear(context, hidden[0]))
+        maps = obs_dim - self.tiles - HEADING_SIZE - DIRT_SIZE
+        reader = (MapContext(obs_dim, maps, map_window, map_cnn, context) if map_cnn
+                  else mlp(obs_dim, context, [64], "relu"))
+        self.context = nn.Sequential(reader, nn.ReLU(), nn.Linear(context, hidden[0]))
         self.move_in = nn.Linear(11 + 5 + 2 + len(_DIRT_LEVELS), hidden[0])
         self.score = nn.Sequential(nn.ReLU(), mlp(hidden[0], 1, hidden[1:], "relu"))
 
@@ -122,9 +132,11 @@ class MoveScorer(nn.Module):
 
 def make_scorer_actor(obs_dim: int, action_spec: TensorSpec | None = None, *, window: int = 7,
                       hidden: Sequence[int] = (64, 64), context: int = 32, obs_key: str = "observation",
-                      mask_key: str = "action_mask") -> ProbabilisticActor:
-    """A masked categorical policy over ``MoveScorer`` logits (reads ``obs_key`` and ``mask_key``)."""
-    net = TensorDictModule(MoveScorer(obs_dim, window, hidden, context), in_keys=[obs_key], out_keys=["logits"])
+                      mask_key: str = "action_mask", **scorer: Any) -> ProbabilisticActor:
+    """A masked categorical policy over ``MoveScorer`` logits (reads ``obs_key`` and ``mask_key``);
+    ``scorer`` holds the other ``MoveScorer`` arguments (``turn_penalty``, ``map_cnn``, ...)."""
+    net = TensorDictModule(MoveScorer(obs_dim, window, hidden, context, **scorer), in_keys=[obs_key],
+                           out_keys=["logits"])
     return ProbabilisticActor(net, in_keys={"logits": "logits", "mask": mask_key},
                               distribution_class=MaskedCategorical, return_log_prob=True, spec=action_spec)
 
@@ -133,28 +145,37 @@ class ScorerNetworks:
     """The ``PPOConfig.networks`` factory of ``variant=cleaner``: scorer actor, MLP critic.
 
     Args:
-        window, hidden, context: ``MoveScorer`` settings.
+        window, hidden, context, turn_penalty, map_cnn: ``MoveScorer`` settings.
         critic_hidden: hidden sizes of the state-value MLP.
     """
 
     kind = "move_scorer"
 
     def __init__(self, window: int = 7, hidden: Sequence[int] = (64, 64), context: int = 32,
-                 critic_hidden: Sequence[int] = (128, 128)) -> None:
+                 critic_hidden: Sequence[int] = (128, 128), turn_penalty: float = 0.0,
+                 map_cnn: Sequence[int] = ()) -> None:
         self.window, self.context = int(window), int(context)
         self.hidden, self.critic_hidden = tuple(int(h) for h in hidden), tuple(int(h) for h in critic_hidden)
+        self.turn_penalty, self.map_cnn = float(turn_penalty), tuple(int(c) for c in map_cnn)
 
     def actor(self, obs_dim: int, action_spec: TensorSpec | None) -> ProbabilisticActor:
-        return make_scorer_actor(obs_dim, action_spec, window=self.window, hidden=self.hidden, context=self.context)
+        return self.actor_from_spec({**self.spec(), "obs_dim": obs_dim}, action_spec)
 
     def critic(self, obs_dim: int) -> ValueOperator:
         return ValueOperator(mlp(obs_dim, 1, list(self.critic_hidden), "relu"), in_keys=["observation"])
 
     def spec(self) -> dict[str, Any]:
         """What ``policy.build_network`` needs to rebuild the actor from a checkpoint."""
-        return {"kind": self.kind, "window": self.window, "hidden": list(self.hidden), "context": self.context}
+        spec = {"kind": self.kind, "window": self.window, "hidden": list(self.hidden), "context": self.context}
+        if self.turn_penalty:
+            spec["turn_penalty"] = self.turn_penalty
+        if self.map_cnn:
+            spec["map_cnn"] = list(self.map_cnn)
+        return spec
 
     @classmethod
     def actor_from_spec(cls, spec: Mapping[str, Any], action_spec: TensorSpec | None) -> ProbabilisticActor:
         return make_scorer_actor(int(spec["obs_dim"]), action_spec, window=int(spec["window"]),
-                                 hidden=list(spec["hidden"]), context=int(spec["context"]))
+                                 hidden=list(spec["hidden"]), context=int(spec["context"]),
+                                 turn_penalty=float(spec.get("turn_penalty", 0.0)),
+                                 map_cnn=[int(c) for c in spec.get("map_cnn", ())])

@@ -78,3 +78,19 @@ def test_move_scorer__turn_penalty_lowers_each_move_by_its_turns_from_the_headin
     assert torch.allclose(gap[0], 0.5 * torch.tensor([0.0, 1, 2, 3, 4, 3, 2, 1]))
     assert torch.allclose(gap[1], 0.5 * torch.tensor([2.0, 1, 0, 1, 2, 3, 4, 3]))
     assert gap[2, 5].item() == 0.0 and gap[2, 1].item() == 2.0
+
+
+def test_move_scorer__map_cnn_reads_the_coarse_maps_as_images_and_round_trips():
+    nets = ScorerNetworks(hidden=(16, 16), context=8, map_cnn=(4, 4))
+    actor = nets.actor(OBS_DIM, None)
+    spec = {**nets.spec(), "obs_dim": OBS_DIM}
+    assert spec["map_cnn"] == [4, 4]
+    rebuilt = build_network(spec, {"actor": actor.state_dict()})
+    obs = torch.rand(6, OBS_DIM)
+    td = TensorDict({"observation": obs, "action_mask": torch.ones(6, 8, dtype=torch.bool)}, [6])
+    assert torch.equal(actor(td.clone())["logits"], rebuilt(td.clone())["logits"])
+    # The CNN sees the maps: changing only a map value changes the scores.
+    scorer = actor.module[0].module
+    moved = obs.clone()
+    moved[:, -1] += 1.0
+    assert not torch.allclose(scorer(obs), scorer(moved))

@@ -32,6 +32,10 @@ algo:
       hidden: [32, 32]
       context: 16
       critic_hidden: [128, 128]
+      # A CNN over the coarse maps in the context network (channels; [] = an MLP reads them).
+      map_cnn: []
+      # A fixed logit penalty per 45-degree turn (0 = the learned scores alone).
+      turn_penalty: 0.0
 train:
   frames: 500000
   target_steps: null
