@@ -1,6 +1,7 @@
 """``train.warm_start``: behaviour cloning on a planner's paths before PPO (the learned cleaner's recipe).
 
-With ``train.warm_start.planner=tour`` a fresh training run first plays that planner on
+With ``train.warm_start.planner=tour`` a fresh training run first plays that planner (with
+``train.warm_start.planner_settings`` over its registry settings) on
 ``train.warm_start.rooms`` of its own training rooms (random starts, the variant's
 observation transforms), fits the actor to its actions, and only then starts PPO. Resumed
 runs skip it: their weights are already past it.
@@ -12,7 +13,7 @@ import logging
 import time
 
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import TransformedEnv
 
 from components.env.maps.grid_map import GridMap
@@ -28,6 +29,17 @@ def _demo_env(cfg: DictConfig, maps: list[GridMap], seed: int) -> TransformedEnv
     cap = 50 * max(m.reachable_tiles for m in maps)
     base = make_base_env(cfg.env, maps, n_envs=len(maps), max_steps=cap, seed=seed, device=str(cfg.device))
     return TransformedEnv(base, make_transforms(list(instantiate(cfg.variant.transforms))))
+
+
+def _with_teacher_settings(cfg: DictConfig, name: str, settings: DictConfig | None) -> DictConfig:
+    """``cfg`` with ``train.warm_start.planner_settings`` laid over the teacher's registry entry
+    (the registry's own ``planners.<name>``, used by every report, stays as it is)."""
+    if not settings:
+        return cfg
+    if name not in (cfg.get("planners") or {}):
+        return cfg  # build_planners names the unknown planner
+    teacher = OmegaConf.merge(cfg.planners[name], settings)
+    return OmegaConf.merge(cfg, {"planners": {name: teacher}})
 
 
 def warm_start(cfg: DictConfig, trainer, maps: list[GridMap]) -> dict[str, float] | None:
@@ -49,7 +61,8 @@ def warm_start(cfg: DictConfig, trainer, maps: list[GridMap]) -> dict[str, float
                              lr=float(ws.get("lr", 3e-3)))
     except ValueError as err:
         raise ConfigError(f"train.warm_start: {err}") from err
-    planner = build_planners(cfg, [str(ws.planner)])[str(ws.planner)]
+    planner = build_planners(_with_teacher_settings(cfg, str(ws.planner), ws.get("planner_settings")),
+                             [str(ws.planner)])[str(ws.planner)]
     t0 = time.perf_counter()
     demos = collect_demonstrations(_demo_env(cfg, maps[:rooms], int(cfg.seed) + 2), planner)
     collect_s = time.perf_counter() - t0

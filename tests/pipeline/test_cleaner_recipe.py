@@ -41,3 +41,16 @@ def test_cleaner_recipe__tiny_run_warm_starts_trains_and_evaluates(tmp_path):
     run = client.get_run(doc["train"]["run_id"])
     assert 0.0 <= run.data.metrics["warm_start/accuracy"] <= 1.0
     assert run.data.metrics["warm_start/steps"] > 0
+
+
+def test_warm_start__teacher_settings_change_the_teacher_only():
+    from hydra import compose, initialize_config_dir
+
+    from pipeline.evaluate import build_planners
+    from pipeline.warm_start import _with_teacher_settings
+
+    with initialize_config_dir(config_dir=str(ROOT / "pipeline" / "conf"), version_base=None):
+        cfg = compose("config", overrides=["+experiment=cleaner", "++train.warm_start.planner_settings.row_bias=777"])
+    teacher_cfg = _with_teacher_settings(cfg, "tour", cfg.train.warm_start.planner_settings)
+    assert build_planners(teacher_cfg, ["tour"])["tour"].settings.row_bias == 777
+    assert build_planners(cfg, ["tour"])["tour"].settings.row_bias == cfg.planners.tour.row_bias != 777
