@@ -18,6 +18,7 @@ from torchrl.envs import TransformedEnv
 
 from components.env.maps.grid_map import GridMap
 from components.training.behaviour_cloning import CloneConfig, clone_policy, collect_demonstrations
+from components.training.move_scorer import learned_scores_only
 from components.transforms.compose import make_transforms
 from pipeline.envs import make_base_env
 from pipeline.errors import ConfigError, positive_int
@@ -66,7 +67,8 @@ def warm_start(cfg: DictConfig, trainer, maps: list[GridMap]) -> dict[str, float
     t0 = time.perf_counter()
     demos = collect_demonstrations(_demo_env(cfg, maps[:rooms], int(cfg.seed) + 2), planner)
     collect_s = time.perf_counter() - t0
-    result = clone_policy(trainer.actor, demos, config)
+    with learned_scores_only(trainer.actor):  # the turn penalty is a prior for acting, not a target
+        result = clone_policy(trainer.actor, demos, config)
     result.update(steps=float(demos.batch_size[0]), collect_s=collect_s, seconds=time.perf_counter() - t0)
     log.info("warm start: %d steps of %s on %d rooms (%.0f s), cloned to accuracy %.3f (%.0f s in all)",
              demos.batch_size[0], ws.planner, min(rooms, len(maps)), collect_s, result["accuracy"], result["seconds"])

@@ -15,7 +15,8 @@ so it learns from few frames and transfers to rooms of any shape. Moves outside
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import torch
@@ -128,6 +129,21 @@ class MoveScorer(nn.Module):
         if self.turn_penalty:
             logits = logits - self.turn_penalty * (heading @ self.turn_cost)
         return logits.reshape(*lead, N_HEADINGS)
+
+
+@contextmanager
+def learned_scores_only(module: nn.Module) -> Iterator[None]:
+    """Every ``MoveScorer`` in ``module`` without its turn penalty, for fitting its scores to a
+    teacher: with the penalty on, cloning would learn to cancel it."""
+    scorers = [m for m in module.modules() if isinstance(m, MoveScorer)]
+    saved = [m.turn_penalty for m in scorers]
+    for m in scorers:
+        m.turn_penalty = 0.0
+    try:
+        yield
+    finally:
+        for m, penalty in zip(scorers, saved):
+            m.turn_penalty = penalty
 
 
 def make_scorer_actor(obs_dim: int, action_spec: TensorSpec | None = None, *, window: int = 7,

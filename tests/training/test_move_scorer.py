@@ -94,3 +94,13 @@ def test_move_scorer__map_cnn_reads_the_coarse_maps_as_images_and_round_trips():
     moved = obs.clone()
     moved[:, -1] += 1.0
     assert not torch.allclose(scorer(obs), scorer(moved))
+
+
+def test_learned_scores_only__lifts_the_turn_penalty_inside_and_restores_it():
+    from components.training.move_scorer import learned_scores_only
+
+    actor = ScorerNetworks(hidden=(8, 8), context=4, turn_penalty=1.5).actor(OBS_DIM, None)
+    scorer = actor.module[0].module
+    with learned_scores_only(actor):
+        assert scorer.turn_penalty == 0.0
+    assert scorer.turn_penalty == 1.5
