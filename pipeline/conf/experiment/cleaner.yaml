@@ -34,8 +34,9 @@ algo:
       critic_hidden: [128, 128]
       # A CNN over the coarse maps in the context network (channels; [] = an MLP reads them).
       map_cnn: []
-      # A fixed logit penalty per 45-degree turn (0 = the learned scores alone).
-      turn_penalty: 0.0
+      # A fixed logit penalty per 45-degree turn when acting (cloning fits the learned scores
+      # alone). 1.6 chosen on suite:dev: rotations at or below Zigzag's, distance ~0.94x.
+      turn_penalty: 1.6
 train:
   frames: 500000
   target_steps: null
@@ -45,10 +46,14 @@ train:
   eval_maps: [living20]
   eval_planners: [zigzag, boustrophedon]
   eval_episodes: 1
-  # Behaviour cloning on the LKH tour's paths in the first training rooms, then PPO.
+  # Behaviour cloning on the LKH tour's paths in every training room, then PPO. The teacher's
+  # tour charges 0.2 tile extra per move that is not east-west (row_bias 2000; the registry's
+  # tour uses 100): a straighter tour to clone, measured on suite:dev (benchmarks/RESULTS.md).
   warm_start:
     planner: tour
-    rooms: 192
+    planner_settings:
+      row_bias: 2000
+    rooms: 256
     epochs: 40
     batch_size: 1024
     lr: 0.003
