@@ -12,13 +12,13 @@ import sys
 from pathlib import Path
 
 import components  # noqa: F401  (first: the OpenMP wait policy)
-from components.training.checkpoint import load_checkpoint, save_checkpoint
+from components.training.checkpoint import load_checkpoint, previous_path, save_checkpoint
 
 POLICIES = Path(components.__file__).parent / "policies"
 
 
-def ship(checkpoint: str | Path, name: str = "cleaner") -> Path:
-    """Write the slim policy file of ``checkpoint`` as ``components/policies/<name>.pt``."""
+def ship(checkpoint: str | Path, name: str = "cleaner", folder: Path = POLICIES) -> Path:
+    """Write the slim policy file of ``checkpoint`` as ``<folder>/<name>.pt`` (the package's policies)."""
     state = load_checkpoint(checkpoint)
     trainer = state.get("trainer", {})
     if "actor" not in trainer:
@@ -28,7 +28,9 @@ def ship(checkpoint: str | Path, name: str = "cleaner") -> Path:
             "variant": state["variant"], "loop": state.get("loop", {}),
             "source": {"checkpoint": Path(checkpoint).name, "seed": config.get("seed"),
                        "env": config.get("env"), "algo": config.get("algo"), "train": config.get("train")}}
-    return save_checkpoint(POLICIES / f"{name}.pt", slim)
+    path = save_checkpoint(Path(folder) / f"{name}.pt", slim)
+    previous_path(path).unlink(missing_ok=True)  # git holds the old weights; no stray file to commit
+    return path
 
 
 def main(argv: list[str]) -> int:

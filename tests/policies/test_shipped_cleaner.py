@@ -58,3 +58,13 @@ def test_cli__eval_planners_names_the_shipped_cleaner_without_a_checkpoint(tmp_p
     doc = json.loads((out / "results.json").read_text())
     cleaner = next(p for p in doc["planners"] if p["planner"] == "cleaner")
     assert cleaner["cleaned_all"] == 1.0 and cleaner["collisions"] == 0
+
+
+def test_ship_policy__writes_a_slim_file_and_leaves_no_previous_copy(tmp_path):
+    from pipeline.ship_policy import ship
+
+    for _ in range(2):  # shipping over an older file
+        path = ship(shipped_policy_path("cleaner"), "again", folder=tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["again.pt"]
+    state = load_checkpoint(path)
+    assert set(state["trainer"]) == {"actor"} and state["policy_spec"]["kind"] == "move_scorer"
