@@ -67,13 +67,19 @@ def move_table(obstacles: np.ndarray, block_corner_cutting: bool = False) -> np.
 
 
 @numba.njit(cache=True)
-def _plan_kernel(table, step_units, target, src, heading, turn_scale):  # pragma: no cover - numba
-    """Lexicographic (length, turns) Dijkstra over (tile, heading); actions to the nearest target."""
-    n_states = table.shape[0] * 8
-    dist = np.full(n_states, _INF, dtype=np.int64)
-    prev = np.full(n_states, -1, dtype=np.int64)
+def _plan_kernel(table, step_units, target, src, heading, turn_scale, dist, prev, touched):  # pragma: no cover
+    """Lexicographic (length, turns) Dijkstra over (tile, heading); actions to the nearest target.
+
+    ``dist`` (all ``_INF``), ``prev`` (all -1) and ``touched`` are scratch arrays of one entry
+    a state, kept by the caller: only the states the search reaches are written, and they
+    are restored before returning, so a search that stops near its start costs what it
+    explored, not the size of the map.
+    """
+    n_touched = 0
     s0 = src * 8 + heading
     dist[s0] = 0
+    touched[n_touched] = s0
+    n_touched += 1
     heap = [(np.int64(0), np.int64(s0))]
     found = -1
     while len(heap) > 0:
@@ -94,21 +100,26 @@ def _plan_kernel(table, step_units, target, src, heading, turn_scale):  # pragma
             nd = d + step_units[a] * turn_scale + t
             ns = v * 8 + a
             if nd < dist[ns]:
+                if dist[ns] == _INF:
+                    touched[n_touched] = ns
+                    n_touched += 1
                 dist[ns] = nd
                 prev[ns] = s
                 heapq.heappush(heap, (nd, np.int64(ns)))
-    if found < 0:
-        return np.empty(0, dtype=np.int64)
     count = 0
-    s = found
-    while s != s0:
-        count += 1
-        s = prev[s]
+    if found >= 0:
+        s = found
+        while s != s0:
+            count += 1
+            s = prev[s]
     out = np.empty(count, dtype=np.int64)
     s = found
     for k in range(count - 1, -1, -1):
         out[k] = s % 8
         s = prev[s]
+    for k in range(n_touched):
+        dist[touched[k]] = _INF
+        prev[touched[k]] = -1
     return out
 
 
@@ -152,6 +163,11 @@ class GridGraph:
     obstacles: np.ndarray
     block_corner_cutting: bool = False
     table: np.ndarray = field(init=False, repr=False)
+    #: Idle scratch sets of :meth:`plan` (``dist``, ``prev``, ``touched``, one entry a
+    #: (tile, heading) state), made on first use and reused: a fresh set a call cost
+    #: ``O(map area)`` a step, so a greedy episode cost ``O(area^2)``.
+    _scratch: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(init=False, repr=False,
+                                                                      default_factory=list)
 
     def __post_init__(self) -> None:
         obstacles = np.array(self.obstacles, dtype=bool)
@@ -196,8 +212,17 @@ class GridGraph:
         if mask.shape[0] != self.table.shape[0]:
             raise ValueError(f"targets: expected {self.table.shape[0]} tiles, got {mask.shape[0]}")
         turn_scale = 4 * self.table.shape[0] + 1
-        out = _plan_kernel(self.table, _STEP_UNITS, mask, self.flat(start), int(heading), turn_scale)
+        # A set in use (another thread, or an interrupted call) is never shared: take an idle
+        # one or make one, and give it back only after a search that restored it.
+        scratch = self._scratch.pop() if self._scratch else self._new_scratch()
+        out = _plan_kernel(self.table, _STEP_UNITS, mask, self.flat(start), int(heading), turn_scale, *scratch)
+        self._scratch.append(scratch)
         return [int(a) for a in out]
+
+    def _new_scratch(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n_states = self.table.shape[0] * N_HEADINGS
+        return (np.full(n_states, _INF, dtype=np.int64), np.full(n_states, -1, dtype=np.int64),
+                np.empty(n_states, dtype=np.int64))
 
     def plan_to(self, target: tuple[int, int], start: tuple[int, int], heading: int) -> list[int]:
         """Actions of the shortest path (fewest turns among them) to one ``target`` tile."""

@@ -108,6 +108,28 @@ def test_plan__without_corner_cutting_takes_the_long_way():
     assert strict.plan(target, (0, 0), E) == [E, S]
 
 
+def test_plan__one_graph_reused_for_many_searches_answers_as_a_fresh_one():
+    # plan() reuses its scratch arrays: every search, found, unreachable or with no target
+    # at all, must leave them as it found them, so the next answer is a fresh graph's.
+    rows = ("......#....", "..##..#.#..", "..#...#.#..", "......#.#..", "###.###.#..", ".........#.")
+    rng = np.random.default_rng(3)
+    for bcc in (False, True):
+        reused = _graph(*rows, bcc=bcc)
+        free = [divmod(int(f), 11) for f in np.flatnonzero(~reused.obstacles.reshape(-1))]
+        for k in range(300):
+            targets = rng.random((6, 11)) < (0.0 if k % 50 == 0 else rng.choice([0.01, 0.05, 0.3]))
+            start, heading = free[rng.integers(len(free))], int(rng.integers(8))
+            assert reused.plan(targets, start, heading) == _graph(*rows, bcc=bcc).plan(targets, start, heading)
+        (dist, prev, _), = reused._scratch
+        assert (dist == np.iinfo(np.int64).max).all() and (prev == -1).all()
+    walled = _graph(".#...", ".#...")
+    target = np.zeros((2, 5), dtype=bool)
+    target[0, 4] = True
+    assert walled.plan(target, (0, 0), E) == []  # unreachable: the whole left side searched
+    target[1, 0] = True
+    assert walled.plan(target, (0, 0), E) == [S]
+
+
 def test_plan_to__a_neighbour_is_the_direct_move_and_the_start_is_empty():
     g = _graph("....", "....", "....")
     assert g.plan_to((1, 2), (1, 1), W) == [E]
