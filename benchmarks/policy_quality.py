@@ -15,6 +15,7 @@ Usage::
 
     python benchmarks/policy_quality.py                       # the shipped policy
     python benchmarks/policy_quality.py --checkpoints a.pt b.pt c.pt --max-rooms 20
+    python benchmarks/policy_quality.py --inference-only      # the speed line alone
 """
 
 from __future__ import annotations
@@ -123,12 +124,18 @@ def main() -> None:
     parser.add_argument("--checkpoints", nargs="*", default=[], help="training checkpoints (e.g. 3 seeds)")
     parser.add_argument("--suite", default="test")
     parser.add_argument("--max-rooms", type=int, default=None)
+    parser.add_argument("--inference-only", action="store_true", help="only the inference line (a quiet timing)")
     args = parser.parse_args()
     policies: dict[str, PolicyPlanner] = {}
     if args.shipped:
         policies[f"shipped:{args.shipped}"] = PolicyPlanner.from_shipped(PlannerContext(), args.shipped)
     for i, path in enumerate(args.checkpoints):
         policies[f"ckpt{i}:{Path(path).parent.name or Path(path).stem}"] = PolicyPlanner.from_checkpoint(path)
+    if args.inference_only:
+        if not policies:
+            parser.exit(2, "policy_quality: --inference-only needs a policy (--shipped or --checkpoints)\n")
+        print(json.dumps(inference(next(iter(policies.values())))), flush=True)
+        return
     lines = quality(policies, args.suite, args.max_rooms)
     for line in lines:
         print(json.dumps(line), flush=True)
