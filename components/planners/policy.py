@@ -94,27 +94,6 @@ def build_network(spec: Mapping[str, Any], trainer_state: Mapping[str, Any]) -> 
     return net.eval()
 
 
-def greedy_head(net: nn.Module) -> tuple[nn.Module, str, str | None] | None:
-    """``(logits module, logits key, mask key or None)`` of a categorical ``ProbabilisticActor``.
-
-    Its greedy action is the argmax of the (masked) logits: acting through them skips
-    building the distribution and its log-probability, a fifth of a 4096-row step of the
-    shipped cleaner. None for any other network (it acts through its own forward).
-    """
-    from torchrl.modules import MaskedCategorical, MaskedOneHotCategorical, OneHotCategorical, ProbabilisticActor
-
-    if not isinstance(net, ProbabilisticActor) or len(net.module) != 2:
-        return None
-    logits_module, head = net.module[0], net.module[-1]
-    categorical = (torch.distributions.Categorical, OneHotCategorical, MaskedCategorical, MaskedOneHotCategorical)
-    if head.distribution_class not in categorical or "logits" not in head.dist_keys:
-        return None
-    keys = dict(zip(head.dist_keys, head.in_keys))
-    if keys["logits"] not in logits_module.out_keys:
-        return None
-    return logits_module, keys["logits"], keys.get("mask")
-
-
 #: How a policy acts: its most likely action, or a draw from its action distribution.
 MODES = ("greedy", "sample")
 
@@ -150,7 +129,12 @@ class PolicyPlanner(TensorDictModuleBase):
         self.mode = mode
         # The runner repeats one episode K times for deterministic planners.
         self.deterministic = mode == "greedy"
-        self._greedy_head = greedy_head(net) if mode == "greedy" else None
+        # Greedy acting through the actor's logits (the collector's sampler, in argmax mode):
+        # building MaskedCategorical and its log-prob was a fifth of a 4096-row step.
+        from components.training.fast_policy import CategoricalSampler, sampler_for
+
+        fast = sampler_for(net) if mode == "greedy" else None
+        self._greedy = fast if isinstance(fast, CategoricalSampler) else None
 
     def wrap_env(self, env: EnvBase) -> EnvBase:
         """``env`` with the observation transforms (``CatTensors`` into ``obs_key`` last)."""
@@ -161,12 +145,10 @@ class PolicyPlanner(TensorDictModuleBase):
         return TransformedEnv(env, make_transforms(self.make_transforms(), observation_key=self.obs_key))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        if self._greedy_head is not None:
-            logits_module, logits_key, mask_key = self._greedy_head
-            logits = logits_module(tensordict).get(logits_key)
-            if mask_key is not None:
-                logits = logits.masked_fill(~tensordict.get(mask_key), float("-inf"))
-            tensordict.set("action", logits.argmax(-1).reshape(tensordict.batch_size))
+        if self._greedy is not None:
+            with set_exploration_type(ExplorationType.DETERMINISTIC):
+                action = self._greedy(tensordict).get("action")
+            tensordict.set("action", action.reshape(tensordict.batch_size))
             return tensordict
         if self.mode == "sample":
             with set_exploration_type(ExplorationType.RANDOM):

@@ -76,12 +76,10 @@ def test_policy__greedy_through_the_logits_acts_as_the_actor_does():
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from components.env.maps.suites import suite_rooms
-    from components.planners.policy import greedy_head
-
     fast = PolicyPlanner.from_shipped(PlannerContext(), "cleaner")
-    assert greedy_head(fast.net) is not None
+    assert fast._greedy is not None
     slow = PolicyPlanner(fast.net, fast.make_transforms, mode="greedy")
-    slow._greedy_head = None
+    slow._greedy = None
     env = fast.wrap_env(CleaningEnv(list(suite_rooms("smoke")), 16, max_steps=400, seed=3, start="random"))
     td = env.reset()
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
