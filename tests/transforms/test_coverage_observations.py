@@ -105,3 +105,22 @@ def test_distance_cost__diagonal_costs_sqrt2_times_a_straight_move(drawn_map):
     out, td = _step(env, td, 7)  # south-east onto dirt: one turn unit (-0.5), 0.707 m
     assert out["next", "reward"].item() == pytest.approx(-0.5 - 0.5 * 2 ** 0.5)
     assert out["next", "distance"].item() == pytest.approx(0.5 * 2 ** 0.5)  # the report is untouched
+
+
+def test_dirt_progress__pays_a_move_towards_dirt_and_charges_one_away(drawn_map):
+    from components.transforms.dirt_progress import DirtProgress
+
+    # A 1x5 corridor, start (0, 0): east cleans (0, 1) (nearest dirt stays 1 move away),
+    # west goes back onto clean floor (dirt now 2 moves away), east again (1 move).
+    room = drawn_map(".....", start=(0, 0))
+    env = TransformedEnv(CleaningEnv(room, 1, max_steps=20), make_transforms(
+        [LocalTileRewards(7), DirtDistance(), DirtProgress(weight=0.5, gamma=1.0)]))
+    plain = TransformedEnv(CleaningEnv(room, 1, max_steps=20), make_transforms([LocalTileRewards(7), DirtDistance()]))
+    check_env_specs(env)
+    td, ref = env.reset(), plain.reset()
+    for action, expected in ((0, 0.0), (4, -0.5), (0, 0.5)):
+        td = env.step(td.set("action", torch.tensor([action])))
+        ref = plain.step(ref.set("action", torch.tensor([action])))
+        gap = (td["next", "reward"] - ref["next", "reward"]).item()
+        assert abs(gap - expected) < 1e-4, (action, gap)
+        td, ref = td["next"], ref["next"]
