@@ -26,6 +26,7 @@ TINY = {
                               'EXTRA = ["algo.config.frames_per_batch=1024", "env.max_steps=60"]',
     "04_ablation_and_transfer.ipynb": f'VARIANTS = ["original", "all"]\nFRAMES = 2048\nN_ENVS = 32\n'
                                       f'EVAL_MAP = "kitchen12x8"\nZERO_SHOT_CAP = 200\nEXTRA = {TINY_PPO}',
+    "05_learned_cleaner.ipynb": 'SUITE = "smoke"\nPATH_ROOM = "kitchen12x8"',
 }
 
 
