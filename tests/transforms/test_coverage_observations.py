@@ -113,9 +113,11 @@ def test_dirt_progress__pays_a_move_towards_dirt_and_charges_one_away(drawn_map)
     # A 1x5 corridor, start (0, 0): east cleans (0, 1) (nearest dirt stays 1 move away),
     # west goes back onto clean floor (dirt now 2 moves away), east again (1 move).
     room = drawn_map(".....", start=(0, 0))
+    # A non-default DirtDistance scale: DirtProgress reads it, so moves come back exact.
     env = TransformedEnv(CleaningEnv(room, 1, max_steps=20), make_transforms(
-        [LocalTileRewards(7), DirtDistance(), DirtProgress(weight=0.5, gamma=1.0)]))
-    plain = TransformedEnv(CleaningEnv(room, 1, max_steps=20), make_transforms([LocalTileRewards(7), DirtDistance()]))
+        [LocalTileRewards(7), DirtDistance(scale=8.0), DirtProgress(weight=0.5, gamma=1.0)]))
+    plain = TransformedEnv(CleaningEnv(room, 1, max_steps=20),
+                           make_transforms([LocalTileRewards(7), DirtDistance(scale=8.0)]))
     check_env_specs(env)
     td, ref = env.reset(), plain.reset()
     for action, expected in ((0, 0.0), (4, -0.5), (0, 0.5)):
@@ -124,3 +126,11 @@ def test_dirt_progress__pays_a_move_towards_dirt_and_charges_one_away(drawn_map)
         gap = (td["next", "reward"] - ref["next", "reward"]).item()
         assert abs(gap - expected) < 1e-4, (action, gap)
         td, ref = td["next"], ref["next"]
+
+
+def test_dirt_progress__without_dirt_distance_says_what_it_needs(drawn_map):
+    from components.transforms.dirt_progress import DirtProgress
+
+    env = TransformedEnv(CleaningEnv(drawn_map("....."), 1), make_transforms([LocalTileRewards(7), DirtProgress()]))
+    with pytest.raises((KeyError, ValueError), match="dirt_distance"):
+        env.reset()
