@@ -76,8 +76,8 @@ class Task:
 
     Args:
         overrides: config overrides of both trainers.
-        target_steps: solved = a greedy episode cleans the map within this many steps;
-            None: no solve runs, frames/s alone.
+        target_steps: solved = a greedy episode cleans the map within this many steps
+            (given to both as ``train.target_steps``); None: no solve runs, frames/s alone.
         solve_frames: the budget of a run until solved.
         steady_frames: the fixed budget of a frames/s run.
         tiny: overrides added under ``--tiny`` (a few batches; no figures).
@@ -98,7 +98,7 @@ class Task:
 
 #: The tasks. ``cleaner`` is the learned-cleaner recipe without its warm start, the actor learning at once.
 TASKS: dict[str, Task] = {
-    "empty5x5": Task(("env.map=empty5x5", "train.target_steps=26", f"train.max_seconds={MAX_SECONDS}"),
+    "empty5x5": Task(("env.map=empty5x5", f"train.max_seconds={MAX_SECONDS}"),
                      target_steps=26, solve_frames=1_000_000, steady_frames=400_000),
     "cleaner": Task(("+experiment=cleaner", "train.warm_start=null", "algo.config.critic_warmup=0"),
                     target_steps=None, solve_frames=0, steady_frames=500_000,
@@ -127,9 +127,10 @@ class Plan:
 
 def plan(task: Task, tiny: bool) -> Plan:
     """``task`` in full, or as the few batches of ``--tiny``."""
+    overrides = [*task.overrides, *([] if task.target_steps is None else [f"train.target_steps={task.target_steps}"])]
     if tiny:
-        return Plan(task, [*task.overrides, *task.tiny], task.tiny_frames, task.tiny_frames)
-    return Plan(task, list(task.overrides), task.solve_frames, task.steady_frames)
+        return Plan(task, [*overrides, *task.tiny], task.tiny_frames, task.tiny_frames)
+    return Plan(task, overrides, task.solve_frames, task.steady_frames)
 
 
 def _config(tmp: Path, seed: int, overrides: list[str]) -> DictConfig:

@@ -88,3 +88,7 @@ def test_vs_peers__tiny_cleaner_is_a_few_small_batches_of_the_recipe_without_war
     assert vp.plan(task, tiny=True).steady_frames // cfg.algo.config.frames_per_batch == 3
     assert vp.plan(task, tiny=True).modes == ("steady",) and vp.plan(vp.TASKS["empty5x5"], False).modes == (
         "solve", "steady")
+    # The solve target reaches both trainers' config from the task's one number.
+    five = vp._config(Path("/nonexistent"), 0, vp.plan(vp.TASKS["empty5x5"], tiny=False).overrides)
+    assert five.train.target_steps == vp.TASKS["empty5x5"].target_steps == 26
+    assert cfg.train.target_steps is None
