@@ -31,6 +31,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from components.env.constants import N_HEADINGS
 from components.planners.base import PlannerContext
+from components.training.fast_policy import CategoricalSampler, sampler_for
 
 #: Only transforms of this package are built from a checkpoint's variant config.
 TRANSFORM_PREFIX = "components.transforms."
@@ -131,8 +132,6 @@ class PolicyPlanner(TensorDictModuleBase):
         self.deterministic = mode == "greedy"
         # Greedy acting through the actor's logits (the collector's sampler, in argmax mode):
         # building MaskedCategorical and its log-prob was a fifth of a 4096-row step.
-        from components.training.fast_policy import CategoricalSampler, sampler_for
-
         fast = sampler_for(net) if mode == "greedy" else None
         self._greedy = fast if isinstance(fast, CategoricalSampler) else None
 
