@@ -33,6 +33,7 @@ from pipeline.envs import apply_start, make_base_env
 from pipeline.errors import ConfigError, positive_int
 from pipeline.outputs import output_dir
 from pipeline.params import evaluate_params
+from pipeline.store_checks import check_store
 from pipeline.tracking import log_room
 
 log = logging.getLogger(__name__)
@@ -225,6 +226,7 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     if is_suite(spec):
         from pipeline.evaluate_suite import evaluate_suite_task
 
+        check_store(cfg)
         return evaluate_suite_task(cfg)
     gmap = eval_map(cfg)
     episodes = positive_int(cfg.eval.episodes, "eval.episodes")
@@ -232,6 +234,7 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     if "policy" in names:
         check_checkpoint_variant(cfg)
     planners = build_planners(cfg, names)
+    check_store(cfg)  # before the evaluation: a store that cannot take its result is said at once
     log.info("evaluate %s on %s: %d episodes, cap %d steps", names, spec, episodes, max_steps)
     out = output_dir()
     pictures = bool(cfg.eval.get("pictures", True))

@@ -12,16 +12,25 @@ import sys
 
 import hydra
 from hydra.utils import get_method
+from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig
 
 from components.env.maps.errors import MapError
+from components.training.loop import TrainingDiverged
 from pipeline.cli_checks import check_group_choices, check_overrides, one_line, study_alias
 from pipeline.errors import ConfigError
 from pipeline.run_checks import check_run_config
+from pipeline.run_end import reason
+from pipeline.store_checks import check_store
 
 log = logging.getLogger(__name__)
 #: Errors that come from what the user asked for: reported in one line, exit status 2.
 USER_ERRORS = (ConfigError, MapError, FileNotFoundError)
+#: Failures of the machine or the store during the work (a full disk, a store gone away, a
+#: diverged training): one line, exit status 1; the run they hit ends FAILED with the reason.
+RUN_ERRORS = (OSError, MlflowException, TrainingDiverged)
+#: Exit status after Ctrl-C / SIGINT (128 + the signal's number, as shells report it).
+INTERRUPTED = 130
 
 
 def run_task(cfg: DictConfig) -> dict:
@@ -29,6 +38,7 @@ def run_task(cfg: DictConfig) -> dict:
     (the keys every task shares are checked first)."""
     check_run_config(cfg)
     if cfg.study.name != "none":
+        check_store(cfg)
         return get_method("pipeline.study.study_task")(cfg)
     return get_method(cfg.task._target_)(cfg)
 
@@ -40,6 +50,13 @@ def main(cfg: DictConfig) -> None:
     except USER_ERRORS as err:
         print(f"error: {one_line(err, limit=1000)}", file=sys.stderr)
         sys.exit(2)
+    except RUN_ERRORS as err:
+        print(f"error: {one_line(reason(err), limit=1000)}", file=sys.stderr)
+        sys.exit(1)
+    except KeyboardInterrupt:
+        print("interrupted: stopped by SIGINT; a training run is marked KILLED (train.resume=true continues it)",
+              file=sys.stderr)
+        sys.exit(INTERRUPTED)
 
 
 def cli() -> None:

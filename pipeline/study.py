@@ -112,15 +112,21 @@ def stop_when_queue_empty(study: optuna.Study, trial: optuna.trial.FrozenTrial) 
         study.stop()
 
 
-def planned_trials(study: optuna.Study, definition: StudyDefinition, cfg: DictConfig) -> tuple[int, list]:
-    """Trials this command runs (``study.n_trials``; a grid: its points not yet held) and callbacks."""
+def check_n_trials(definition: StudyDefinition, cfg: DictConfig) -> None:
+    """``study.n_trials`` is a positive integer (or null for a grid): checked before the storage or a run exists."""
     n = cfg.study.n_trials
     if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
         raise ConfigError(f"study.n_trials: expected a positive integer or null (a grid: all of it), got {n!r}")
+    if n is None and definition.grid(cfg) is None:
+        raise ConfigError(f"study.n_trials: study={cfg.study.name} searches, so it needs a number, got null")
+
+
+def planned_trials(study: optuna.Study, definition: StudyDefinition, cfg: DictConfig) -> tuple[int, list]:
+    """Trials this command runs (``study.n_trials``; a grid: its points not yet held) and callbacks."""
+    check_n_trials(definition, cfg)
+    n = cfg.study.n_trials
     grid = definition.grid(cfg)
     if grid is None:
-        if n is None:
-            raise ConfigError(f"study.n_trials: study={cfg.study.name} searches, so it needs a number, got null")
         return n, []
     waiting = queue_grid(study, grid, n)
     return waiting, [stop_when_queue_empty]
@@ -171,6 +177,7 @@ def study_task(cfg: DictConfig) -> dict[str, Any]:
     """Run ``study.n_trials`` more trials of ``study=<name>`` (or the grid's rest); summarise."""
     s = cfg.study
     definition = load_definition(cfg)
+    check_n_trials(definition, cfg)  # before the storage: a bad count leaves no empty study, no parent run
     storage = open_storage(s)
     study, created = open_study(storage, str(s.name), definition.direction)
     study.sampler = definition.sampler(cfg, sampler_seed(cfg, study))

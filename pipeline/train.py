@@ -7,6 +7,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,13 +21,16 @@ from components.tracking.mlflow_run import TrackedRun, store_error
 from components.tracking.schema import EPISODES, FIG9_STEPS, train_summary
 from components.training.checkpoint import load_checkpoint, load_latest, restore_rng, rng_state, save_checkpoint
 from components.training.loop import LoopConfig, LoopState, loop_checkpoint, train_loop
-from pipeline.builders import elite_marker, make_env, make_trainer, plain, training_maps
+from pipeline.builders import check_shaping, elite_marker, make_env, make_trainer, plain, training_maps
 from pipeline.envs import start_mode
 from pipeline.errors import ConfigError
 from pipeline.evaluate_policy import ZeroShot, evaluate_trained
 from pipeline.outputs import output_dir
 from pipeline.params import train_params
 from pipeline.run_checks import check_run_config
+from pipeline.run_end import end_run
+from pipeline.store_checks import check_store
+from pipeline.train_checks import check_train_config
 from pipeline.policy_model import log_policy
 from pipeline.tracking import checkpoint_path, open_train_run, resume_run
 from pipeline.warm_start import warm_start
@@ -129,9 +133,12 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     evaluation) trains no further.
     """
     check_run_config(cfg)
+    check_train_config(cfg)
+    check_shaping(cfg)
     torch.manual_seed(int(cfg.seed))
     maps = training_maps(cfg)
     loop_cfg = loop_config(cfg, maps)
+    check_store(cfg)  # last of the checks: a new SQLite store's tables take seconds to make
     env = make_env(cfg, maps, seed=int(cfg.seed))
     eval_env = None
     if int(cfg.train.eval_every) > 0:  # its transforms build path tables: only when checks run
@@ -151,6 +158,30 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     elite = elite_marker(cfg, env)
     tracker = store_call(cfg, open_train_run, cfg, run_name(cfg), run_tags(cfg), run_id=run_id,
                          parent_run_id=parent_run_id)
+    try:  # from here on, whatever stops the run ends it in its true state (pipeline/run_end.py)
+        return _tracked_training(cfg, tracker, _Session(env, eval_env, trainer, elite, loop_cfg), state, resumed,
+                                 cloned, on_metrics)
+    except BaseException as err:
+        end_run(tracker, err)
+        raise
+
+
+@dataclass
+class _Session:
+    """What one training session works with: its envs, trainer, ES hold and loop settings."""
+
+    env: Any
+    eval_env: Any
+    trainer: Any
+    elite: Any
+    loop_cfg: LoopConfig
+
+
+def _tracked_training(cfg: DictConfig, tracker: TrackedRun, session: _Session, state: LoopState,
+                      resumed: dict | None, cloned: dict | None,
+                      on_metrics: Callable[[dict[str, float], int], None] | None) -> dict[str, Any]:
+    """Train inside the run ``tracker`` holds (see :func:`train`)."""
+    env, trainer = session.env, session.trainer
     ckpt_path = checkpoint_path(cfg, run_name(cfg), tracker.run_id)
     tracker.set_tags({"checkpoint": str(ckpt_path)})
     tracker.log_params(train_params(cfg))
@@ -166,13 +197,9 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     if resumed is None:  # from now on a kill at any moment can resume into this run
         on_checkpoint(loop_checkpoint(trainer, state))
     start = time.perf_counter()
-    try:
-        state = train_loop(env, trainer, loop_cfg, state=state, eval_env=eval_env,
-                           elite=elite, on_metrics=_both(_metrics_logger(tracker), on_metrics),
-                           on_checkpoint=on_checkpoint)
-    except BaseException:
-        tracker.finish("KILLED")
-        raise
+    state = train_loop(env, trainer, session.loop_cfg, state=state, eval_env=session.eval_env,
+                       elite=session.elite, on_metrics=_both(_metrics_logger(tracker), on_metrics),
+                       on_checkpoint=on_checkpoint)
     tracker.flush()
     tracker.log_summary(train_summary(state.frames, state.wall_s, state.solved_at_frames, state.solved_at_s),
                         step=state.frames)
@@ -238,8 +265,8 @@ def train_task(cfg: DictConfig) -> dict[str, Any]:
         _describe(tracker, summary, zeroshot)
         log_policy(cfg, trainer, result["env"], tracker)
         tracker.finish()
-    except BaseException:
-        tracker.finish("FAILED")
+    except BaseException as err:
+        end_run(tracker, err)
         raise
     print(f"run {tracker.run_name} ({tracker.run_id}); checkpoint {summary['checkpoint']}")
     return document

@@ -62,6 +62,19 @@ BAD = [
     (["train.resume=true"], "train.resume: no earlier run 'ppo-all-empty5x5-s0'"),
     (["task=evaluate", "seed=abc"], "seed: expected an integer >= 0"),
     (["task=evaluate", "env.start=[0,1]", "env.map=kitchen12x8"], "env.start: map 'kitchen12x8': start (0, 1)"),
+    # Refused before the run exists (they used to fail after the whole training, or name the wrong key).
+    (["train.checkpoint_every=0"], "train.checkpoint_every: expected a positive integer, got 0"),
+    (["train.eval_maps=[nope]"], "train.eval_maps: unknown map 'nope'"),
+    (["train.eval_planners=[nope]"], "train.eval_planners: unknown planner 'nope'; expected names from"),
+    (["train.eval_episodes=0"], "train.eval_episodes: expected a positive integer, got 0"),
+    (["train.checkpoint_dir=/proc/self/nope/ckpt"], "train.checkpoint_dir: expected a folder that can be written"),
+    (["train.checkpoint_dir=FILE/ckpt"], "train.checkpoint_dir: expected a folder, got"),
+    # Tracking stores that cannot be used: said before any work.
+    (["tracking.uri=sqlite:///CORRUPTDB"], "is not a SQLite database"),
+    (["tracking.uri=FOLDER"], "tracking.uri: expected an MLflow store such as"),
+    (["tracking.uri=http://127.0.0.1:9"], "no answer from the server within 10 s"),
+    (["task=evaluate", "tracking.uri=bogus://x"], "tracking.uri: expected an MLflow store such as"),
+    (["task=evaluate", "tracking.uri=sqlite:///CORRUPTDB"], "is not a SQLite database"),
 ]
 
 
@@ -69,7 +82,12 @@ BAD = [
 def test_cli__bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, corrupt, args, message):
     if args == ["device=cuda"] and torch.cuda.is_available():
         pytest.skip("this torch sees a GPU")
-    args = [a.replace("CORRUPT", str(corrupt)) for a in args]
+    (tmp_path / "file.txt").write_text("a file, not a folder")
+    (tmp_path / "folder").mkdir()
+    swaps = {"CORRUPTDB": str(corrupt), "CORRUPT": str(corrupt), "FILE": str(tmp_path / "file.txt"),
+             "FOLDER": str(tmp_path / "folder")}
+    for old, new in swaps.items():
+        args = [a.replace(old, new) for a in args]
     code, err = run_cli(tiny(tmp_path) + args, tmp_path)
     assert_one_line_error(code, err, message)
     assert not (tmp_path / "ckpt").exists() and runs(tmp_path) == []

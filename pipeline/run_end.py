@@ -1,0 +1,50 @@
+"""How a tracked run ends when its work stops early: the state it is really in, and why.
+
+Anything that stops a run after it exists (a full disk, a store that stops answering, a
+crash) ends it FAILED with the one-line reason as its ``error`` tag; an interrupt (Ctrl-C,
+SIGINT) or a pruned study trial ends it KILLED. Without this MLflow's exit hook would mark
+a crashed run FINISHED, or leave it RUNNING.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import optuna
+
+from components.tracking.mlflow_run import TrackedRun
+from pipeline.cli_checks import one_line
+
+log = logging.getLogger(__name__)
+#: Run tag holding the one-line reason a run failed or was stopped.
+ERROR_TAG = "error"
+
+
+def reason(err: BaseException) -> str:
+    """``err`` in one line: its type and message (an interrupt is just "interrupted")."""
+    if isinstance(err, KeyboardInterrupt):
+        return "interrupted (SIGINT)"
+    text = one_line(err) or "no message"
+    return f"{type(err).__name__}: {text}"
+
+
+def end_status(err: BaseException) -> str:
+    """``KILLED`` for an interrupt or a pruned trial (stopped on purpose), ``FAILED`` otherwise."""
+    return "KILLED" if isinstance(err, (KeyboardInterrupt, optuna.TrialPruned)) else "FAILED"
+
+
+def end_run(tracker: TrackedRun, err: BaseException) -> None:
+    """End ``tracker``'s run in the state ``err`` leaves it in, with the reason as a tag.
+
+    Never raises: the store itself may be what failed (a full disk under SQLite), and the
+    error the user sees must stay the original one.
+    """
+    status = end_status(err)
+    steps = [lambda: tracker.set_tags({ERROR_TAG: reason(err)})] if status == "FAILED" or \
+        isinstance(err, KeyboardInterrupt) else []
+    steps += [tracker.flush, lambda: tracker.finish(status)]
+    for step in steps:  # each on its own: a tag that cannot be written still lets the run end
+        try:
+            step()
+        except Exception as second:  # noqa: BLE001 - reported, the first error wins
+            log.warning("run %s: could not record its end (%s): %s", tracker.run_id, status, one_line(second, 200))

@@ -1,0 +1,117 @@
+"""The tracking store is opened, and found writable, before any work.
+
+MLflow reports a store it cannot use only when the first run is written: a read-only store
+after about 100 s of retries, an unreachable server after minutes, a corrupt SQLite file or a
+folder after a whole evaluation, each as a long traceback. :func:`check_store` asks first and
+says what is wrong in one line (a :class:`~pipeline.errors.ConfigError`, exit status 2).
+
+:func:`store_lock` serialises what two processes on one local store must not do at once:
+create the SQLite schema (two first runs on a new file raced to ``duplicate column name``),
+pick a run name, look up and log a shared evaluation.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from urllib.parse import urlparse
+
+from mlflow.tracking import MlflowClient
+from omegaconf import DictConfig
+
+from components.tracking.mlflow_run import default_uri, store_error
+from components.tracking.store import local_store_dir
+from pipeline.errors import ConfigError
+
+#: Seconds a tracking server has to answer its health check (the issue's limit is 30).
+SERVER_TIMEOUT_S = 10.0
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+@contextlib.contextmanager
+def store_lock(uri: str) -> Iterator[None]:
+    """Hold an exclusive lock on a local store's folder (nothing for a server).
+
+    ``flock`` on the folder itself: no lock file is left behind, and the OS drops the lock
+    when its holder dies, so a killed process never leaves it stuck.
+    """
+    folder = local_store_dir(uri)
+    if folder is None or not folder.is_dir():
+        yield
+        return
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
+
+
+def _fail(uri: str, reason: str) -> ConfigError:
+    return ConfigError(str(store_error(uri, RuntimeError(reason))))
+
+
+def _sqlite_path(uri: str) -> Path | None:
+    path = uri.split(":///", 1)[1].split("?", 1)[0] if ":///" in uri else ""
+    return None if path in ("", ":memory:") else Path(path)
+
+
+def _check_sqlite(uri: str) -> None:
+    """The SQLite file is a database this process may write, or can be created."""
+    path = _sqlite_path(uri)
+    if path is None:
+        return
+    folder = path.parent if path.parent != Path("") else Path(".")
+    if path.is_dir():
+        raise _fail(uri, f"{str(path)!r} is a folder, not a SQLite file")
+    if not folder.is_dir():
+        raise _fail(uri, f"the folder {str(folder)!r} does not exist")
+    try:
+        if path.exists():
+            with open(path, "r+b") as handle:  # opened for writing, nothing written
+                head = handle.read(len(SQLITE_MAGIC))
+            if head and head != SQLITE_MAGIC:
+                raise _fail(uri, f"{str(path)!r} is not a SQLite database (a damaged or foreign file)")
+        with open(os.path.join(folder, f".{path.name}.probe-{os.getpid()}"), "wb"):
+            pass  # SQLite writes its journal beside the file
+        os.unlink(os.path.join(folder, f".{path.name}.probe-{os.getpid()}"))
+    except OSError as err:
+        raise _fail(uri, f"{str(path)!r} cannot be written: {err.strerror or err}") from err
+
+
+def _check_server(uri: str) -> None:
+    """An ``http(s)://`` store answers within :data:`SERVER_TIMEOUT_S` (any HTTP answer counts)."""
+    try:
+        with urllib.request.urlopen(f"{uri.rstrip('/')}/health", timeout=SERVER_TIMEOUT_S):
+            pass
+    except urllib.error.HTTPError:
+        return  # it answered; MLflow's own calls say what it thinks of us
+    except (urllib.error.URLError, OSError, ValueError) as err:
+        reason = getattr(err, "reason", err)
+        raise _fail(uri, f"no answer from the server within {SERVER_TIMEOUT_S:.0f} s: {reason}") from err
+
+
+def check_store(cfg: DictConfig) -> str:
+    """Open ``tracking.uri`` (creating a new SQLite store's tables under :func:`store_lock`); its URI.
+
+    Raises:
+        ConfigError: an unknown scheme, a folder, a corrupt or read-only SQLite file, a
+            server that does not answer.
+    """
+    uri = default_uri(cfg.tracking.get("uri"))
+    scheme = urlparse(uri).scheme
+    if scheme == "sqlite":
+        _check_sqlite(uri)
+    elif scheme in ("http", "https"):
+        _check_server(uri)
+    with store_lock(uri):
+        try:
+            MlflowClient(tracking_uri=uri).search_experiments(max_results=1)
+        except Exception as err:  # noqa: BLE001 - whatever the store raises, the user gets one line
+            raise ConfigError(str(store_error(uri, err))) from err
+    return uri

@@ -1,0 +1,88 @@
+"""Every run ends in its true state, through the real command line and the real MLflow store:
+a failure after the run exists ends it FAILED with the reason as a tag, Ctrl-C ends it KILLED
+with one line and exit status 130, and a study refused at once leaves no run and no study."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import optuna
+import pytest
+from mlflow.tracking import MlflowClient
+
+from cli_inprocess import assert_one_line_error, error_lines, run_cli
+from test_reliability_cli import runs, tiny
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 64 KiB tmpfs (a full disk after the first few writes); skipped where mounting is not allowed."""
+    mount = tmp_path / "small"
+    mount.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+    yield mount
+    subprocess.run(["umount", str(mount)], capture_output=True)
+
+
+def test_cli__a_full_disk_after_the_run_exists_ends_it_failed_with_the_reason(tmp_path, small_disk):
+    code, err = run_cli(tiny(tmp_path, **{"train.checkpoint_dir": str(small_disk / "ckpt")}), tmp_path)
+    assert "Traceback" not in err, err[-2000:]
+    [line] = error_lines(err)
+    assert code == 1 and "No space left on device" in line, (code, err[-2000:])
+    [run] = runs(tmp_path)
+    assert run.info.status == "FAILED"
+    assert "No space left on device" in run.data.tags["error"] and "\n" not in run.data.tags["error"]
+
+
+def _first_checkpoint(folder: Path, proc: subprocess.Popen, deadline_s: float = 120) -> None:
+    end = time.time() + deadline_s
+    while proc.poll() is None and time.time() < end and not any(folder.glob("*/*/last.pt")):
+        time.sleep(0.1)
+
+
+@pytest.mark.slow  # a fresh interpreter and a training: about 40 s on a busy 2-core machine
+def test_cli__sigint_ends_the_run_killed_in_one_line_with_exit_130(tmp_path):
+    args = tiny(tmp_path, **{"train.frames": "100000000", "train.max_seconds": "null"})
+    # A shell's background jobs ignore SIGINT, and Python keeps an ignored SIGINT ignored: as a
+    # terminal's foreground process would, the child starts with the default disposition.
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.run", *args], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        _first_checkpoint(tmp_path / "ckpt", proc)
+        time.sleep(1.0)  # inside the training loop
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-2000:]
+    assert [line for line in err.splitlines() if line.startswith("interrupted:")] == [
+        "interrupted: stopped by SIGINT; a training run is marked KILLED (train.resume=true continues it)"]
+    [run] = runs(tmp_path)
+    assert run.info.status == "KILLED" and run.data.tags["error"] == "interrupted (SIGINT)"
+
+
+def test_cli__a_study_with_no_trials_leaves_no_run_and_no_study(tmp_path):
+    storage = f"sqlite:///{tmp_path}/optuna.db"
+    args = ["study=shaping", "study.n_trials=0", f"study.storage={storage}",
+            f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", f"hydra.run.dir={tmp_path / 'run'}"]
+    code, err = run_cli(args, tmp_path)
+    assert_one_line_error(code, err, "study.n_trials: expected a positive integer or null")
+    if (tmp_path / "mlflow.db").exists():
+        client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+        assert client.search_runs([e.experiment_id for e in client.search_experiments()]) == []
+    if (tmp_path / "optuna.db").exists():
+        assert optuna.get_all_study_summaries(storage) == []
