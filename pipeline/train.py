@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -19,6 +20,7 @@ from components.evaluation.table_i import write_table_i
 from components.tracking.curves import learning_curves_png
 from components.tracking.mlflow_run import TrackedRun, store_error
 from components.tracking.schema import EPISODES, FIG9_STEPS, train_summary
+from components.training.learning_checks import learning_gaps, weights_digest
 from components.training.checkpoint import load_checkpoint, load_latest, restore_rng, rng_state, save_checkpoint
 from components.training.loop import LoopConfig, LoopState, loop_checkpoint, train_loop
 from pipeline.builders import check_shaping, elite_marker, make_env, make_trainer, plain, training_maps
@@ -36,6 +38,8 @@ from pipeline.tracking import checkpoint_path, open_train_run, resume_run
 from pipeline.warm_start import warm_start
 
 log = logging.getLogger(__name__)
+#: Run tag of a training that ended without learning (its value says why).
+LEARNED_NOTHING_TAG = "learned_nothing"
 
 
 def run_name(cfg: DictConfig) -> str:
@@ -150,6 +154,7 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     if resumed is not None:
         trainer.load_state_dict(resumed["trainer"])
         state = LoopState(**resumed["loop"])
+        state.updates = resumed["loop"].get("updates", state.iteration)  # older checkpoints did not count them
         restore_rng(resumed["rng"], env.base_env._rng)
         log.info("resuming %s at %d frames", run_name(cfg), state.frames)
     else:
@@ -186,13 +191,15 @@ def _tracked_training(cfg: DictConfig, tracker: TrackedRun, session: _Session, s
     tracker.set_tags({"checkpoint": str(ckpt_path)})
     tracker.log_params(train_params(cfg))
     resolved = plain(cfg)
+    # The weights a fresh run starts from (after any warm start): "unchanged" is judged against them.
+    initial = resumed.get("initial_weights") if resumed is not None else weights_digest(trainer.network)
     if cloned:
         tracker.log_metrics({f"warm_start/{k}": v for k, v in cloned.items()}, 0)
 
     def on_checkpoint(part: dict[str, Any]) -> None:
         tracker.flush()  # the metrics up to this checkpoint are in the store before it is
         save_checkpoint(ckpt_path, {**part, "rng": rng_state(env.base_env._rng), "run_id": tracker.run_id,
-                                    "config": resolved, "variant": resolved["variant"]})
+                                    "config": resolved, "variant": resolved["variant"], "initial_weights": initial})
 
     if resumed is None:  # from now on a kill at any moment can resume into this run
         on_checkpoint(loop_checkpoint(trainer, state))
@@ -201,13 +208,28 @@ def _tracked_training(cfg: DictConfig, tracker: TrackedRun, session: _Session, s
                        elite=session.elite, on_metrics=_both(_metrics_logger(tracker), on_metrics),
                        on_checkpoint=on_checkpoint)
     tracker.flush()
+    gaps = learning_gaps(episodes=state.episodes, updates=state.updates, elite=session.elite is not None,
+                         initial_digest=initial, final_digest=weights_digest(trainer.network))
+    if gaps:
+        _warn_learned_nothing(cfg, tracker, gaps)
     tracker.log_summary(train_summary(state.frames, state.wall_s, state.solved_at_frames, state.solved_at_s),
                         step=state.frames)
     summary = {"frames": state.frames, "iterations": state.iteration, "wall_s": round(state.wall_s, 2),
                "session_wall_s": round(time.perf_counter() - start, 2), "solved_at_s": state.solved_at_s,
                "solved_at_frames": state.solved_at_frames, "episodes": state.episodes, "checkpoint": str(ckpt_path),
-               "run_id": tracker.run_id, "run_name": tracker.run_name, "metrics": state.last_metrics}
+               "run_id": tracker.run_id, "run_name": tracker.run_name, "metrics": state.last_metrics,
+               "learned_nothing": gaps}
     return {"summary": summary, "tracker": tracker, "trainer": trainer, "env": env}
+
+
+def _warn_learned_nothing(cfg: DictConfig, tracker: TrackedRun, gaps: list[str]) -> None:
+    """One warning line and the tag ``learned_nothing`` for a run that ends without learning."""
+    asked = bool(cfg.tracking.get("register_untrained", False))
+    model = "registered anyway (tracking.register_untrained=true)" if asked else \
+        "not registered as a model (tracking.register_untrained=true registers it)"
+    print(f"warning: run {tracker.run_name} learned nothing: {'; '.join(gaps)}; {model}; give it more "
+          "train.frames or train.max_seconds", file=sys.stderr)
+    tracker.set_tags({LEARNED_NOTHING_TAG: "; ".join(gaps)})
 
 
 def _artefacts(cfg: DictConfig, out_dir: Path, zeroshot: ZeroShot,
@@ -263,7 +285,8 @@ def train_task(cfg: DictConfig) -> dict[str, Any]:
             tracker.log_artifact(path, folder)
         tracker.log_artifact(summary["checkpoint"], "checkpoint")
         _describe(tracker, summary, zeroshot)
-        log_policy(cfg, trainer, result["env"], tracker)
+        if not summary["learned_nothing"] or bool(cfg.tracking.get("register_untrained", False)):
+            log_policy(cfg, trainer, result["env"], tracker)
         tracker.finish()
     except BaseException as err:
         end_run(tracker, err)

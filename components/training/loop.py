@@ -82,6 +82,8 @@ class LoopState:
     solved_at_frames: int | None = None
     episodes: int = 0
     last_metrics: dict[str, float] = field(default_factory=dict)
+    #: Iterations whose update received at least one transition (ES may hold them all back).
+    updates: int = 0
 
 
 #: Per-batch episode stats logged as learning curves; cleaned share and coverage of the training
@@ -168,6 +170,7 @@ def _learn(batch: TensorDictBase, trainer: Trainer, tracker: EpisodeTracker,
     stats = tracker.update(batch)
     state.episodes += int(stats.get("episodes", 0))
     losses = trainer.update(learn) if learn.batch_size.numel() else {}
+    state.updates += int(learn.batch_size.numel() > 0)
     bad = {k: v for k, v in losses.items() if not math.isfinite(v)}
     if bad:
         raise TrainingDiverged(f"non-finite loss {bad} after {state.frames + batch.numel()} frames: the run diverged")

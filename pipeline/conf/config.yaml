@@ -101,6 +101,9 @@ tracking:
   system_metrics: true
   # Register each training run's policy as <model_prefix>-<algo>-<variant> in the model registry.
   register_model: true
+  # A run that learned nothing (0 finished episodes, ES kept no data, weights unchanged) is
+  # tagged learned_nothing and not registered, unless this is true.
+  register_untrained: false
   model_prefix: cleaning-robot
 
 hydra:

@@ -86,3 +86,31 @@ def test_cli__a_study_with_no_trials_leaves_no_run_and_no_study(tmp_path):
         assert client.search_runs([e.experiment_id for e in client.search_experiments()]) == []
     if (tmp_path / "optuna.db").exists():
         assert optuna.get_all_study_summaries(storage) == []
+
+
+def _versions(tmp: Path, run_id: str) -> list:
+    return MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db").search_model_versions(f"run_id='{run_id}'")
+
+
+def test_cli__a_run_that_learned_nothing_says_so_and_is_not_registered(tmp_path):
+    # 2 x 128 steps a row in a 20x20 room, episodes of up to 500 steps: no training episode ends.
+    code, err = run_cli(tiny(tmp_path, **{"env.max_steps": "500", "env.map": "living20",
+                                                   "train.eval_every": "0"}), tmp_path)
+    assert code == 0, err[-2000:]
+    warnings = [line for line in err.splitlines() if line.startswith("warning: run ")]
+    assert len(warnings) == 1 and "learned nothing: 0 training episodes finished" in warnings[0], err[-2000:]
+    assert "not registered as a model (tracking.register_untrained=true registers it)" in warnings[0]
+    [run] = runs(tmp_path)
+    assert run.info.status == "FINISHED" and "0 training episodes finished" in run.data.tags["learned_nothing"]
+    assert "model_name" not in run.data.tags and _versions(tmp_path, run.info.run_id) == []
+
+
+def test_cli__no_training_at_all_is_registered_only_when_asked(tmp_path):
+    args = tiny(tmp_path, **{"train.max_seconds": "0", "tracking.register_untrained": "true"})
+    code, err = run_cli(args, tmp_path)
+    assert code == 0, err[-2000:]
+    [warning] = [line for line in err.splitlines() if line.startswith("warning: run ")]
+    assert "the weights are unchanged from the start" in warning and "registered anyway" in warning
+    [run] = runs(tmp_path)
+    assert "the weights are unchanged" in run.data.tags["learned_nothing"]
+    assert len(_versions(tmp_path, run.info.run_id)) == 1
