@@ -7,7 +7,9 @@ tile, and also by a side tile when ``block_corner_cutting``); outside the map is
 
 Nearest dirty tile: ties are broken by distance, then smallest row, then smallest col;
 the encoders write ``(d_row, d_col)`` (``mode`` 0) or ``(d_row/|v|, d_col/|v|,
-d/(d+scale))`` (``mode`` 1), zeros where no dirty tile is left.
+d/(d+scale))`` (``mode`` 1), zeros where no dirty tile is left. ``mode`` 2 writes
+``(d_row, d_col, d)`` for :func:`step_toward`, which turns it into the first move of a
+shortest path ``(s_row, s_col, d/(d+scale))``.
 """
 
 from __future__ import annotations
@@ -47,6 +49,10 @@ def _encode(out, i, dr, dc, d, found, mode, scale):
     elif mode == 0:
         out[i, 0] = dr
         out[i, 1] = dc
+    elif mode == 2:
+        out[i, 0] = dr
+        out[i, 1] = dc
+        out[i, 2] = d
     else:
         norm = math.sqrt(dr * dr + dc * dc)
         if norm > 0.0:
@@ -216,3 +222,60 @@ def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
             _encode(out, i, float(best // w - r0), float(best % w - c0), float(best_d), True, mode, scale)
         else:
             _encode(out, i, 0.0, 0.0, 0.0, False, mode, scale)
+
+
+@_serial_or_parallel
+def step_toward(grid, pos, block_corner_cutting, scale, out):
+    """Rewrite mode-2 rows ``(d_row, d_col, d)`` of ``out`` as ``(s_row, s_col, d/(d+scale))``.
+
+    ``(s_row, s_col)`` is the first move of a shortest path to the target tile: among the
+    moves to a neighbour ``d - 1`` moves from the target (a BFS back from the target, no
+    deeper than that), the one closest in angle to the straight line, then the lowest
+    action. Rows with ``d = 0`` (no dirty tile left) stay zeros.
+    """
+    n, h, w = grid.shape
+    f = h * w
+    for i in numba.prange(n):
+        d = int(out[i, 2])
+        if d <= 0:
+            continue
+        g = grid[i]
+        r0 = pos[i, 0]
+        c0 = pos[i, 1]
+        off_r = out[i, 0]
+        off_c = out[i, 1]
+        level = np.full(f, -1, dtype=np.int32)
+        queue = np.empty(f, dtype=np.int32)
+        t = (r0 + int(off_r)) * w + c0 + int(off_c)
+        level[t] = 0
+        queue[0] = t
+        head, tail = 0, 1
+        while head < tail:
+            u = queue[head]
+            head += 1
+            if level[u] >= d - 1:
+                break
+            r, c = u // w, u % w
+            for a in range(8):
+                if not move_blocked(g, r, c, a, block_corner_cutting):
+                    v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
+                    if level[v] < 0:
+                        level[v] = level[u] + 1
+                        queue[tail] = v
+                        tail += 1
+        best = -1
+        best_score = -np.inf
+        for a in range(8):
+            if move_blocked(g, r0, c0, a, block_corner_cutting):
+                continue
+            q = (r0 + _DELTAS[a, 0]) * w + c0 + _DELTAS[a, 1]
+            if level[q] != d - 1:
+                continue
+            score = (_DELTAS[a, 0] * off_r + _DELTAS[a, 1] * off_c) / math.sqrt(
+                float(_DELTAS[a, 0] * _DELTAS[a, 0] + _DELTAS[a, 1] * _DELTAS[a, 1]))
+            if score > best_score:
+                best = a
+                best_score = score
+        out[i, 0] = float(_DELTAS[best, 0])
+        out[i, 1] = float(_DELTAS[best, 1])
+        out[i, 2] = d / (d + scale)

@@ -48,6 +48,8 @@ def encode(target: torch.Tensor, dist: torch.Tensor, pos: torch.Tensor, width: i
     offset = torch.stack((t // width - pos[:, 0], t % width - pos[:, 1]), dim=-1).to(torch.float64)
     if mode == 0:
         out = offset
+    elif mode == 2:  # raw offset and distance, for step_toward
+        out = torch.cat((offset, dist.to(torch.float64).unsqueeze(-1)), dim=-1)
     else:  # float64 then float32, as the numba kernel
         norm = offset.square().sum(dim=-1, keepdim=True).sqrt()
         unit = torch.where(norm > 0, offset / norm.clamp(min=1e-12), torch.zeros_like(offset))
@@ -96,6 +98,53 @@ def _shift(x: torch.Tensor, dr: int, dc: int) -> torch.Tensor:
     return out
 
 
+def _grow(frontier: torch.Tensor, free: torch.Tensor, block_corner_cutting: bool) -> torch.Tensor:
+    """Every tile one move from a ``frontier`` tile (obstacles and seen tiles not yet removed)."""
+    grown = torch.zeros_like(frontier)
+    for a, (dr, dc) in enumerate(DELTAS):
+        step = _shift(frontier, dr, dc)
+        if block_corner_cutting and a % 2 == 1:
+            step &= _shift(free, dr, 0) & _shift(free, 0, dc)  # both side tiles free
+        grown |= step
+    return grown
+
+
+def step_toward(grid: torch.Tensor, pos: torch.Tensor, raw: torch.Tensor, block_corner_cutting: bool,
+                scale: float) -> torch.Tensor:
+    """``_kernels.step_toward`` in torch: ``raw [N, 3]`` (offset, distance) to ``(s_row, s_col, d/(d+scale))``."""
+    n, h, w = grid.shape
+    d = raw[:, 2].long()
+    found = d > 0
+    free = grid != OBSTACLE
+    rows = torch.arange(n, device=grid.device)
+    level = torch.full((n, h, w), -1, dtype=torch.long, device=grid.device)
+    t_r = (pos[:, 0] + raw[:, 0].long()).clamp(0, h - 1)
+    t_c = (pos[:, 1] + raw[:, 1].long()).clamp(0, w - 1)
+    frontier = torch.zeros_like(free)
+    frontier[rows[found], t_r[found], t_c[found]] = True
+    level[frontier] = 0
+    for depth in range(1, int(d.max()) if bool(found.any()) else 0):
+        frontier = _grow(frontier, free, block_corner_cutting) & free & (level < 0) \
+            & (depth <= d - 1).view(n, 1, 1)
+        level[frontier] = depth
+    deltas = torch.tensor(DELTAS, device=grid.device)
+    nr, nc = pos[:, :1] + deltas[:, 0], pos[:, 1:] + deltas[:, 1]
+    blocked = _tile_codes(grid, nr, nc) == OBSTACLE
+    if block_corner_cutting:
+        side = (_tile_codes(grid, pos[:, :1].expand(-1, 8), nc) == OBSTACLE) \
+            | (_tile_codes(grid, nr, pos[:, 1:].expand(-1, 8)) == OBSTACLE)
+        blocked |= (torch.arange(8, device=grid.device) % 2 == 1) & side
+    inside = (nr >= 0) & (nr < h) & (nc >= 0) & (nc < w)
+    lvl = torch.gather(level.reshape(n, h * w), 1, (nr.clamp(0, h - 1) * w + nc.clamp(0, w - 1)))
+    ok = ~blocked & inside & (lvl == (d - 1).unsqueeze(-1))
+    dd = deltas.to(torch.float64)
+    score = (dd[:, 0] * raw[:, :1] + dd[:, 1] * raw[:, 1:2]) / dd.square().sum(dim=-1).sqrt()
+    best = torch.where(ok, score, torch.full_like(score, -torch.inf)).argmax(dim=1)
+    df = d.to(torch.float64)
+    out = torch.stack((dd[best, 0], dd[best, 1], df / (df + scale)), dim=-1)
+    return torch.where(found.unsqueeze(-1), out, torch.zeros_like(out)).to(torch.float32)
+
+
 def nearest_by_bfs(grid: torch.Tensor, pos: torch.Tensor, block_corner_cutting: bool
                    ) -> tuple[torch.Tensor, torch.Tensor]:
     """Nearest dirty tile by path distance: a level-by-level wavefront over all envs."""
@@ -119,12 +168,6 @@ def nearest_by_bfs(grid: torch.Tensor, pos: torch.Tensor, block_corner_cutting: 
             dist = torch.where(new, level, dist)
         if bool((target >= 0).all()) or not bool(frontier.any()):
             break
-        grown = torch.zeros_like(frontier)
-        for a, (dr, dc) in enumerate(DELTAS):
-            step = _shift(frontier, dr, dc)
-            if block_corner_cutting and a % 2 == 1:
-                step &= _shift(free, dr, 0) & _shift(free, 0, dc)  # both side tiles free
-            grown |= step
-        frontier = grown & free & ~seen & (target < 0).view(n, 1, 1)
+        frontier = _grow(frontier, free, block_corner_cutting) & free & ~seen & (target < 0).view(n, 1, 1)
         seen |= frontier
     return target, dist

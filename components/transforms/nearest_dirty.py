@@ -23,7 +23,9 @@ from components.transforms._common import (
 )
 
 METRICS = ("path", "euclidean")
-ENCODINGS = ("raw", "bounded")
+ENCODINGS = ("raw", "bounded", "step")
+#: The kernels' ``mode`` of each encoding (``step`` is computed as mode 2, then ``step_toward``).
+_MODES = {"raw": 0, "bounded": 1, "step": 2}
 #: Default size limit of the all-pairs tables of a map bank (beyond it: a BFS per env).
 TABLE_MAX_BYTES = 128 * 2**20
 
@@ -67,6 +69,11 @@ class NearestDirty(StateObservation):
         ``encoding="bounded"``: ``[N, 3]``, the unit vector ``(d_row, d_col) / |v|`` and the
         distance squashed to ``d / (d + distance_scale)`` in ``[0, 1)`` (``d`` in moves for
         ``"path"``, in tiles for ``"euclidean"``): it means the same on 5x5 and 40x40.
+        ``encoding="step"`` (``metric="path"`` only): ``[N, 3]``, the first move of a
+        shortest path to that tile as ``(d_row, d_col)`` in ``{-1, 0, 1}`` (of the moves
+        that start one, the closest in angle to the straight line, then the lowest action)
+        and the squashed path distance: where the tile lies *around obstacles*, so it never
+        points into a wall; on an open floor it is the raw offset's direction.
     Reads:
         ``"grid"``, ``"position"``, ``"map_id"`` of ``CleaningEnv``.
 
@@ -119,6 +126,9 @@ class NearestDirty(StateObservation):
         super().__init__(in_keys=in_keys, out_keys=out_keys)
         self.metric = check_choice("metric", metric, METRICS)
         self.encoding = check_choice("encoding", encoding, ENCODINGS)
+        if self.encoding == "step" and self.metric != "path":
+            raise ValueError(f"encoding='step' follows paths around obstacles: expected metric='path', "
+                             f"got metric={self.metric!r}")
         self.backend = check_choice("backend", backend, BACKENDS)
         self.distance_scale = float(distance_scale)
         self.table_max_bytes = int(table_max_bytes)
@@ -128,7 +138,7 @@ class NearestDirty(StateObservation):
 
     @property
     def size(self) -> int:
-        """Values per env: 2 (raw) or 3 (bounded)."""
+        """Values per env: 2 (raw) or 3 (bounded, step)."""
         return 2 if self.encoding == "raw" else 3
 
     @property
@@ -161,7 +171,7 @@ class NearestDirty(StateObservation):
     def _compute_numba(self, grid: torch.Tensor, pos: torch.Tensor, map_id: torch.Tensor) -> torch.Tensor:
         n, h, w = grid.shape
         out = torch.empty((n, self.size), dtype=torch.float32)
-        mode, scale = int(self.encoding == "bounded"), self.distance_scale
+        mode, scale = _MODES[self.encoding], self.distance_scale
         if self.metric == "euclidean":
             _kernels.nearest_by_offsets(grid.numpy(), pos.numpy(), self._euclidean_offsets(h, w), mode, scale,
                                         out.numpy())
@@ -173,6 +183,9 @@ class NearestDirty(StateObservation):
         else:
             block = block_corner_cutting_of(self, self._block_given)
             _kernels.nearest_by_bfs(grid.numpy(), pos.numpy(), block, mode, scale, out.numpy())
+        if self.encoding == "step":
+            _kernels.step_toward(grid.numpy(), pos.numpy(), block_corner_cutting_of(self, self._block_given),
+                                 scale, out.numpy())
         return out
 
     def _compute_torch(self, grid: torch.Tensor, pos: torch.Tensor, map_id: torch.Tensor) -> torch.Tensor:
@@ -185,8 +198,11 @@ class NearestDirty(StateObservation):
             else:
                 block = block_corner_cutting_of(self, self._block_given)
                 target, dist = _torch_ops.nearest_by_bfs(grid, pos, block)
-        return _torch_ops.encode(target, dist, pos, grid.shape[-1], int(self.encoding == "bounded"),
-                                 self.distance_scale)
+        out = _torch_ops.encode(target, dist, pos, grid.shape[-1], _MODES[self.encoding], self.distance_scale)
+        if self.encoding == "step":
+            out = _torch_ops.step_toward(grid, pos, out, block_corner_cutting_of(self, self._block_given),
+                                         self.distance_scale)
+        return out
 
     def _compute(self, grid: torch.Tensor, pos: torch.Tensor, map_id: torch.Tensor) -> torch.Tensor:
         lead = grid.shape[:-2]

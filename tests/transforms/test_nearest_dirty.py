@@ -151,3 +151,66 @@ def test_nearest_dirty__bad_arguments_raise(kwargs):
 def test_nearest_dirty__specs_pass_check_env_specs(drawn_map, n, encoding):
     env = TransformedEnv(CleaningEnv(drawn_map("....#", "..#..", "....."), n), NearestDirty(encoding=encoding))
     check_env_specs(env)
+
+
+def expected_step(grid: np.ndarray, pos: tuple[int, int], block: bool) -> list[float] | None:
+    """The ``step`` encoding by hand: the first move onto a shortest path to the nearest dirty tile,
+    the one closest in angle to the straight line, then the lowest action; pure Python."""
+    target = expected_target(grid, pos, "path", block)
+    if target is None:
+        return None
+    tr, tc, d = target
+    back = bfs_distances(grid, (tr, tc), block)  # the move rule is symmetric between free tiles
+    h, w = grid.shape
+    best, best_score = None, -math.inf
+    for a, (dr, dc) in enumerate(DELTAS):
+        nr, nc = pos[0] + dr, pos[1] + dc
+        if not (0 <= nr < h and 0 <= nc < w) or grid[nr, nc] == OBSTACLE:
+            continue
+        if block and dr and dc and OBSTACLE in (grid[pos[0], nc], grid[nr, pos[1]]):
+            continue
+        score = (dr * (tr - pos[0]) + dc * (tc - pos[1])) / math.hypot(dr, dc)
+        if back[nr, nc] == d - 1 and score > best_score:
+            best, best_score = (dr, dc), score
+    return [float(best[0]), float(best[1]), d / (d + 2.0)]
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scene=scenes())
+def test_nearest_dirty__step_is_the_first_move_of_a_shortest_path(scene):
+    env, grid, pos, map_id, block = scene
+    outs = []
+    for backend in ("numba", "torch"):
+        for table_max_bytes in (2**30, 0):  # tables, then the BFS fallback
+            tenv = TransformedEnv(env, NearestDirty("path", "step", backend=backend,
+                                                    table_max_bytes=table_max_bytes))
+            outs.append(tenv.transform._compute(grid, pos, map_id))
+    for i in range(grid.shape[0]):
+        exp = expected_step(grid[i].numpy(), (int(pos[i, 0]), int(pos[i, 1])), block)
+        if exp is None:
+            assert outs[0][i].abs().sum() == 0
+        else:
+            assert outs[0][i].tolist() == pytest.approx(exp, abs=1e-6)
+    for out in outs[1:]:
+        assert torch.equal(out, outs[0])
+
+
+def test_nearest_dirty__step_leads_around_a_wall_the_offset_points_through(drawn_map):
+    gmap = drawn_map("..#.", "..#.", "..#.", "..#.", "....", start=(0, 1))
+    env = TransformedEnv(CleaningEnv(gmap, 1), NearestDirty("path", "step"))
+    td = env.reset()
+    grid = td["grid"].clone()
+    grid[grid == DIRTY] = 1
+    grid[0, 0, 3] = DIRTY  # 2 tiles east behind the wall, 8 moves around it
+    out = env.transform._compute(grid, td["position"], td["map_id"])
+    assert out[0].tolist() == pytest.approx([1.0, 0.0, 8 / 10])  # south first, not east into the wall
+
+
+def test_nearest_dirty__step_needs_the_path_metric():
+    with pytest.raises(ValueError, match="expected metric='path'"):
+        NearestDirty("euclidean", "step")
+
+
+def test_nearest_dirty__step_specs_pass_check_env_specs(drawn_map):
+    env = TransformedEnv(CleaningEnv(drawn_map("....#", "..#..", "....."), 8), NearestDirty(encoding="step"))
+    check_env_specs(env)
