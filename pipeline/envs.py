@@ -9,6 +9,7 @@ from omegaconf import DictConfig, ListConfig
 from components.env.env import STARTS, CleaningEnv
 from components.env.maps.errors import MapError
 from components.env.maps.grid_map import GridMap
+from components.env.memory import BYTES_PER_ROW, BYTES_PER_TILE, available_memory_bytes, env_memory_bytes, gib
 from pipeline.errors import ConfigError, positive_int
 
 
@@ -48,6 +49,23 @@ def apply_start(env_cfg: DictConfig, gmap: GridMap) -> GridMap:
         raise ConfigError(f"env.start: {err}") from err
 
 
+def check_memory(n_envs: int, maps: Sequence[GridMap]) -> None:
+    """Refuse ``n_envs`` rows of the largest of ``maps`` when their estimated memory exceeds what is free.
+
+    Raises:
+        ConfigError: one line naming the estimate, what is free and how many rows would fit.
+    """
+    tiles = max(int(m.obstacles.size) for m in maps)
+    need, free = env_memory_bytes(n_envs, tiles), available_memory_bytes()
+    if free is None or need <= free:
+        return
+    h, w = max((m.obstacles.shape for m in maps), key=lambda s: s[0] * s[1])
+    fits = free // env_memory_bytes(1, tiles)
+    raise ConfigError(f"env.n_envs: {n_envs} rows of a {h}x{w} map need about {gib(need)} (estimated at "
+                      f"{BYTES_PER_TILE} bytes a tile and {BYTES_PER_ROW} a row), more than the {gib(free)} free "
+                      f"here; expected at most about {fits} rows")
+
+
 def make_base_env(env_cfg: DictConfig, maps: GridMap | list[GridMap], *, n_envs: int | None = None,
                   max_steps: int | None = None, seed: int = 0, device: str = "cpu",
                   map_sampling: str = "cycle") -> CleaningEnv:
@@ -63,6 +81,7 @@ def make_base_env(env_cfg: DictConfig, maps: GridMap | list[GridMap], *, n_envs:
     """
     n = positive_int(env_cfg.n_envs if n_envs is None else n_envs, "env.n_envs")
     cap = positive_int(env_cfg.max_steps if max_steps is None else max_steps, "env.max_steps")
+    check_memory(n, maps if isinstance(maps, (list, tuple)) else [maps])
     rewards = env_cfg.rewards
     try:
         return CleaningEnv(

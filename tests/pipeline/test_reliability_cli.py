@@ -75,6 +75,10 @@ BAD = [
     (["tracking.uri=http://127.0.0.1:9"], "no answer from the server within 10 s"),
     (["task=evaluate", "tracking.uri=bogus://x"], "tracking.uri: expected an MLflow store such as"),
     (["task=evaluate", "tracking.uri=sqlite:///CORRUPTDB"], "is not a SQLite database"),
+    # Maps and memory: a header checked against its data, rows checked against the memory they need.
+    (["task=evaluate", "env.map=HUGEMAP"], "expected 1000000 map rows (the header's height), got 2"),
+    (["task=evaluate", "env.map=PGMMAP"], "the header says 40x20 pixels (800 bytes), the file holds 1600"),
+    (["env.n_envs=200000000"], "env.n_envs: 200000000 rows of a 5x5 map need about"),
 ]
 
 
@@ -84,8 +88,12 @@ def test_cli__bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, corrupt,
         pytest.skip("this torch sees a GPU")
     (tmp_path / "file.txt").write_text("a file, not a folder")
     (tmp_path / "folder").mkdir()
+    (tmp_path / "huge.map").write_text("type octile\nheight 1000000\nwidth 1000000\nmap\n...\n...\n")
+    (tmp_path / "floor.pgm").write_bytes(b"P5\n40 20\n255\n" + bytes([254]) * 1600)
+    (tmp_path / "floor.yaml").write_text("image: floor.pgm\nresolution: 0.5\norigin: [0.0, 0.0, 0.0]\n")
     swaps = {"CORRUPTDB": str(corrupt), "CORRUPT": str(corrupt), "FILE": str(tmp_path / "file.txt"),
-             "FOLDER": str(tmp_path / "folder")}
+             "FOLDER": str(tmp_path / "folder"), "HUGEMAP": str(tmp_path / "huge.map"),
+             "PGMMAP": str(tmp_path / "floor.yaml")}
     for old, new in swaps.items():
         args = [a.replace(old, new) for a in args]
     code, err = run_cli(tiny(tmp_path) + args, tmp_path)

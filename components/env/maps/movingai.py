@@ -76,23 +76,28 @@ def _parse_header(lines: list[str], source: str) -> tuple[int, int, int]:
 
 
 def _parse_rows(lines: list[str], first: int, height: int, width: int, source: str) -> np.ndarray:
-    """Read ``height`` rows of ``width`` tiles starting at ``lines[first]``."""
-    obstacles = np.zeros((height, width), dtype=bool)
+    """Read ``height`` rows of ``width`` tiles starting at ``lines[first]``.
+
+    The header is checked against the rows before anything of its size is allocated: a header
+    of ``height 1000000 width 1000000`` over three short rows is an error, not 931 GiB.
+    """
+    if len(lines) - first < height:
+        raise MapFormatError(f"expected {height} map rows (the header's height), got {len(lines) - first}",
+                             source, len(lines) + 1, 1)
+    rows = []  # grows with the rows read, never with what the header claims
     for r in range(height):
         index = first + r
-        if index >= len(lines):
-            raise MapFormatError(f"expected {height} map rows (the header's height), got {r}",
-                                 source, index + 1, 1)
         row = lines[index].rstrip()
         for c, char in enumerate(row[:width]):
-            if char in BLOCKED_CHARS:
-                obstacles[r, c] = True
-            elif char not in FREE_CHARS:
+            if char not in BLOCKED_CHARS and char not in FREE_CHARS:
                 raise MapFormatError(f"unknown tile character {char!r}; expected one of {_allowed()}",
                                      source, index + 1, c + 1)
         if len(row) != width:
             raise MapFormatError(f"expected {width} tiles a row (the header's width), got {len(row)}",
                                  source, index + 1, min(len(row), width) + 1)
+        rows.append(np.frombuffer(row.encode("latin-1", "replace"), dtype=np.uint8))
+    blocked = np.frombuffer(BLOCKED_CHARS.encode("latin-1"), dtype=np.uint8)
+    obstacles = np.isin(np.stack(rows), blocked)
     for index in range(first + height, len(lines)):
         if lines[index].strip():
             raise MapFormatError(f"expected end of file after {height} rows (the header's height), "

@@ -100,10 +100,14 @@ def parse_pgm(data: bytes, source: str = "<bytes>") -> np.ndarray:
     count = width * height
     if magic == b"P5":
         size = 1 if maxval < 256 else 2
-        raster = data[pos + 1 : pos + 1 + count * size]
-        if len(raster) != count * size:
+        raster = data[pos + 1:]
+        if raster[count * size:] in (b"\n", b"\r\n"):  # a line end some writers add after the raster
+            raster = raster[:count * size]
+        if len(raster) < count * size:
             raise MapFormatError(f"truncated PGM raster: expected {count * size} bytes for {width}x{height} "
                                  f"pixels, got {len(raster)}", source)
+        if len(raster) > count * size:
+            raise MapFormatError(_size_mismatch(width, height, size, len(raster)), source)
         values = np.frombuffer(raster, dtype=np.uint8 if size == 1 else ">u2").astype(np.int64)
     else:
         values = _parse_p2_raster(data, pos, count, maxval, source)
@@ -112,6 +116,15 @@ def parse_pgm(data: bytes, source: str = "<bytes>") -> np.ndarray:
                              f"{int(values.max())}", source)
     scaled = values if maxval == 255 else np.rint(values * (255.0 / maxval))
     return scaled.astype(np.uint8).reshape(height, width)
+
+
+def _size_mismatch(width: int, height: int, size: int, got: int) -> str:
+    """The error for a binary raster longer than its header says, naming both sizes."""
+    found = f"{got} bytes"
+    if got % (width * size) == 0:
+        found += f", {width}x{got // (width * size)} pixels at the header's width"
+    return (f"PGM raster size differs from its header: the header says {width}x{height} pixels "
+            f"({width * height * size} bytes), the file holds {found}")
 
 
 def _parse_p2_raster(data: bytes, pos: int, count: int, maxval: int, source: str) -> np.ndarray:
@@ -125,7 +138,8 @@ def _parse_p2_raster(data: bytes, pos: int, count: int, maxval: int, source: str
         token, start, pos = _next_token(data, pos)
         if index == count:
             if token:
-                raise MapFormatError(f"expected {count} pixel values, got more",
+                raise MapFormatError(f"PGM raster size differs from its header: expected {count} pixel values "
+                                     f"(the header's size), got more: {len(tokens)}",
                                      source, *_line_col(data, start))
             break
         if not token:

@@ -79,3 +79,13 @@ def test_errors_name_line_and_column(text: str, line: int, column: int, words: s
 def test_all_blocked_is_refused() -> None:
     with pytest.raises(MapFormatError, match="free tile"):
         parse_movingai("type octile\nheight 1\nwidth 2\nmap\n@T\n")
+
+
+def test_a_huge_header_over_few_rows_is_refused_before_allocating() -> None:
+    # 10^12 tiles would be 931 GiB: the rows are counted first.
+    text = "type octile\nheight 1000000\nwidth 1000000\nmap\n...\n...\n"
+    with pytest.raises(MapFormatError, match="expected 1000000 map rows"):
+        parse_movingai(text, source="m.map")
+    text = "type octile\nheight 2\nwidth 1000000000\nmap\n...\n...\n"
+    with pytest.raises(MapFormatError, match="expected 1000000000 tiles a row"):
+        parse_movingai(text, source="m.map")

@@ -182,3 +182,15 @@ def test_png_images_via_pillow(tmp_path: Path) -> None:
     yaml_path = tmp_path / "floor.yaml"
     yaml_path.write_text(YAML.format(image="floor.png", res=0.25, negate=0), encoding="utf-8")
     np.testing.assert_array_equal(read_rosmap(yaml_path).obstacles, expected_obstacles())
+
+
+def test_pgm__a_raster_longer_than_its_header_is_an_error_naming_both_sizes() -> None:
+    # Header 40x20, data 40x40: it used to load as the header-sized top half, silently.
+    data = b"P5\n40 20\n255\n" + bytes(40 * 40)
+    with pytest.raises(MapFormatError) as info:
+        parse_pgm(data, "floor.pgm")
+    message = str(info.value)
+    assert "differs from its header" in message and "40x20 pixels (800 bytes)" in message
+    assert "1600 bytes, 40x40 pixels at the header's width" in message
+    # One line end after the raster is what some writers add: still the header's size.
+    assert parse_pgm(b"P5\n2 1\n255\n\x00\xff\n").shape == (1, 2)
