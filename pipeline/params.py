@@ -17,7 +17,7 @@ from hydra.utils import get_class
 from omegaconf import DictConfig, OmegaConf
 
 #: ``train`` keys that say how a run is operated, not what it computes.
-OPERATIONAL = {"resume", "progress", "checkpoint_dir", "checkpoint_every"}
+OPERATIONAL = {"resume", "resume_override", "progress", "checkpoint_dir", "checkpoint_every"}
 
 
 def _snake(name: str) -> str:

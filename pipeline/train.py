@@ -22,6 +22,7 @@ from components.tracking.mlflow_run import TrackedRun, store_error
 from components.tracking.schema import EPISODES, FIG9_STEPS, train_summary
 from components.training.learning_checks import learning_gaps, weights_digest
 from components.training.checkpoint import load_checkpoint, load_latest, restore_rng, rng_state, save_checkpoint
+from components.training.run_lock import RunLock, RunLocked
 from components.training.loop import LoopConfig, LoopState, loop_checkpoint, train_loop
 from pipeline.builders import check_shaping, elite_marker, make_env, make_trainer, plain, training_maps
 from pipeline.envs import start_mode
@@ -30,6 +31,7 @@ from pipeline.evaluate_policy import ZeroShot, evaluate_trained
 from pipeline.outputs import output_dir
 from pipeline.params import train_params
 from pipeline.run_checks import check_run_config
+from pipeline.resume_checks import check_resume, maps_fingerprint
 from pipeline.run_end import end_run
 from pipeline.store_checks import check_store
 from pipeline.train_checks import check_train_config
@@ -77,18 +79,30 @@ def loop_config(cfg: DictConfig, maps: list) -> LoopConfig:
         raise ConfigError(str(err)) from err
 
 
-def _resume_state(cfg: DictConfig) -> tuple[str | None, dict | None]:
-    """``train.resume``: the newest run of this run key and its checkpoint (else ``(None, None)``)."""
+def _resume_state(cfg: DictConfig, maps: list) -> tuple[str | None, dict | None, RunLock | None]:
+    """``train.resume``: the newest run of this run key, its checkpoint and its lock (else Nones).
+
+    The lock is taken before the checkpoint is read: a second resume of the same run stops
+    here in one line. The checkpoint's settings and maps are compared with this command's
+    (:mod:`pipeline.resume_checks`); the changes allowed by ``train.resume_override`` are
+    under the state's ``resume_changes``.
+    """
     if not bool(cfg.train.resume):
-        return None, None
+        return None, None, None
     run_id, path = resume_run(cfg, run_name(cfg))
+    try:
+        lock = RunLock(path.parent)
+    except RunLocked as err:
+        raise ConfigError(f"train.resume: run {run_name(cfg)!r} ({run_id}) is not free: {err}; wait for that "
+                          "process to end") from err
     try:
         state, _ = load_latest(path)  # last.pt, or the previous one when last.pt is damaged
     except (FileNotFoundError, ValueError) as err:
         raise ConfigError(f"train.resume: {err}; run without train.resume=true to start a new run") from err
     if not isinstance(state.get("loop"), dict) or "trainer" not in state:
         raise ConfigError(f"train.resume: {str(path)!r} is not a training checkpoint (no trainer or counters)")
-    return run_id, state
+    state["resume_changes"] = check_resume(state, plain(cfg), maps, bool(cfg.train.get("resume_override", False)))
+    return run_id, state, lock
 
 
 def init_weights(cfg: DictConfig, trainer) -> None:
@@ -143,13 +157,13 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     maps = training_maps(cfg)
     loop_cfg = loop_config(cfg, maps)
     check_store(cfg)  # last of the checks: a new SQLite store's tables take seconds to make
+    run_id, resumed, lock = store_call(cfg, _resume_state, cfg, maps)
     env = make_env(cfg, maps, seed=int(cfg.seed))
     eval_env = None
     if int(cfg.train.eval_every) > 0:  # its transforms build path tables: only when checks run
         eval_env = make_env(cfg, maps, n_envs=1 if start_mode(cfg.env) == "fixed" and len(maps) == 1 else 32,
                             seed=int(cfg.seed) + 1)
     trainer = make_trainer(cfg, env)
-    run_id, resumed = store_call(cfg, _resume_state, cfg)
     state, cloned = LoopState(), None
     if resumed is not None:
         trainer.load_state_dict(resumed["trainer"])
@@ -164,8 +178,8 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     tracker = store_call(cfg, open_train_run, cfg, run_name(cfg), run_tags(cfg), run_id=run_id,
                          parent_run_id=parent_run_id)
     try:  # from here on, whatever stops the run ends it in its true state (pipeline/run_end.py)
-        return _tracked_training(cfg, tracker, _Session(env, eval_env, trainer, elite, loop_cfg), state, resumed,
-                                 cloned, on_metrics)
+        session = _Session(env, eval_env, trainer, elite, loop_cfg, lock, maps_fingerprint(maps))
+        return _tracked_training(cfg, tracker, session, state, resumed, cloned, on_metrics)
     except BaseException as err:
         end_run(tracker, err)
         raise
@@ -180,6 +194,8 @@ class _Session:
     trainer: Any
     elite: Any
     loop_cfg: LoopConfig
+    lock: RunLock | None  # a resume's, taken before its checkpoint was read; a new run's is taken here
+    maps_fingerprint: str
 
 
 def _tracked_training(cfg: DictConfig, tracker: TrackedRun, session: _Session, state: LoopState,
@@ -188,7 +204,11 @@ def _tracked_training(cfg: DictConfig, tracker: TrackedRun, session: _Session, s
     """Train inside the run ``tracker`` holds (see :func:`train`)."""
     env, trainer = session.env, session.trainer
     ckpt_path = checkpoint_path(cfg, run_name(cfg), tracker.run_id)
+    session.lock = session.lock or RunLock(ckpt_path.parent)  # a new run's folder: no one else knows it yet
     tracker.set_tags({"checkpoint": str(ckpt_path)})
+    if resumed is not None and resumed["resume_changes"]:
+        log.warning("resumed with changes (train.resume_override=true): %s", "; ".join(resumed["resume_changes"]))
+        tracker.set_tags({"resumed_with_changes": "; ".join(resumed["resume_changes"])[:5000]})
     tracker.log_params(train_params(cfg))
     resolved = plain(cfg)
     # The weights a fresh run starts from (after any warm start): "unchanged" is judged against them.
@@ -199,7 +219,8 @@ def _tracked_training(cfg: DictConfig, tracker: TrackedRun, session: _Session, s
     def on_checkpoint(part: dict[str, Any]) -> None:
         tracker.flush()  # the metrics up to this checkpoint are in the store before it is
         save_checkpoint(ckpt_path, {**part, "rng": rng_state(env.base_env._rng), "run_id": tracker.run_id,
-                                    "config": resolved, "variant": resolved["variant"], "initial_weights": initial})
+                                    "config": resolved, "variant": resolved["variant"], "initial_weights": initial,
+                                    "maps_fingerprint": session.maps_fingerprint})
 
     if resumed is None:  # from now on a kill at any moment can resume into this run
         on_checkpoint(loop_checkpoint(trainer, state))
@@ -219,7 +240,7 @@ def _tracked_training(cfg: DictConfig, tracker: TrackedRun, session: _Session, s
                "solved_at_frames": state.solved_at_frames, "episodes": state.episodes, "checkpoint": str(ckpt_path),
                "run_id": tracker.run_id, "run_name": tracker.run_name, "metrics": state.last_metrics,
                "learned_nothing": gaps}
-    return {"summary": summary, "tracker": tracker, "trainer": trainer, "env": env}
+    return {"summary": summary, "tracker": tracker, "trainer": trainer, "env": env, "lock": session.lock}
 
 
 def _warn_learned_nothing(cfg: DictConfig, tracker: TrackedRun, gaps: list[str]) -> None:
@@ -268,6 +289,13 @@ def _both(first: Callable[[dict[str, float], int], None], second: Callable[[dict
     return call
 
 
+def _has_model(tracker: TrackedRun) -> bool:
+    """Whether the run logged its model already (a resumed finished run): its tag, or a registered version."""
+    if "model_name" in tracker.client.get_run(tracker.run_id).data.tags:
+        return True
+    return bool(tracker.client.search_model_versions(f"run_id='{tracker.run_id}'", max_results=1))
+
+
 def train_task(cfg: DictConfig) -> dict[str, Any]:
     """The ``task=train`` entry: train, evaluate zero-shot, write ``results.json``, log artefacts."""
     out_dir = output_dir()
@@ -285,11 +313,15 @@ def train_task(cfg: DictConfig) -> dict[str, Any]:
             tracker.log_artifact(path, folder)
         tracker.log_artifact(summary["checkpoint"], "checkpoint")
         _describe(tracker, summary, zeroshot)
-        if not summary["learned_nothing"] or bool(cfg.tracking.get("register_untrained", False)):
+        if _has_model(tracker):
+            log.info("run %s already holds its model: nothing registered again", tracker.run_name)
+        elif not summary["learned_nothing"] or bool(cfg.tracking.get("register_untrained", False)):
             log_policy(cfg, trainer, result["env"], tracker)
         tracker.finish()
     except BaseException as err:
         end_run(tracker, err)
         raise
+    finally:
+        result["lock"].release()
     print(f"run {tracker.run_name} ({tracker.run_id}); checkpoint {summary['checkpoint']}")
     return document

@@ -44,6 +44,9 @@ train:
   target_steps: 26
   max_seconds: 240
   resume: false
+  # A resume whose settings (env, variant, algo, shaping, seed, train budget) or map content
+  # differ from the checkpoint's is refused, naming the differences; true resumes anyway.
+  resume_override: false
   init_from: null
   checkpoint_dir: checkpoints
   checkpoint_every: 10

@@ -1,0 +1,99 @@
+"""A resume continues the run that was started, or says what changed.
+
+A run killed on ``A/room.txt`` with R = 1.5 and resumed with ``env.map=B/room.txt
+shaping.base=3.0`` used to train on B with R = 3.0 while MLflow still said A and 1.5. The
+checkpoint holds the resolved config and a fingerprint of the training maps' content; a
+resume compares every setting that changes what is learned, and the maps themselves (a
+different room under the same file name counts), and refuses any difference unless
+``train.resume_override=true``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from components.env.maps.grid_map import GridMap
+from pipeline.errors import ConfigError
+
+#: Sections whose every value changes what a run learns.
+LEARNING_SECTIONS = ("seed", "env", "variant", "algo", "shaping")
+#: ``train`` keys that do not: how the run is operated, its final evaluation, and what only a
+#: fresh run reads (its starting weights: a resume takes them from the checkpoint).
+TRAIN_OPERATIONAL = {"resume", "resume_override", "progress", "checkpoint_dir", "checkpoint_every", "max_seconds",
+                     "eval_maps", "eval_planners", "eval_episodes", "init_from", "warm_start"}
+OVERRIDE_KEY = "train.resume_override"
+
+
+def maps_fingerprint(maps: Sequence[GridMap]) -> str:
+    """A hash of the training rooms' content: obstacles, start, heading, diagonal rule."""
+    h = hashlib.sha256()
+    for gmap in maps:
+        h.update(gmap.obstacles.tobytes())
+        h.update(repr((gmap.obstacles.shape, tuple(gmap.start), gmap.heading, gmap.block_corner_cutting)).encode())
+    return h.hexdigest()[:16]
+
+
+def _flat(node: Any, prefix: str) -> dict[str, Any]:
+    if isinstance(node, Mapping):
+        out: dict[str, Any] = {}
+        for key, value in node.items():
+            out.update(_flat(value, f"{prefix}.{key}" if prefix else str(key)))
+        return out
+    if isinstance(node, (list, tuple)):  # a variant's transform list: each argument on its own
+        out = {}
+        for i, value in enumerate(node):
+            out.update(_flat(value, f"{prefix}.{i}"))
+        return out
+    return {prefix: node}
+
+
+def learning_settings(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The flattened settings of a resolved config that change what is learned."""
+    out: dict[str, Any] = {}
+    for section in LEARNING_SECTIONS:
+        if section in config:
+            out.update(_flat(config[section], section))
+    if str(config.get("env", {}).get("map")) != "generated":  # the generator is not used then
+        out = {k: v for k, v in out.items() if not k.startswith(("env.generator.", "env.generator_bank"))}
+    out.update({k: v for k, v in _flat(config.get("train", {}), "train").items()
+                if k.split(".")[1] not in TRAIN_OPERATIONAL})
+    return out
+
+
+def config_changes(saved: Mapping[str, Any], now: Mapping[str, Any]) -> list[str]:
+    """``key: saved -> now`` for each learning setting that differs (a key only one side has included)."""
+    before, after = learning_settings(saved), learning_settings(now)
+    missing = object()
+    changes = []
+    for key in sorted(set(before) | set(after)):
+        old, new = before.get(key, missing), after.get(key, missing)
+        if old != new:
+            show = lambda v: "(unset)" if v is missing else repr(v)[-80:]  # noqa: E731 - a path's end names it
+            changes.append(f"{key}: {show(old)} -> {show(new)}")
+    return changes
+
+
+def resume_changes(state: Mapping[str, Any], config: Mapping[str, Any], maps: Sequence[GridMap]) -> list[str]:
+    """What differs between the checkpoint ``state`` and this resume (its config and training maps)."""
+    changes = config_changes(state.get("config") or {}, config) if "config" in state else []
+    saved = state.get("maps_fingerprint")
+    if saved is not None and saved != maps_fingerprint(maps):
+        changes.append(f"the content of env.map={config.get('env', {}).get('map')!r} (a different room)")
+    return changes
+
+
+def check_resume(state: Mapping[str, Any], config: Mapping[str, Any], maps: Sequence[GridMap],
+                 override: bool) -> list[str]:
+    """The changes a resume makes (empty: none); refused unless ``override``.
+
+    Raises:
+        ConfigError: the resume changes settings that change the learning, or the map.
+    """
+    changes = resume_changes(state, config, maps)
+    if changes and not override:
+        shown = "; ".join(changes[:5]) + (f"; and {len(changes) - 5} more" if len(changes) > 5 else "")
+        raise ConfigError(f"train.resume: the checkpoint was trained with other settings (expected the run's own, "
+                          f"or {OVERRIDE_KEY}=true to resume with these anyway): {shown}")
+    return changes
