@@ -29,6 +29,7 @@ def tiny(tmp: Path, run: str, **extra: str) -> list[str]:
         "train.eval_every": "1", "train.progress": "false", "train.target_steps": "null",
         "tracking.uri": f"sqlite:///{tmp}/mlflow.db", "tracking.system_metrics": "false",
         "train.checkpoint_dir": str(tmp / "ckpt"), "hydra.run.dir": str(tmp / run),
+        "tracking.register_untrained": "true",  # 1024 frames learn nothing; the registry is tested all the same
     }
     args.update(extra)
     return [f"{k}={v}" for k, v in args.items()]
