@@ -44,27 +44,39 @@ def table_markdown(doc: Mapping[str, Any], policy_label: str = "policy") -> str:
     return "\n".join([f"# {title}", "", head, rule, *body, "", note]) + "\n"
 
 
-def _figure(rows: list[dict[str, Any]], title: str, path: Path) -> Path:
+def draw_figure(rows: list[dict[str, Any]], title: str) -> Any:
+    """Distance and rotations per planner as horizontal bars (a matplotlib figure): each planner's name
+    has a line of its own, so long names (``boustrophedon``) never run into their neighbours."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 1.4 + 0.55 * len(rows)), sharey=True)
     labels = [r["planner"] for r in rows]
-    x = range(len(rows))
+    y = list(range(len(rows)))
     for ax, ours, paper, unit in ((axes[0], "distance_m", "paper_distance_m", "distance (m)"),
                                   (axes[1], "rotations", "paper_rotations", "rotations")):
-        ax.bar([i - 0.2 for i in x], [r[ours] for r in rows], 0.4, label="ours", color="#2e6bd1")
+        bars = ax.barh([i - 0.2 for i in y], [r[ours] for r in rows], 0.4, label="ours", color="#2e6bd1")
+        ax.bar_label(bars, fmt="%.0f", fontsize=7, padding=2)
         ref = [r[paper] if r[paper] != "" else 0 for r in rows]
         if any(ref):
-            ax.bar([i + 0.2 for i in x], ref, 0.4, label="paper", color="#f2c200")
-        ax.set_xticks(list(x), labels)
-        ax.set_yscale("log")  # Random is two orders of magnitude above the rest
-        ax.set_ylabel(unit + " (log)")
-        ax.legend(fontsize=8)
+            ax.barh([i + 0.2 for i in y], ref, 0.4, label="paper", color="#f2c200")
+        ax.set_xscale("log")  # Random is two orders of magnitude above the rest
+        ax.set_xlabel(unit + " (log)")
+        ax.grid(axis="x", alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    axes[0].set_yticks(y, labels)
+    axes[0].invert_yaxis()  # the table's order, top to bottom
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
+    return fig
+
+
+def _figure(rows: list[dict[str, Any]], title: str, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig = draw_figure(rows, title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
