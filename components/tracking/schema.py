@@ -7,7 +7,12 @@ Training runs (x-axis "Step" = frames, all envs together, unless said otherwise)
   ``greedy/coverage``, ``greedy/cleaned_all`` (greedy check on the training map, every
   ``train.eval_every`` iterations), ``perf/frames_per_s``, ``losses/*``;
 - Fig. 9: ``episodes/episode_steps``, whose step is the running episode count;
-- once, at the end (step = final frames): ``summary/*`` and ``zeroshot/*`` below.
+- once, at the end (step = final frames): ``summary/*`` and ``zeroshot/*`` below;
+- in a study, once the trial ends: ``study/*`` (the trial's objective and its parts).
+
+``greedy/steps`` is logged only when the greedy check cleaned the map (a capped episode's
+length is the cap, not a result), and ``summary/frames_to_solve`` and
+``summary/seconds_to_solve`` only for a solved run (``summary/solved`` says which).
 
 Evaluation runs (``task=evaluate``, and the baselines a training run links to) hold one
 planner on one map each: ``eval/<field>`` for the fields of :data:`EVAL_FIELDS`.
@@ -31,21 +36,29 @@ EVAL_FIELDS = ("coverage", "cleaned_all", "steps", "distance_m", "rotations", "c
 SOLVED, FRAMES_TO_SOLVE, SECONDS_TO_SOLVE = "summary/solved", "summary/frames_to_solve", "summary/seconds_to_solve"
 WALL_S, TOTAL_FRAMES = "summary/wall_s", "summary/frames"
 ZEROSHOT_PREFIX, EVAL_PREFIX = "zeroshot/", "eval/"
+#: A study trial's numbers, logged on each of its runs: the objective and its parts.
+OBJECTIVE, FRAMES_SHARE, SOLVED_SEEDS = "study/objective", "study/frames_share", "study/solved_seeds"
 VS_ZIGZAG = "distance_vs_zigzag"
 VS_BOUND = "distance_vs_bound"
 
 
 def train_summary(frames: int, wall_s: float, solved_at_frames: int | None,
                   solved_at_s: float | None) -> dict[str, float]:
-    """``summary/*``: an unsolved run reports the frames and seconds it trained, with ``summary/solved`` 0.
+    """``summary/*``; an unsolved run has no frames or seconds to solve (``summary/solved`` 0).
 
-    So the compare view never shows an empty "until solved" cell: the number is then a lower
-    bound, and ``summary/solved`` says which.
+    A number in the "frames to solve" column of the compare view is always a run that
+    solved: the frames an unsolved run trained are ``summary/frames``.
     """
-    solved = solved_at_frames is not None
-    return {SOLVED: float(solved), FRAMES_TO_SOLVE: float(solved_at_frames if solved else frames),
-            SECONDS_TO_SOLVE: float(solved_at_s if solved and solved_at_s is not None else wall_s),
-            WALL_S: float(wall_s), TOTAL_FRAMES: float(frames)}
+    out = {SOLVED: float(solved_at_frames is not None), WALL_S: float(wall_s), TOTAL_FRAMES: float(frames)}
+    if solved_at_frames is not None:
+        out[FRAMES_TO_SOLVE] = float(solved_at_frames)
+        out[SECONDS_TO_SOLVE] = float(solved_at_s if solved_at_s is not None else wall_s)
+    return out
+
+
+def greedy_metrics(result: Mapping[str, float]) -> dict[str, float]:
+    """A greedy check as ``greedy/*``: its steps only when it cleaned the map (else the cap shows)."""
+    return {f"greedy/{k}": float(v) for k, v in result.items() if k != "steps" or result.get("cleaned_all") == 1.0}
 
 
 def planner_entry(doc: Mapping[str, Any], planner: str) -> Mapping[str, Any] | None:

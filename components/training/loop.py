@@ -17,6 +17,7 @@ from tqdm.auto import tqdm
 
 from components.training.elite_hold import EliteHold
 from components.training.episode_stats import EpisodeTracker, finite
+from components.tracking.schema import greedy_metrics
 from components.training.greedy_eval import greedy_episodes
 
 
@@ -56,6 +57,8 @@ class LoopConfig:
             steps on average (``None``: train the whole budget).
         checkpoint_every: write a checkpoint every this many iterations (and at the end).
         progress: show a progress bar.
+        episodes: stop once this many training episodes have ended (``None``: no episode
+            budget). The paper counts its budgets in episodes (10,000 and 50,000).
     """
 
     frames: int
@@ -65,10 +68,14 @@ class LoopConfig:
     target_steps: float | None = None
     checkpoint_every: int = 10
     progress: bool = True
+    episodes: int | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.frames, bool) or not isinstance(self.frames, int) or self.frames < 1:
             raise ValueError(f"train.frames: expected a positive integer, got {self.frames!r}")
+        if self.episodes is not None and (isinstance(self.episodes, bool) or not isinstance(self.episodes, int)
+                                          or self.episodes < 1):
+            raise ValueError(f"train.episodes: expected a positive integer or null, got {self.episodes!r}")
 
 
 @dataclass
@@ -104,7 +111,8 @@ def _iteration_metrics(stats: dict[str, float], losses: dict[str, float], episod
 def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: LoopState | None = None,
                eval_env: EnvBase | None = None, elite: EliteHold | None = None,
                on_metrics: Callable[[dict[str, float], int], None] | None = None,
-               on_checkpoint: Callable[[dict[str, Any]], None] | None = None) -> LoopState:
+               on_checkpoint: Callable[[dict[str, Any]], None] | None = None,
+               checkpoint_due: Callable[[], bool] | None = None) -> LoopState:
     """Train ``trainer`` on ``env`` until the budget, the time limit or the target is reached.
 
     Args:
@@ -117,6 +125,8 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
             episodes (``EliteHold``); ``None`` learns from every transition as collected.
         on_metrics: called with ``(metrics, frames)`` after every iteration.
         on_checkpoint: called with the loop's part of a checkpoint (trainer, counters).
+        checkpoint_due: asked after every iteration; True writes a checkpoint then too (the
+            tracked run checkpoints whenever its metrics are due to be sent).
 
     A ``state`` that already meets a stop condition (a resumed run whose training had
     finished) is returned as it is: no batch is collected, nothing is logged.
@@ -145,7 +155,9 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
             bar.set_postfix(steps=f"{stats.get('episode_steps', float('nan')):.1f}",
                             cleaned=f"{stats.get('cleaned_all', float('nan')):.2f}", refresh=False)
             stop = _should_stop(config, state)
-            if on_checkpoint is not None and (stop or state.iteration % config.checkpoint_every == 0):
+            due = stop or state.iteration % config.checkpoint_every == 0 or (checkpoint_due is not None
+                                                                            and checkpoint_due())
+            if on_checkpoint is not None and due:
                 on_checkpoint(loop_checkpoint(trainer, state))
             if stop:
                 break
@@ -187,7 +199,7 @@ def _solved(eval_env: EnvBase | None, trainer: Trainer, config: LoopConfig, stat
     if eval_env is None or config.eval_every <= 0 or state.iteration % config.eval_every:
         return False
     result = greedy_episodes(eval_env, trainer.policy, config.eval_max_steps)
-    metrics.update({f"greedy/{k}": v for k, v in result.items()})
+    metrics.update(greedy_metrics(result))  # no greedy/steps for a capped check: the cap is no result
     target = config.target_steps
     return (state.solved_at_s is None and target is not None and result["cleaned_all"] == 1.0
             and result["steps"] <= target)
@@ -195,6 +207,8 @@ def _solved(eval_env: EnvBase | None, trainer: Trainer, config: LoopConfig, stat
 
 def _should_stop(config: LoopConfig, state: LoopState) -> bool:
     if state.frames >= config.frames:
+        return True
+    if config.episodes is not None and state.episodes >= config.episodes:
         return True
     if config.max_seconds is not None and state.wall_s >= config.max_seconds:
         return True

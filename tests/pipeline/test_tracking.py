@@ -70,12 +70,13 @@ def test_tracking__train_runs_share_one_schema_of_metrics_params_and_tags(store)
     assert [r.info.run_name for r in runs] == [KEY, f"{KEY}-r2"]  # unique names
     for run in runs:
         metrics, params, tags = run.data.metrics, run.data.params, run.data.tags
-        for key in ("train/episode_steps", "train/return", "train/episodes", "greedy/steps", "greedy/coverage",
-                    "perf/frames_per_s", "summary/solved", "summary/frames_to_solve", "summary/seconds_to_solve",
-                    "summary/wall_s", *names("zeroshot/")):
+        for key in ("train/episode_steps", "train/return", "train/episodes", "greedy/cleaned_all", "greedy/coverage",
+                    "perf/frames_per_s", "summary/solved", "summary/frames", "summary/wall_s", *names("zeroshot/")):
             assert key in metrics, key
         assert not [k for k in metrics if "empty5x5" in k or k.startswith("eval/")]  # no map in a key, no copies
-        assert metrics["summary/solved"] == 0 and metrics["summary/frames_to_solve"] == 1024
+        # Unsolved: no frames to solve (the frames trained are summary/frames), no capped greedy steps.
+        assert metrics["summary/solved"] == 0 and metrics["summary/frames"] == 1024
+        assert "summary/frames_to_solve" not in metrics and "summary/seconds_to_solve" not in metrics
         assert metrics["zeroshot/distance_vs_zigzag"] == pytest.approx(
             metrics["zeroshot/distance_m"] / client.get_run(tags["baseline.empty5x5.zigzag"]).data.metrics[
                 "eval/distance_m"])
@@ -148,7 +149,7 @@ def test_tracking__artefacts_live_beside_a_local_store(store):
     tmp, client, _, _ = store
     exp = client.get_experiment_by_name("cleaning-robot")
     assert exp.artifact_location == (tmp / "mlartifacts" / "cleaning-robot").as_uri()
-    assert exp.tags["mlflow.experimentKind"] == "custom_model_development"  # the model-training view
+    assert exp.tags["mlflow.experimentKind"] == "custom_model_development"  # what MLflow's own tools read
     assert artifact_location("sqlite:///x.db", "e", "/data/art") == "file:///data/art/e"
     assert artifact_location("http://host:5000", "e") is None
 

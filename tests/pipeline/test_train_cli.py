@@ -57,8 +57,8 @@ def check_run(tmp: Path, algo: str) -> None:
     assert run.data.tags["algo"] == algo and run.data.tags["variant"] == "all"
     assert run.data.params["algo.name"] == algo and run.data.params["shaping.base"] == "1.5"
     metrics = run.data.metrics
-    for key in ("train/episode_steps", "train/return", "train/episodes", "perf/frames_per_s", "greedy/steps",
-                "greedy/coverage", "summary/frames_to_solve", "zeroshot/coverage", "zeroshot/distance_vs_zigzag"):
+    for key in ("train/episode_steps", "train/return", "train/episodes", "perf/frames_per_s", "greedy/cleaned_all",
+                "greedy/coverage", "summary/solved", "zeroshot/coverage", "zeroshot/distance_vs_zigzag"):
         assert key in metrics, key
     assert any(k.startswith("losses/") for k in metrics)
     artefacts = {a.path for a in client.list_artifacts(run.info.run_id)}
