@@ -20,10 +20,10 @@ from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.grid_map import GridMap
-from components.tracking.evaluation_runs import EvaluationRuns, evaluation_key, log_evaluation
+from components.tracking.evaluation_runs import SOURCE_TAG, EvaluationRuns, evaluation_key, log_evaluation
 from components.tracking.mlflow_run import TrackedRun, default_uri
 from components.training.checkpoint import previous_path
-from components.tracking.store import RUN_KEY_TAG, experiment_id, runs_with_tags, unique_run_name
+from components.tracking.store import NAME_TAG, RUN_KEY_TAG, experiment_id, runs_with_tags, unique_run_name
 from pipeline.errors import ConfigError
 from pipeline.params import planner_params
 
@@ -66,14 +66,21 @@ def resume_run(cfg: DictConfig, run_key: str) -> tuple[str, Path]:
 
 def open_train_run(cfg: DictConfig, run_key: str, tags: Mapping[str, Any], run_id: str | None = None,
                    parent_run_id: str | None = None) -> TrackedRun:
-    """Start (or, with ``run_id``, reattach to) the training run of ``run_key``."""
-    store, name = uri(cfg), run_key
+    """Start (or, with ``run_id``, reattach to) the training run of ``run_key``.
+
+    ``tracking.run_name`` names the run instead of its key (a study's trials: what varies),
+    ``tracking.tags`` adds tags (a study's ``study``, ``trial``, ...).
+    """
+    store, shown = uri(cfg), cfg.tracking.get("run_name") or run_key
+    extra = {str(k): str(v) for k, v in (cfg.tracking.get("tags") or {}).items()}
+    name_tags = {RUN_KEY_TAG: run_key, **({NAME_TAG: shown} if shown != run_key else {})}
+    name = shown
     if run_id is None:
         client = MlflowClient(tracking_uri=store)
-        name = unique_run_name(client, experiment_id(client, str(cfg.tracking.experiment), store, artifacts(cfg)),
-                               run_key)
+        exp = experiment_id(client, str(cfg.tracking.experiment), store, artifacts(cfg))
+        name = unique_run_name(client, exp, shown, tag=NAME_TAG if shown != run_key else RUN_KEY_TAG)
     try:
-        return TrackedRun(store, str(cfg.tracking.experiment), name, {**tags, RUN_KEY_TAG: run_key}, run_id=run_id,
+        return TrackedRun(store, str(cfg.tracking.experiment), name, {**tags, **extra, **name_tags}, run_id=run_id,
                           parent_run_id=parent_run_id, artifacts=artifacts(cfg),
                           system_metrics=bool(cfg.tracking.get("system_metrics", False)))
     except ValueError as err:
@@ -101,7 +108,9 @@ def log_room(cfg: DictConfig, gmap: GridMap, doc: Mapping[str, Any], *, planners
     ``reuse``: an identical evaluation already stored (same room, planner settings,
     episodes, cap, seed) is linked instead of logged again. A planner whose numbers
     depend on a checkpoint is never reused (``policy``). The room run is named
-    ``<kind>-<map>-s<seed>`` (``evaluate``, or ``baselines`` for a training run's).
+    ``<kind>-<map>-s<seed>`` (``evaluate``, or ``baselines`` for a training run's), its
+    planner children ``<kind>-<planner>-<map>``; all carry the tags ``source`` (the kind)
+    and ``episodes`` (how many episodes each number averages).
     """
     sub = dict(doc, planners=[p for p in doc["planners"] if p["planner"] in planners])
     key = None
@@ -114,7 +123,7 @@ def log_room(cfg: DictConfig, gmap: GridMap, doc: Mapping[str, Any], *, planners
         pictures = {p: folder / f"path_{p}.png" for p in planners if (folder / f"path_{p}.png").is_file()}
     return log_evaluation(uri(cfg), str(cfg.tracking.eval_experiment), sub,
                           name=f"{kind}-{Path(str(doc['map'])).stem}-s{cfg.seed}",
-                          tags={"task": "evaluate", "seed": cfg.seed},
+                          tags={"task": "evaluate", "seed": cfg.seed, SOURCE_TAG: kind, "episodes": int(episodes)},
                           params={**params, "eval.planners": list(planners)},
                           planner_params={p: planner_params(cfg, p) for p in planners}, key=key,
                           files=list(files), pictures=pictures, extra_metrics=extra_metrics,

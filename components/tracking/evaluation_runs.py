@@ -30,6 +30,8 @@ from components.tracking.schema import planner_metrics
 from components.tracking.store import RUN_KEY_TAG, experiment_id, runs_with_tags, unique_run_name
 
 KEY_TAG, KIND_TAG, PARENT_TAG = "eval_key", "kind", "mlflow.parentRunId"
+#: Where an evaluation comes from: ``baselines`` (a training run's) or ``evaluate`` (``task=evaluate``).
+SOURCE_TAG = "source"
 
 
 @dataclass
@@ -98,7 +100,8 @@ def log_evaluation(uri: str, experiment: str, doc: Mapping[str, Any], *, name: s
         uri: tracking URI.
         experiment: experiment name (created when missing).
         doc: the results document of one room.
-        name: the room run's name, made unique with ``-r2``, ... (children: ``<planner>-<map>``).
+        name: the room run's name, made unique with ``-r2``, ... (children: ``<source>-<planner>-<map>``,
+            ``source`` the tag of that name in ``tags``, if any).
         tags: tags of the room run and of every child (task, seed, ...).
         params: params of the room run (episodes, cap, env settings).
         planner_params: per planner, its own settings (logged in its child).
@@ -128,7 +131,8 @@ def log_evaluation(uri: str, experiment: str, doc: Mapping[str, Any], *, name: s
             planner = str(entry["planner"])
             metrics = {**planner_metrics(doc, planner), **((extra_metrics or {}).get(planner, {}))}
             files_of = [(pictures[planner], None)] if planner in pictures else []
-            children[planner] = log_run(client, exp, f"{planner}-{Path(room).stem}",
+            source = f"{base_tags[SOURCE_TAG]}-" if SOURCE_TAG in base_tags else ""
+            children[planner] = log_run(client, exp, f"{source}{planner}-{Path(room).stem}",
                                          {**base_tags, KIND_TAG: "planner", "planner": planner},
                                          (planner_params or {}).get(planner, {}), metrics, files_of, parent)
     except BaseException:

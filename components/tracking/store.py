@@ -22,6 +22,8 @@ ARTIFACTS_FOLDER = "mlartifacts"
 KIND_TAG, KIND_TRAINING = "mlflow.experimentKind", "custom_model_development"
 #: Run tag holding the run name without its ``-rN`` suffix (what ``train.resume`` looks up).
 RUN_KEY_TAG = "run_key"
+#: Run tag holding a chosen name (``tracking.run_name``) without its ``-rN`` suffix.
+NAME_TAG = "run_name_base"
 
 
 def local_store_dir(uri: str) -> Path | None:
@@ -81,9 +83,9 @@ def runs_with_tags(client: MlflowClient, experiment: str, tags: dict[str, str], 
                               order_by=["attributes.start_time DESC"])
 
 
-def unique_run_name(client: MlflowClient, experiment: str, base: str) -> str:
-    """``base`` for the first run of that key in ``experiment``, then ``base-r2``, ``base-r3``, ..."""
-    earlier = runs_with_tags(client, experiment, {RUN_KEY_TAG: base}, max_results=1000)
+def unique_run_name(client: MlflowClient, experiment: str, base: str, tag: str = RUN_KEY_TAG) -> str:
+    """``base`` for the first run whose ``tag`` is ``base`` in ``experiment``, then ``base-r2``, ``base-r3``, ..."""
+    earlier = runs_with_tags(client, experiment, {tag: base}, max_results=1000)
     names = {r.info.run_name for r in earlier}
     if base not in names:
         return base

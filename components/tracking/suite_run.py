@@ -19,7 +19,7 @@ from pathlib import Path
 from mlflow.tracking import MlflowClient
 
 from components.evaluation.aggregate import aggregate_metrics
-from components.tracking.evaluation_runs import KIND_TAG, log_run
+from components.tracking.evaluation_runs import KIND_TAG, SOURCE_TAG, log_run
 from components.tracking.store import RUN_KEY_TAG, experiment_id, unique_run_name
 
 
@@ -43,7 +43,7 @@ def log_suite(doc: Mapping[str, object], *, uri: str, experiment: str, run_name:
     client = MlflowClient(tracking_uri=uri)
     exp = experiment_id(client, experiment, uri, artifacts)
     suite = str(doc["suite"])
-    tags = {"task": "evaluate", "suite": suite}
+    tags = {"task": "evaluate", "suite": suite, SOURCE_TAG: "evaluate", "episodes": str(doc["episodes"])}
     aggregates: Sequence[Mapping[str, object]] = doc["aggregates"]  # type: ignore[assignment]
     run_params = {"suite": suite, "episodes": doc["episodes"], "planners": doc["planners"],
                   "rooms": len(doc["rooms"]), **(params or {})}  # type: ignore[arg-type]

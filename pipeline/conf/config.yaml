@@ -96,6 +96,10 @@ tracking:
   experiment: cleaning-robot
   # Appended to the run name <algo>-<variant>-<map>-s<seed> (studies add their trial number).
   run_suffix: ""
+  # Shown name of a training run instead of its run key (null: the key); studies name their
+  # trials' runs by what varies (ablation-no_es-s0). More tags for the run (studies: study, trial).
+  run_name: null
+  tags: {}
   # Evaluation runs (task=evaluate, training runs' baselines): one run per room, a child per planner.
   eval_experiment: ${tracking.experiment}-evaluate
   # Artefact root of new experiments (null: beside a local store, e.g. ./mlartifacts next to mlflow.db).
