@@ -35,6 +35,7 @@ from pipeline.resume_checks import check_resume, maps_fingerprint
 from pipeline.run_end import end_run
 from pipeline.store_checks import check_store
 from pipeline.train_checks import check_train_config
+from pipeline.train_metrics import CheckpointedMetrics, stored_episodes
 from pipeline.policy_model import log_policy
 from pipeline.tracking import checkpoint_path, open_train_run, resume_run
 from pipeline.warm_start import warm_start
@@ -130,13 +131,28 @@ def store_call(cfg: DictConfig, call, *args, **kwargs):
         raise ConfigError(str(store_error(str(cfg.tracking.get("uri")), err))) from err
 
 
-def _metrics_logger(tracker: TrackedRun):
+def _metrics_logger(queue: CheckpointedMetrics):
     """Per-iteration metrics at step = frames, and Fig. 9's steps per episode at step = episodes."""
     def on_metrics(metrics: dict[str, float], frames: int) -> None:
-        tracker.log_metrics(metrics, frames)
+        queue.add(metrics, frames)
         if "train/episode_steps" in metrics:
-            tracker.log_metrics({FIG9_STEPS: metrics["train/episode_steps"]}, int(metrics[EPISODES]), at=frames)
+            queue.add({FIG9_STEPS: metrics["train/episode_steps"]}, int(metrics[EPISODES]), at=frames)
     return on_metrics
+
+
+def _metric_queue(tracker: TrackedRun, resumed: dict | None, state: LoopState) -> CheckpointedMetrics:
+    """The run's metric queue (:mod:`pipeline.train_metrics`); on resume, the checkpoint's unsent points
+    are sent first, and a store ahead of the checkpoint (``last.pt`` damaged) is not written again."""
+    if resumed is None:
+        return CheckpointedMetrics(tracker)
+    queue = CheckpointedMetrics(tracker, skip_until=max(state.frames, tracker.resumed_after))
+    sent = queue.replay(resumed.get("outbox", []))
+    if tracker.resumed_after > state.frames:  # the count goes on from what the store shows, never down
+        state.episodes = max(state.episodes, stored_episodes(tracker))
+        log.warning("the store holds steps up to %d frames, past this checkpoint's %d: those are not logged "
+                    "again", tracker.resumed_after, state.frames)
+    log.info("resume: %d metric points the checkpoint held were sent", sent)
+    return queue
 
 
 def train(cfg: DictConfig, parent_run_id: str | None = None,
@@ -213,21 +229,23 @@ def _tracked_training(cfg: DictConfig, tracker: TrackedRun, session: _Session, s
     resolved = plain(cfg)
     # The weights a fresh run starts from (after any warm start): "unchanged" is judged against them.
     initial = resumed.get("initial_weights") if resumed is not None else weights_digest(trainer.network)
+    queue = _metric_queue(tracker, resumed, state)
     if cloned:
-        tracker.log_metrics({f"warm_start/{k}": v for k, v in cloned.items()}, 0)
+        queue.add({f"warm_start/{k}": v for k, v in cloned.items()}, 0)
 
     def on_checkpoint(part: dict[str, Any]) -> None:
-        tracker.flush()  # the metrics up to this checkpoint are in the store before it is
+        # Every flush is a checkpoint: the points go to the store after the checkpoint holding them.
         save_checkpoint(ckpt_path, {**part, "rng": rng_state(env.base_env._rng), "run_id": tracker.run_id,
                                     "config": resolved, "variant": resolved["variant"], "initial_weights": initial,
-                                    "maps_fingerprint": session.maps_fingerprint})
+                                    "maps_fingerprint": session.maps_fingerprint, "outbox": queue.outbox()})
+        queue.send()
 
     if resumed is None:  # from now on a kill at any moment can resume into this run
         on_checkpoint(loop_checkpoint(trainer, state))
     start = time.perf_counter()
     state = train_loop(env, trainer, session.loop_cfg, state=state, eval_env=session.eval_env,
-                       elite=session.elite, on_metrics=_both(_metrics_logger(tracker), on_metrics),
-                       on_checkpoint=on_checkpoint)
+                       elite=session.elite, on_metrics=_both(_metrics_logger(queue), on_metrics),
+                       on_checkpoint=on_checkpoint, checkpoint_due=queue.due)
     tracker.flush()
     gaps = learning_gaps(episodes=state.episodes, updates=state.updates, elite=session.elite is not None,
                          initial_digest=initial, final_digest=weights_digest(trainer.network))
