@@ -6,10 +6,12 @@ many workers, on one machine or many, share one study. Workers beat a heartbeat;
 whose worker died is marked failed by the next worker that looks, and retried with the
 same parameters (``study.max_retry``).
 
-MLflow (``tracking.uri``, experiment ``study.experiment``): one parent run per study, one
-nested child run per trial (its params, objective and metrics), under which each seed's
-training run nests. The parent holds the study's settings, the best parameters (tags
-``best.<param>``, metric ``best_value``), Optuna's plots, the study's figures and table.
+MLflow (``tracking.uri``, experiment ``study.experiment``): one parent run per study and,
+nested under it, each trial's training runs (one a seed, named by what varies:
+``ablation-no_es-s0``), or one run of its own for a trial that trains nothing. Each holds
+the trial's ``study/objective`` beside its training metrics. The parent holds the study's
+settings, its description (the results table, the ranking, a link to the compare view),
+the best parameters (tags ``best.<param>``), Optuna's plots, the study's figures and table.
 """
 
 from __future__ import annotations
@@ -29,12 +31,15 @@ from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.errors import MapError
 from components.tracking.mlflow_run import default_uri
+from components.tracking.schema import OBJECTIVE
 from components.tracking.study_runs import StudyRuns
 from pipeline.errors import ConfigError
 from pipeline.outputs import output_dir
+from pipeline.tracking import artifacts
+from pipeline.study_stale import watch_stale_trials
 from pipeline.study_storage import open_storage, open_study
 from pipeline.study_summary import summarize
-from studies.base import StudyDefinition, TrialContext
+from studies.base import StudyDefinition, TrialContext, TrialResult
 
 log = logging.getLogger(__name__)
 #: Study user attribute: tracking URI -> the parent run's id there.
@@ -133,44 +138,58 @@ def planned_trials(study: optuna.Study, definition: StudyDefinition, cfg: DictCo
 
 
 def make_objective(definition: StudyDefinition, cfg: DictConfig, runs: StudyRuns, parent: str, out_dir: Path):
-    """Optuna's objective: a child run per trial around ``definition.run_trial``."""
-    name = str(cfg.study.name)
+    """Optuna's objective around ``definition.run_trial``: its runs, named and tagged, under the parent."""
 
     def objective(trial: optuna.Trial) -> float:
         params = definition.suggest(trial, cfg)
-        run_id = runs.start_child(parent, name, trial.number, params)
-        trial.set_user_attr("run_id", run_id)
-        ctx = TrialContext(trial, cfg, params, run_id, out_dir / f"trial-{trial.number:04d}")
+        label = definition.trial_label(params, cfg)
+        trial.set_user_attr("label", label)
+        ctx = TrialContext(trial, cfg, params, parent, out_dir / f"trial-{trial.number:04d}", label)
         ctx.out_dir.mkdir(parents=True, exist_ok=True)
         try:
             result = definition.run_trial(ctx)
         except optuna.TrialPruned:
-            runs.set_tags(run_id, {"state": "PRUNED"})
-            runs.finish(run_id, "KILLED")
+            runs.end_trial_runs(parent, trial.number, "KILLED", {"state": "PRUNED"})
             raise
         except USER_ERRORS:
-            runs.finish(run_id, "FAILED")
+            runs.end_trial_runs(parent, trial.number, "FAILED", {"state": "FAIL"})
             raise
         except Exception as err:  # noqa: BLE001 - a trial's crash is recorded; the study goes on
             message = f"{type(err).__name__}: {err}"[:1000]
-            log.warning("trial %d failed: %s", trial.number, message)
+            log.warning("trial %d (%s) failed: %s", trial.number, label, message)
             trial.set_user_attr("error", message)
-            runs.set_tags(run_id, {"state": "FAIL", "error": message})
-            runs.finish(run_id, "FAILED")
+            if not runs.end_trial_runs(parent, trial.number, "FAILED", {"state": "FAIL", "error": message}):
+                runs.finish(runs.start_trial_run(parent, ctx.run_tags(), params), "FAILED")
             raise TrialFailed(message) from err
         except BaseException:
-            runs.finish(run_id, "KILLED")
+            runs.end_trial_runs(parent, trial.number, "KILLED", {"state": "KILLED"})
             raise
-        for key, value in result.attrs.items():
-            trial.set_user_attr(key, value)
-        runs.log_metrics(run_id, {"objective": result.value, **result.metrics})
-        for path in result.artefacts:
-            runs.log_artifact(run_id, path)
-        runs.set_tags(run_id, {"state": "COMPLETE"})
-        runs.finish(run_id)
+        record_trial(trial, result, runs, parent, ctx)
         return result.value
 
     return objective
+
+
+def record_trial(trial: optuna.Trial, result: TrialResult, runs: StudyRuns, parent: str, ctx: TrialContext) -> None:
+    """The finished trial's numbers on each of its runs (a run of its own if it trained none) and in Optuna."""
+    run_ids = [r.info.run_id for r in runs.trial_runs(parent, trial.number)]
+    own = None
+    if not run_ids:
+        own = runs.start_trial_run(parent, ctx.run_tags(), ctx.params)
+        run_ids = [own]
+    metrics = {OBJECTIVE: result.value, **result.metrics}
+    for run_id in run_ids:
+        runs.log_metrics(run_id, metrics)
+        runs.set_tags(run_id, {"state": "COMPLETE", **result.tags})
+    for path in result.artefacts:
+        runs.log_artifact(run_ids[0], path)
+    if own is not None:
+        runs.finish(own)
+    for key, value in result.attrs.items():
+        trial.set_user_attr(key, value)
+    trial.set_user_attr("run_id", run_ids[0])
+    trial.set_user_attr("run_ids", run_ids)
+    trial.set_user_attr("row", {**result.row, "objective": result.value})
 
 
 def study_task(cfg: DictConfig) -> dict[str, Any]:
@@ -185,8 +204,9 @@ def study_task(cfg: DictConfig) -> dict[str, Any]:
     if created:
         for params in definition.initial_trials(cfg):
             study.enqueue_trial(params)
-    runs = StudyRuns(default_uri(cfg.tracking.uri), str(s.experiment))
+    runs = StudyRuns(default_uri(cfg.tracking.uri), str(s.experiment), artifacts(cfg))
     parent = parent_run(study, runs, created, cfg)
+    watch_stale_trials(storage, runs, parent, str(s.name))
     out_dir = output_dir()
     n, callbacks = planned_trials(study, definition, cfg)
     if s.max_trials is not None:
@@ -203,7 +223,10 @@ def study_task(cfg: DictConfig) -> dict[str, Any]:
     doc = summarize(study, definition, cfg, runs, parent, out_dir)
     runs.finish(parent)
     (out_dir / "study.json").write_text(json.dumps(doc, indent=2, default=str))
-    best = f"best {doc['best_params']} (objective {doc['best_value']:.4g})" if doc["best_params"] else "no trial finished"
-    print(f"study {s.name}: {doc['complete']} complete, {doc['pruned']} pruned, {doc['failed']} failed "
-          f"of {doc['trials']} trials; {best}; figures in {out_dir}")
+    best = f"best {doc['best_params']} (objective {doc['best_value']:.4g})" if doc["best_params"] else "no trial scored"
+    if len(doc.get("tied", [])) > 1:
+        best = f"a tie: trials {doc['tied']} share the best objective {doc['best_value']:.4g}"
+    print(f"study {s.name}: {doc['complete']} complete, {doc['pruned']} pruned, {doc['failed']} failed, "
+          f"{doc['running']} running, {doc['waiting']} waiting of {doc['trials']} trials; {best}; "
+          f"figures in {out_dir}")
     return doc

@@ -2,7 +2,8 @@
 
 Everything is written to the run folder and logged to the study's parent MLflow run
 (``optuna/`` for Optuna's plots, ``figures/`` for the study's own, ``trials.csv`` and
-``study.json`` at the top), so the MLflow UI shows a whole study in one place.
+``study.json`` at the top), and the parent's description holds the results table
+(:mod:`pipeline.study_note`), so the MLflow UI answers a study on one page.
 """
 
 from __future__ import annotations
@@ -19,8 +20,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
-from components.tracking.study_runs import StudyRuns  # noqa: E402
-from studies.base import StudyDefinition, completed  # noqa: E402
+from components.tracking.links import compare_url  # noqa: E402
+from components.tracking.study_runs import COMPARE_TAG, NOTE_TAG, ROLE_TAG, StudyRuns  # noqa: E402
+from pipeline.study_note import study_note  # noqa: E402
+from studies.base import StudyDefinition, best_trials, completed  # noqa: E402
 
 log = logging.getLogger(__name__)
 #: Optuna's matplotlib plots written for every study with finished trials.
@@ -60,24 +63,48 @@ def counts(study: optuna.Study) -> dict[str, int]:
 
 def summarize(study: optuna.Study, definition: StudyDefinition, cfg: DictConfig, runs: StudyRuns, parent: str,
               out_dir: Path) -> dict[str, Any]:
-    """Figures, plots, table and the best trial; logged to the parent run; the summary document."""
+    """Figures, plots, table, the best trial and the parent's description; the summary document.
+
+    The parent logs no metrics (its chart view would show bookkeeping, not learning curves):
+    the counts and the best go into tags (``trials.<state>``, ``best.<param>``, ``best.objective``,
+    ``best.tie``) and into its description.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
+    tally = counts(study)
     doc: dict[str, Any] = {"study": str(cfg.study.name), "storage": str(cfg.study.storage),
-                           "parent_run_id": parent, **counts(study), "best_params": {}, "best_value": float("nan")}
-    if completed(study):
-        best = study.best_trial
-        doc.update(best_params=best.params, best_value=best.value, best_trial=best.number,
-                   best_run_id=best.user_attrs.get("run_id"))
-        runs.set_tags(parent, {f"best.{k}": v for k, v in best.params.items()} | {"best.trial": best.number})
-        runs.log_metrics(parent, {"best_value": best.value})
-    runs.log_metrics(parent, {f"trials_{k}": v for k, v in counts(study).items()})
+                           "parent_run_id": parent, **tally, "best_params": {}, "best_value": float("nan")}
+    tags: dict[str, Any] = {f"trials.{k}": v for k, v in tally.items()}
+    best = best_trials(study)
+    if best:
+        doc.update(best_params=best[0].params, best_value=best[0].value, best_trial=best[0].number,
+                   best_run_id=best[0].user_attrs.get("run_id"), tied=[t.number for t in best])
+        tags.update({f"best.{k}": v for k, v in best[0].params.items()}, **{"best.trial": best[0].number,
+                    "best.objective": best[0].value})
+        if len(best) > 1:
+            tags["best.tie"] = ", ".join(str(t.user_attrs.get("label", t.number)) for t in best)
     table = out_dir / "trials.csv"
     study.trials_dataframe(attrs=("number", "value", "params", "state", "duration")).to_csv(table, index=False)
     runs.log_artifact(parent, table)
+    figures = []
     if bool(cfg.study.figures):
         for path in optuna_plots(study, out_dir / "optuna"):
             runs.log_artifact(parent, path, "optuna")
         for path in definition.summarize(study, cfg, out_dir):
             runs.log_artifact(parent, path, "figures")
+            figures.append(f"figures/{path.name}")
     runs.log_json(parent, doc, "study.json")
+    compare = compare_link(runs, parent)
+    if compare is not None:
+        tags[COMPARE_TAG] = compare[0]
+    zero = cfg.study.get("zero_shot_map")
+    tags[NOTE_TAG] = study_note(study, definition, str(zero) if zero else None, tally, compare, figures)
+    runs.set_tags(parent, tags)
     return doc
+
+
+def compare_link(runs: StudyRuns, parent: str) -> tuple[str, int] | None:
+    """The compare view of the parent's training runs (the newest 100), and how many it shows."""
+    train = [r for r in runs.children(parent) if r.data.tags.get(ROLE_TAG) == "train"][-100:]
+    if not train:
+        return None
+    return compare_url([r.info.run_id for r in train], [runs.experiment_id]), len(train)

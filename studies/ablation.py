@@ -3,7 +3,10 @@
 Each trial trains one variant on one seed on ``env.map`` (stopping once solved unless
 ``study.target_steps`` says otherwise), then runs the policy zero-shot on
 ``study.zero_shot_map``. Objective (for Optuna's plots; nothing is searched): frames to
-solve as a share of the budget plus (1 - zero-shot coverage).
+solve as a share of the budget plus (1 - zero-shot coverage). A variant whose input cannot
+be fed the zero-shot map (``original``'s full grid) is "not run" there: one log line, the
+tag ``zeroshot`` on its run, "not run" in the tables and Fig. 10, and no coverage part in
+its objective (it is left out of the ranking).
 
 Figures: ``fig9_steps.png`` (steps per episode while training, per variant),
 ``fig10_tiles_left.png`` (zero-shot tiles left, the paper's ALL: 20),
@@ -13,6 +16,7 @@ Figures: ``fig9_steps.png`` (steps per episode while training, per variant),
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -20,11 +24,14 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.loader import load_map
+from components.tracking.schema import FRAMES_SHARE
 from pipeline.cli_checks import CONF_DIR
 
 from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
 from studies.figures import bars_figure, curves_figure, markdown_table, render_paths
-from studies.runs import frames_share, mean, train_seed, without_paths
+from studies.runs import frames_share, mean, result_row, train_seed, without_paths
+
+log = logging.getLogger(__name__)
 
 #: The paper's Fig. 10: ALL(PPO), trained 10,000 episodes on 5x5, leaves 20 tiles of its 20x20 room.
 PAPER_TILES_LEFT = {"all": 20.0}
@@ -41,6 +48,9 @@ def transfers(cfg: DictConfig, variant: str, target: str) -> bool:
 class AblationStudy(StudyDefinition):
     """The variants grid; see the module docstring."""
 
+    objective_text = ("frames to solve / budget (budget + 1 when never) + (1 - zero-shot coverage), lower is "
+                      "better; a variant whose zero-shot is not run has no coverage part and is not ranked")
+
     def check(self, cfg: DictConfig) -> None:
         listed(cfg.study.variants, "study.variants", str)
         listed(cfg.study.seeds, "study.seeds", int)
@@ -49,25 +59,33 @@ class AblationStudy(StudyDefinition):
         return {"variant": list(cfg.study.variants), "seed": list(cfg.study.seeds)}
 
     def run_trial(self, ctx: TrialContext) -> TrialResult:
-        s, budget = ctx.cfg.study, int(ctx.cfg.train.frames)
+        s, budget, variant = ctx.cfg.study, int(ctx.cfg.train.frames), str(ctx.params["variant"])
         overrides = {} if s.target_steps is None else {"train": {"target_steps": s.target_steps}}
         zero_shot = [str(s.zero_shot_map)] if s.zero_shot_map else []
-        if zero_shot and not transfers(ctx.cfg, str(ctx.params["variant"]), zero_shot[0]):
-            zero_shot = []  # a full-grid input is as large as its training map: it cannot run on another size
+        not_run = None
+        if zero_shot and not transfers(ctx.cfg, variant, zero_shot[0]):
+            # A full-grid input is as large as its training map: it cannot run on another size.
+            not_run = (f"not run: the {variant} input is sized by {ctx.cfg.env.map}, so its policy cannot "
+                       f"read {zero_shot[0]}")
+            log.warning("%s: zero-shot on %s %s", ctx.label, zero_shot[0], not_run)
+            zero_shot = []
         record = train_seed(ctx, overrides, int(ctx.params["seed"]), zero_shot=zero_shot,
-                            episodes=int(s.zero_shot_episodes), groups={"variant": str(ctx.params["variant"])})
-        metrics = {"frames_share": frames_share(record, budget)}
+                            episodes=int(s.zero_shot_episodes), groups={"variant": variant})
+        share = frames_share(record, budget)
         attrs: dict[str, Any] = {"seed_record": without_paths(record)}
-        value = metrics["frames_share"]
+        # The objective adds (1 - coverage) only where the zero-shot ran: a policy that could
+        # not be run is not scored as if it had cleaned nothing (the table marks it "not run").
+        value = share
         if zero_shot:
             z = record["zero_shot"][zero_shot[0]]
-            metrics.update({f"zero_shot/{k}": z[k] for k in ("coverage", "steps", "distance_m", "rotations")})
             attrs["path"] = z["path"]
             value += 1.0 - z["coverage"]
-        elif s.zero_shot_map:
-            attrs["zero_shot_note"] = f"not run: the {ctx.params['variant']} input is sized by {ctx.cfg.env.map}"
-            value += 1.0
-        return TrialResult(value, metrics, attrs)
+        tags = {}
+        if not_run:
+            attrs["zero_shot_note"] = not_run
+            tags["zeroshot"] = not_run
+        row = result_row([record], str(s.zero_shot_map) if s.zero_shot_map else None, not_run)
+        return TrialResult(value, {FRAMES_SHARE: share}, attrs, row=row, tags=tags)
 
     def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
         trials = completed(study)
@@ -85,10 +103,13 @@ class AblationStudy(StudyDefinition):
             recs = [t.user_attrs["seed_record"] for t in ts]
             zs = [r["zero_shot"].get(str(zero), {}) for r in recs]
             left = [z["reachable_tiles"] * (1 - z["coverage"]) for z in zs if z]
+            zero_cells: list[Any] = [mean([z["coverage"] for z in zs if z]), mean(left),
+                                     mean([z["steps"] for z in zs if z]), mean([z["distance_m"] for z in zs if z])]
+            if zero and not any(zs):
+                zero_cells = ["not run"] * 4
             rows.append([v, len(ts), sum(r["solved_at_frames"] is not None for r in recs),
                          mean([r["solved_at_frames"] for r in recs if r["solved_at_frames"] is not None]),
-                         mean([z["coverage"] for z in zs if z]), mean(left), mean([z["steps"] for z in zs if z]),
-                         mean([z["distance_m"] for z in zs if z])])
+                         *zero_cells])
         head = ["variant", "seeds", "solved", "mean frames to solve", f"{zero} coverage", "tiles left",
                 "steps", "distance m"]
         table = out_dir / "ablation.md"

@@ -18,11 +18,14 @@ from omegaconf import DictConfig
 
 from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
 from studies.figures import curves_figure, markdown_table
-from studies.runs import frames_share, mean, train_seed
+from components.tracking.schema import FRAMES_SHARE
+from studies.runs import frames_share, mean, result_row, train_seed
 
 
 class AlgorithmsStudy(StudyDefinition):
     """The algorithms grid; see the module docstring."""
+
+    objective_text = "frames to solve / budget (budget + 1 when never), lower is better"
 
     def check(self, cfg: DictConfig) -> None:
         listed(cfg.study.algos, "study.algos", str)
@@ -36,7 +39,7 @@ class AlgorithmsStudy(StudyDefinition):
         record = train_seed(ctx, {"train": {"frames": frames}}, int(ctx.params["seed"]),
                             groups={"algo": str(ctx.params["algo"])})
         share = frames_share(record, frames)
-        return TrialResult(share, {"frames_share": share}, {"seed_record": record})
+        return TrialResult(share, {FRAMES_SHARE: share}, {"seed_record": record}, row=result_row([record], None))
 
     def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
         trials = completed(study)

@@ -8,6 +8,7 @@ Hydra config and call the pipeline's tasks (``pipeline.train.train``) with trial
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ from typing import Any
 import optuna
 from omegaconf import DictConfig
 
+from components.tracking.study_runs import ROLE_TAG
 from pipeline.errors import ConfigError
 
 
@@ -26,15 +28,17 @@ class TrialContext:
         trial: the Optuna trial (``report`` feeds its pruner).
         cfg: the command's config (the ``study`` section included).
         params: the trial's parameters (``suggest``'s answer).
-        run_id: the trial's MLflow run (nested under the study's parent run).
+        parent_run_id: the study's parent MLflow run: the trial's runs nest under it.
         out_dir: the trial's folder (pictures, checkpoints' results).
+        label: the trial's name, by what varies (``ablation-no_es-s0``, ``shaping-R2.43-s0``).
     """
 
     trial: optuna.Trial
     cfg: DictConfig
     params: dict[str, Any]
-    run_id: str
+    parent_run_id: str
     out_dir: Path
+    label: str = ""
 
     def report(self, value: float, step: int) -> None:
         """Report an intermediate value; stop the trial if the pruner says so."""
@@ -42,25 +46,42 @@ class TrialContext:
         if self.trial.should_prune():
             raise optuna.TrialPruned(f"trial {self.trial.number} pruned at step {step} (value {value:.4g})")
 
+    def run_name(self, seed: int) -> str:
+        """The MLflow name of the trial's training run of ``seed``: the label, with that one seed."""
+        head, sep, seeds = self.label.rpartition("-s")
+        if sep and seeds == str(seed):
+            return self.label
+        return f"{head if sep else self.label}-s{seed}"
+
+    def run_tags(self) -> dict[str, str]:
+        """Tags of the trial's runs: which study, which trial (the summary and a retry find them by these)."""
+        return {"study": str(self.cfg.study.name), "trial": str(self.trial.number), "trial_name": self.label,
+                ROLE_TAG: "train"}
+
 
 @dataclass
 class TrialResult:
     """What a finished trial hands back: its objective, metrics for MLflow, attrs for Optuna.
 
     ``attrs`` land in the Optuna storage (JSON: curves, paths, per-seed numbers), where
-    ``summarize`` finds them whichever worker ran the trial.
+    ``summarize`` finds them whichever worker ran the trial. ``row`` is the trial's line of
+    the study's results table (:func:`studies.runs.result_row`); ``tags`` go on its runs.
     """
 
     value: float
     metrics: dict[str, float] = field(default_factory=dict)
     attrs: dict[str, Any] = field(default_factory=dict)
     artefacts: list[Path] = field(default_factory=list)
+    row: dict[str, Any] = field(default_factory=dict)
+    tags: dict[str, str] = field(default_factory=dict)
 
 
 class StudyDefinition:
     """Base of the studies: TPE, no pruner, no grid; subclasses override what they need."""
 
     direction = "minimize"
+    #: What the objective is, for the study's results table (lower is better).
+    objective_text = "lower is better"
 
     def check(self, cfg: DictConfig) -> None:
         """Refuse bad ``study.*`` values (ConfigError) before anything runs."""
@@ -87,12 +108,23 @@ class StudyDefinition:
         grid = self.grid(cfg) or {}
         return {name: trial.suggest_categorical(name, values) for name, values in grid.items()}
 
+    def trial_label(self, params: dict[str, Any], cfg: DictConfig) -> str:
+        """The trial's name, by what varies: ``<study>-<value>-...-s<seed>`` (``ablation-no_es-s0``)."""
+        parts = [f"s{v}" if k == "seed" else _short(v) for k, v in params.items()]
+        if "seed" not in params and cfg.study.get("seeds") is not None:
+            parts.append("s" + ",".join(str(v) for v in cfg.study.seeds))
+        return "-".join([str(cfg.study.name), *parts])
+
     def run_trial(self, ctx: TrialContext) -> TrialResult:
         raise NotImplementedError
 
     def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
         """The study's figures and table, written under ``out_dir``."""
         return []
+
+
+def _short(value: Any) -> str:
+    return f"{value:.3g}" if isinstance(value, float) else str(value)
 
 
 def listed(value: Any, key: str, kind: type | tuple[type, ...] = (int, str)) -> list[Any]:
@@ -105,3 +137,19 @@ def listed(value: Any, key: str, kind: type | tuple[type, ...] = (int, str)) -> 
 
 def completed(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
     return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+
+
+def scored(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
+    """The complete trials whose objective is whole (a "not run" part leaves a trial out of the ranking)."""
+    return [t for t in completed(study) if not t.user_attrs.get("row", {}).get("not_run")]
+
+
+def best_trials(study: optuna.Study, trials: list[optuna.trial.FrozenTrial] | None = None,
+                rel_tol: float = 1e-9) -> list[optuna.trial.FrozenTrial]:
+    """Every scored trial (of ``trials``, default :func:`scored`) at the best objective: more than one is a tie."""
+    pool = [t for t in (scored(study) if trials is None else trials) if t.value is not None]
+    if not pool:
+        return []
+    pick = min if study.direction == optuna.study.StudyDirection.MINIMIZE else max
+    best = pick(t.value for t in pool)
+    return [t for t in pool if math.isclose(t.value, best, rel_tol=rel_tol, abs_tol=1e-12)]

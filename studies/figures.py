@@ -37,12 +37,19 @@ def curves_figure(curves: Mapping[str, Sequence[Sequence[Sequence[float]]]], pat
 
 def bars_figure(values: Mapping[str, Sequence[float]], path: Path, title: str, ylabel: str,
                 paper: Mapping[str, float] | None = None, log: bool = False) -> Path:
-    """Mean bar per label with every seed's value as a dot; the paper's values as red marks."""
+    """Mean bar per label with every seed's value as a dot; the paper's values as red marks.
+
+    A label without a value is written "not run" in its slot (an empty slot would read as 0).
+    """
     labels = list(values)
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, label in enumerate(labels):
         v = [x for x in values[label] if x == x]
-        ax.bar(i, np.mean(v) if v else 0.0, color=COLOURS[i % len(COLOURS)], alpha=0.7)
+        if not v:
+            ax.text(i, 0.5, "not run", transform=ax.get_xaxis_transform(), ha="center", va="center",
+                    rotation=90, color="dimgray", fontsize=10)
+            continue
+        ax.bar(i, np.mean(v), color=COLOURS[i % len(COLOURS)], alpha=0.7)
         ax.scatter([i] * len(v), v, color="black", s=12, zorder=3)
         if paper and label in paper:
             ax.scatter([i], [paper[label]], marker="_", s=600, color="tab:red", zorder=4,
@@ -52,7 +59,7 @@ def bars_figure(values: Mapping[str, Sequence[float]], path: Path, title: str, y
     ax.set_title(title)
     if log:
         ax.set_yscale("log")
-    if paper:
+    if paper and any(label in paper for label in labels):
         ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -62,7 +69,8 @@ def bars_figure(values: Mapping[str, Sequence[float]], path: Path, title: str, y
 
 def side_by_side(pictures: Mapping[str, Path], path: Path, title: str) -> Path:
     """PNG pictures (e.g. ``render_path_png``'s) in one row, each under its label."""
-    fig, axes = plt.subplots(1, len(pictures), figsize=(3.2 * len(pictures), 3.6), squeeze=False)
+    # At least 6 inches wide, so the title of a single picture is not cut off.
+    fig, axes = plt.subplots(1, len(pictures), figsize=(max(3.2 * len(pictures), 6.0), 3.6), squeeze=False)
     for ax, (label, picture) in zip(axes[0], pictures.items()):
         ax.imshow(plt.imread(picture))
         ax.set_title(label, fontsize=10)

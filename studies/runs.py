@@ -11,7 +11,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pipeline.cli_checks import CONF_DIR, group_options
 from pipeline.errors import ConfigError
@@ -19,8 +19,8 @@ from pipeline.evaluate_policy import evaluate_trained
 from pipeline.train import train
 from studies.base import TrialContext
 
-#: The greedy check's steps, as the training loop logs them (the pruner's signal).
-GREEDY_STEPS = "greedy/steps"
+#: The greedy check's steps, as the training loop logs them (the pruner's signal), and whether it cleaned.
+GREEDY_STEPS, GREEDY_CLEANED = "greedy/steps", "greedy/cleaned_all"
 #: Last-iteration metrics kept with a seed's record.
 LAST = ("train/episode_steps", "train/cleaned_all", "losses/entropy", "greedy/steps", "greedy/cleaned_all")
 #: Per-planner numbers kept from a zero-shot evaluation (the path is kept apart).
@@ -42,13 +42,17 @@ def seed_config(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, zero
                 episodes: int, groups: Mapping[str, str] | None = None) -> DictConfig:
     """The trial's config for one seed: group options, overrides, the seed, nesting, zero-shot maps."""
     s = ctx.cfg.study
-    return OmegaConf.merge(with_groups(ctx.cfg, groups or {}), dict(overrides), {
+    out = OmegaConf.merge(with_groups(ctx.cfg, groups or {}), dict(overrides), {
         "seed": int(seed),
-        "tracking": {"experiment": str(s.experiment), "run_suffix": f"-{s.name}-t{ctx.trial.number}"},
+        "tracking": {"experiment": str(s.experiment), "run_suffix": f"-{s.name}-t{ctx.trial.number}",
+                     "run_name": ctx.run_name(int(seed))},
         "train": {"eval_maps": list(zero_shot), "eval_planners": [], "eval_episodes": int(episodes),
                   "resume": False, "progress": False},
         "eval": {"pictures": False},
     })
+    with open_dict(out):  # tracking.tags is an open mapping (the config's default is {})
+        out.tracking.tags = ctx.run_tags()
+    return out
 
 
 def frames_share(summary: Mapping[str, Any], budget: int) -> float:
@@ -68,12 +72,12 @@ def train_seed(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, *, ze
     def hook(metrics: dict[str, float], frames: int) -> None:
         if "train/episode_steps" in metrics:
             curve.append([frames, round(metrics["train/episode_steps"], 2)])
-        if GREEDY_STEPS in metrics:
-            checks.append([frames, metrics[GREEDY_STEPS], metrics.get("greedy/cleaned_all", 0.0)])
+        if GREEDY_CLEANED in metrics:  # greedy/steps only when it cleaned (else None: capped)
+            checks.append([frames, metrics.get(GREEDY_STEPS), metrics[GREEDY_CLEANED]])
         if on_metrics is not None:
             on_metrics(metrics, frames)
 
-    result = train(cfg, parent_run_id=ctx.run_id, on_metrics=hook)
+    result = train(cfg, parent_run_id=ctx.parent_run_id, on_metrics=hook)
     summary, tracker = result["summary"], result["tracker"]
     try:
         docs = evaluate_trained(cfg, Path(summary["checkpoint"]), ctx.out_dir / f"s{seed}", tracker,
@@ -97,6 +101,27 @@ def train_seed(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, *, ze
 def mean(values: Sequence[float]) -> float:
     values = list(values)
     return sum(values) / len(values) if values else float("nan")
+
+
+def result_row(records: Sequence[Mapping[str, Any]], zero_map: str | None,
+               not_run: str | None = None) -> dict[str, Any]:
+    """A trial's line of the study's results table, from its seeds' records.
+
+    ``frames_to_solve`` is the mean over the seeds that solved (``None``: none did),
+    ``solved`` says how many did; the zero-shot numbers are ``"not run"`` (and ``not_run``
+    says why) when the trial could not run its policy on ``zero_map``.
+    """
+    solved = [r["solved_at_frames"] for r in records if r["solved_at_frames"] is not None]
+    row: dict[str, Any] = {"frames_to_solve": mean(solved) if solved else None,
+                           "solved": f"{len(solved)}/{len(records)}"}
+    if zero_map:
+        zs = [r["zero_shot"].get(zero_map) for r in records]
+        if not_run or not all(zs):
+            row.update(zeroshot_coverage="not run", zeroshot_distance_m="not run", not_run=not_run or "not run")
+        else:
+            row.update(zeroshot_coverage=mean([z["coverage"] for z in zs]),
+                       zeroshot_distance_m=mean([z["distance_m"] for z in zs]))
+    return row
 
 
 def without_paths(seed_record: Mapping[str, Any]) -> dict[str, Any]:

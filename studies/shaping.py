@@ -28,14 +28,19 @@ import optuna  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
 from pipeline.errors import ConfigError  # noqa: E402
-from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed  # noqa: E402
-from studies.runs import GREEDY_STEPS, frames_share, mean, train_seed, without_paths  # noqa: E402
+from components.tracking.schema import FRAMES_SHARE, SOLVED_SEEDS  # noqa: E402
+from studies.base import StudyDefinition, TrialContext, TrialResult, best_trials, completed, listed  # noqa: E402
+from studies.runs import (GREEDY_CLEANED, GREEDY_STEPS, frames_share, mean, result_row,  # noqa: E402
+                          train_seed, without_paths)
 
 PAPER_R = 1.5
 
 
 class ShapingStudy(StudyDefinition):
     """Tune R; see the module docstring for the objective and the pruner."""
+
+    objective_text = ("mean over the seeds of frames to solve / budget (budget + 1 when never) + "
+                      "(1 - zero-shot coverage), lower is better")
 
     def check(self, cfg: DictConfig) -> None:
         s = cfg.study
@@ -66,19 +71,20 @@ class ShapingStudy(StudyDefinition):
         seeds = []
         for k, seed in enumerate(s.seeds):
             def report(metrics: dict[str, float], frames: int, offset: int = k * budget) -> None:
-                if GREEDY_STEPS in metrics:
-                    ctx.report(metrics[GREEDY_STEPS], offset + frames)
+                if GREEDY_CLEANED in metrics:  # a capped check logs no steps: it counts at the cap
+                    ctx.report(metrics.get(GREEDY_STEPS, float(s.eval_max_steps)), offset + frames)
             seeds.append(train_seed(ctx, overrides, int(seed), zero_shot=zero_shot,
                                     episodes=int(s.zero_shot_episodes), on_metrics=report))
         solve = mean([frames_share(r, budget) for r in seeds])
         coverage = mean([r["zero_shot"][zero_shot[0]]["coverage"] for r in seeds]) if zero_shot else 1.0
-        metrics = {"frames_share": solve, "solved_seeds": sum(r["solved_at_frames"] is not None for r in seeds)}
-        if zero_shot:
-            z = zero_shot[0]
-            metrics.update({f"zero_shot/{z}/coverage": coverage,
-                            f"zero_shot/{z}/distance_m": mean([r["zero_shot"][z]["distance_m"] for r in seeds])})
+        metrics = {FRAMES_SHARE: solve, SOLVED_SEEDS: sum(r["solved_at_frames"] is not None for r in seeds)}
         attrs = {"seeds": [without_paths(r) for r in seeds], "frames_share": solve, "zero_shot_coverage": coverage}
-        return TrialResult(solve + (1.0 - coverage), metrics, attrs)
+        row = result_row(seeds, zero_shot[0] if zero_shot else None)
+        return TrialResult(solve + (1.0 - coverage), metrics, attrs, row=row)
+
+    def trial_label(self, params: dict[str, Any], cfg: DictConfig) -> str:
+        """``shaping-R<base>-s<seeds>`` (``shaping-R2.43-s0``)."""
+        return f"shaping-R{params['shaping.base']:.3g}-s" + ",".join(str(v) for v in cfg.study.seeds)
 
     def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
         trials = completed(study)
@@ -96,7 +102,13 @@ class ShapingStudy(StudyDefinition):
             ax.set_xlabel("shaping base R")
             ax.set_title(label)
         axes[0].legend()
-        fig.suptitle(f"study=shaping: {len(trials)} trials, best R = {study.best_params['shaping.base']:.3f}")
+        best = best_trials(study)
+        if len(best) > 1:
+            tied = ", ".join(f"{t.params['shaping.base']:.3g}" for t in best)
+            verdict = f"a tie: {len(best)} trials share the best objective {best[0].value:.4g} (R = {tied})"
+        else:
+            verdict = f"best R = {best[0].params['shaping.base']:.3f} (objective {best[0].value:.4g})"
+        fig.suptitle(f"study=shaping: {len(trials)} trials, {verdict}")
         fig.tight_layout()
         path = out_dir / "shaping_R.png"
         fig.savefig(path, dpi=110)

@@ -25,7 +25,8 @@ from omegaconf import DictConfig  # noqa: E402
 from pipeline.errors import ConfigError  # noqa: E402
 from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed  # noqa: E402
 from studies.figures import COLOURS, markdown_table  # noqa: E402
-from studies.runs import frames_share, train_seed  # noqa: E402
+from components.tracking.schema import FRAMES_SHARE  # noqa: E402
+from studies.runs import frames_share, result_row, train_seed  # noqa: E402
 
 
 def empty_room(n: int, folder: Path) -> Path:
@@ -39,6 +40,8 @@ def empty_room(n: int, folder: Path) -> Path:
 
 class SizesStudy(StudyDefinition):
     """The sizes grid; see the module docstring."""
+
+    objective_text = "frames to solve / budget (budget + 1 when never), lower is better"
 
     def check(self, cfg: DictConfig) -> None:
         listed(cfg.study.variants, "study.variants", str)
@@ -57,8 +60,7 @@ class SizesStudy(StudyDefinition):
                      "train": {"frames": frames, "target_steps": n * n + 1, "eval_max_steps": 4 * n * n}}
         record = train_seed(ctx, overrides, int(ctx.params["seed"]), groups={"variant": str(ctx.params["variant"])})
         share = frames_share(record, frames)
-        return TrialResult(share, {"frames_share": share, **{k.replace("/", "_"): v for k, v in record["last"].items()}},
-                           {"seed_record": record})
+        return TrialResult(share, {FRAMES_SHARE: share}, {"seed_record": record}, row=result_row([record], None))
 
     def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
         trials = completed(study)

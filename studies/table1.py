@@ -20,6 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.loader import load_map
 from components.evaluation.report import PAPER_MAP, PAPER_TABLE_I
+from components.tracking.schema import planner_metrics
 from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map
 from pipeline.train import run_name, train
 from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
@@ -42,7 +43,7 @@ def policy_checkpoint(ctx: TrialContext) -> Path:
     marker = Path(str(cfg.train.checkpoint_dir)) / f"{run_name(cfg)}.path"  # where the study's policy lies
     if marker.is_file() and Path(marker.read_text().strip()).is_file():
         return Path(marker.read_text().strip())
-    result = train(cfg, parent_run_id=ctx.run_id)
+    result = train(cfg, parent_run_id=ctx.parent_run_id)
     result["tracker"].finish()
     marker.parent.mkdir(parents=True, exist_ok=True)
     marker.write_text(result["summary"]["checkpoint"])
@@ -51,6 +52,8 @@ def policy_checkpoint(ctx: TrialContext) -> Path:
 
 class Table1Study(StudyDefinition):
     """The maps grid; see the module docstring."""
+
+    objective_text = "the policy's share of tiles left dirty, lower is better"
 
     def check(self, cfg: DictConfig) -> None:
         listed(cfg.study.maps, "study.maps", str)
@@ -68,10 +71,15 @@ class Table1Study(StudyDefinition):
                            out_dir=ctx.out_dir, label=name, device=str(ctx.cfg.device), echo=None)
         rows = {p["planner"]: {k: float(p[k]) for k in KEPT} for p in doc["planners"]}
         info = {k: doc[k] for k in ("height", "width", "reachable_tiles", "lower_bound_m")}
-        metrics = {f"{p}/{k}": v for p, d in rows.items() for k, v in d.items()}
+        # One schema: the policy's numbers as eval/* (the planners' are in results.json and the table).
+        metrics = planner_metrics(doc, "policy")
         pictures = sorted(ctx.out_dir.glob("path_*.png"))
+        row = {"zeroshot_coverage": rows["policy"]["coverage"], "zeroshot_distance_m": rows["policy"]["distance_m"]}
         return TrialResult(1.0 - rows["policy"]["coverage"], metrics, {"planners": rows, "map_info": info},
-                           [ctx.out_dir / "results.json", *pictures])
+                           [ctx.out_dir / "results.json", *pictures], row=row)
+
+    def trial_label(self, params: dict[str, Any], cfg: DictConfig) -> str:
+        return f"table1-{params['map']}"
 
     def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
         trials = sorted(completed(study), key=lambda t: list(cfg.study.maps).index(t.params["map"])

@@ -1,10 +1,14 @@
-"""MLflow runs of an Optuna study: one parent run a study, one nested child run a trial.
+"""MLflow runs of an Optuna study: one parent run a study, and under it the trials' runs.
 
-The MLflow UI nests a run under the run named by its ``mlflow.parentRunId`` tag, so a study
-shows as one row that opens onto its trials (and each trial onto its seeds' training
-runs). Every call goes through an ``MlflowClient`` by run id, never through MLflow's
-"active run", so a training run may be active at the same time; several worker processes
-may write to the same parent through a tracking server.
+Two levels only: the MLflow UI nests a run under the run named by its
+``mlflow.parentRunId`` tag, so a study shows as one row (its description holds the
+results table) that opens onto the runs of its trials: each seed's training run (tag
+``study_role=train``) or, for a trial that trains nothing, one run of its own
+(``study_role=trial``). Every run of a trial carries the tags ``study``, ``trial`` (its
+number) and ``trial_name`` (``ablation-no_es-s0``). Every call goes through an
+``MlflowClient`` by run id, never through MLflow's "active run", so a training run may be
+active at the same time; several worker processes may write to the same parent through a
+tracking server.
 """
 
 from __future__ import annotations
@@ -20,9 +24,15 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from components.tracking.mlflow_run import flatten
+from components.tracking.store import experiment_id
 
 #: MLflow's tag that nests a run under another in the UI.
 PARENT_TAG = "mlflow.parentRunId"
+#: A run's part in a study (``parent``, ``train``, ``trial``), and the parent's compare-view link.
+ROLE_TAG, COMPARE_TAG = "study_role", "study.compare_url"
+NOTE_TAG = "mlflow.note.content"
+#: The longest tag value MLflow stores (``mlflow.utils.validation.MAX_TAG_VAL_LENGTH``).
+MAX_TAG = 8000
 
 
 class StudyRuns:
@@ -30,24 +40,23 @@ class StudyRuns:
 
     Args:
         uri: tracking URI (``sqlite:///mlflow.db``, or a server's ``http://host:port``).
-        experiment: experiment name (created if missing; a concurrent creation is tolerated).
+        experiment: experiment name (created if missing, like every experiment of the project:
+            artefacts beside a local store or under ``artifacts``; a concurrent creation is tolerated).
+        artifacts: artefact root of a new experiment (``tracking.artifacts``).
     """
 
-    def __init__(self, uri: str, experiment: str) -> None:
+    def __init__(self, uri: str, experiment: str, artifacts: str | None = None) -> None:
         if not uri or not experiment:
             raise ValueError(f"expected a tracking URI and an experiment name, got {uri!r}, {experiment!r}")
         self.uri = uri
         self.client = MlflowClient(tracking_uri=uri)
-        self.experiment_id = self._experiment(experiment)
+        self.experiment_id = self._experiment(experiment, artifacts)
 
-    def _experiment(self, name: str) -> str:
+    def _experiment(self, name: str, artifacts: str | None) -> str:
         for _ in range(5):
-            found = self.client.get_experiment_by_name(name)
-            if found is not None:
-                return found.experiment_id
             try:
-                return self.client.create_experiment(name)
-            except MlflowException:  # another worker created it meanwhile
+                return experiment_id(self.client, name, self.uri, artifacts)
+            except MlflowException:  # another worker created it meanwhile, and it is not readable yet
                 time.sleep(0.2)
         raise RuntimeError(f"could not create or find the MLflow experiment {name!r} at {self.uri}")
 
@@ -62,17 +71,36 @@ class StudyRuns:
     def start_parent(self, study: str, params: Mapping[str, Any]) -> str:
         """A new parent run named ``study-<study>``, holding the study's settings as params."""
         run = self.client.create_run(self.experiment_id, run_name=f"study-{study}",
-                                     tags={"study": study, "study_role": "parent"})
+                                     tags={"study": study, ROLE_TAG: "parent",
+                                           NOTE_TAG: f"study={study}: running; the results table comes "
+                                                     "when a command of the study ends."})
         self.log_params(run.info.run_id, params)
         return run.info.run_id
 
-    def start_child(self, parent_id: str, study: str, trial: int, params: Mapping[str, Any]) -> str:
-        """A trial's run ``<study>-t<trial>``, nested under ``parent_id``, with the trial's params."""
-        run = self.client.create_run(self.experiment_id, run_name=f"{study}-t{trial}",
-                                     tags={PARENT_TAG: parent_id, "study": study, "trial": str(trial),
-                                           "study_role": "trial"})
+    def start_trial_run(self, parent_id: str, tags: Mapping[str, str], params: Mapping[str, Any]) -> str:
+        """A run of its own for a trial that trains nothing (named by its ``trial_name`` tag)."""
+        run = self.client.create_run(self.experiment_id, run_name=str(tags["trial_name"]),
+                                     tags={**tags, PARENT_TAG: parent_id, ROLE_TAG: "trial"})
         self.log_params(run.info.run_id, params)
         return run.info.run_id
+
+    def trial_runs(self, parent_id: str, trial: int) -> list:
+        """The runs of trial number ``trial`` under ``parent_id`` (its training runs or its own run)."""
+        return self.client.search_runs([self.experiment_id],
+                                       f"tags.`{PARENT_TAG}` = '{parent_id}' and tags.trial = '{int(trial)}'",
+                                       max_results=1000, order_by=["attributes.start_time ASC"])
+
+    def end_trial_runs(self, parent_id: str, trial: int, status: str, tags: Mapping[str, Any],
+                       only_running: bool = False) -> list[str]:
+        """Tag the trial's runs and end them with ``status``; their ids (``only_running``: RUNNING ones only)."""
+        ended = []
+        for run in self.trial_runs(parent_id, trial):
+            if only_running and run.info.status != "RUNNING":
+                continue
+            self.set_tags(run.info.run_id, tags)
+            self.finish(run.info.run_id, status)
+            ended.append(run.info.run_id)
+        return ended
 
     def reopen(self, run_id: str) -> None:
         self.client.update_run(run_id, status="RUNNING")
@@ -91,7 +119,7 @@ class StudyRuns:
             self.client.log_batch(run_id, metrics=batch)
 
     def set_tags(self, run_id: str, tags: Mapping[str, Any]) -> None:
-        self.client.log_batch(run_id, tags=[RunTag(k, str(v)[:5000]) for k, v in tags.items()])
+        self.client.log_batch(run_id, tags=[RunTag(k, str(v)[:MAX_TAG]) for k, v in tags.items()])
 
     def log_artifact(self, run_id: str, path: str | Path, folder: str | None = None) -> None:
         if Path(path).exists():
@@ -104,6 +132,6 @@ class StudyRuns:
         self.client.set_terminated(run_id, status=status)
 
     def children(self, parent_id: str) -> list:
-        """The parent's trial runs (for notebooks and tests)."""
+        """The runs under the parent, oldest first (for the summary, notebooks and tests)."""
         return self.client.search_runs([self.experiment_id], f"tags.`{PARENT_TAG}` = '{parent_id}'",
-                                       max_results=10000)
+                                       max_results=10000, order_by=["attributes.start_time ASC"])

@@ -39,27 +39,38 @@ def study_runs(tmp: Path, experiment: str = "cleaning-robot-shaping"):
 def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, study_overrides):
     first = cli(shaping_args(study_overrides, tmp_path), tmp_path)
     assert first.returncode == 0, first.stderr[-3000:]
-    assert "study shaping: 2 complete" in first.stdout
+    assert "study shaping: 2 complete, 0 pruned, 0 failed, 0 running, 0 waiting of 2 trials" in first.stdout
     study = optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db")
     assert [t.state for t in study.trials] == [optuna.trial.TrialState.COMPLETE] * 2
     assert all(1.0 <= t.params["shaping.base"] <= 3.0 for t in study.trials)
     roles = study_runs(tmp_path)
     [parent] = roles["parent"]
-    assert len(roles["trial"]) == 2 and len(roles["train"]) == 2
-    assert {r.data.tags["mlflow.parentRunId"] for r in roles["trial"]} == {parent.info.run_id}
-    trial_ids = {r.info.run_id for r in roles["trial"]}
-    assert {r.data.tags["mlflow.parentRunId"] for r in roles["train"]} == trial_ids  # seeds nest under trials
-    for r in roles["trial"]:
-        assert r.info.status == "FINISHED" and "objective" in r.data.metrics and "frames_share" in r.data.metrics
+    assert set(roles) == {"parent", "train"} and len(roles["train"]) == 2  # two levels: parent, then its runs
+    assert {r.data.tags["mlflow.parentRunId"] for r in roles["train"]} == {parent.info.run_id}
+    names = {f"shaping-R{t.params['shaping.base']:.3g}-s0" for t in study.trials}
+    assert {r.info.run_name for r in roles["train"]} == names  # named by what varies
+    for r in roles["train"]:
+        assert r.info.status == "FINISHED" and r.data.tags["trial_name"] == r.info.run_name
+        assert {"study/objective", "study/frames_share", "zeroshot/coverage", "summary/solved"} <= set(r.data.metrics)
+        assert not [k for k in r.data.metrics if "empty5x5" in k or k.startswith("zero_shot")]
         assert 1.0 <= float(r.data.params["shaping.base"]) <= 3.0
-    assert parent.data.metrics["best_value"] == pytest.approx(study.best_value)
-    assert float(parent.data.tags["best.shaping.base"]) == pytest.approx(study.best_params["shaping.base"])
+    assert not parent.data.metrics  # its chart view is the training runs', not bookkeeping
+    assert float(parent.data.tags["best.objective"]) == pytest.approx(study.best_value)
+    note = parent.data.tags["mlflow.note.content"]
+    assert "| trial | state | objective | frames to solve | solved seeds | zero-shot coverage (empty5x5) |" in note
+    assert all(f"| {name} | COMPLETE |" in note for name in names)
+    assert ("**A tie:**" in note) == ("best.tie" in parent.data.tags) and ("**Best:**" in note or "**A tie:**" in note)
+    assert f"({parent.data.tags['study.compare_url']})" in note and "#/compare-runs?runs=" in note
     client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("cleaning-robot-shaping")
+    assert exp.artifact_location == (tmp_path / "mlartifacts" / "cleaning-robot-shaping").as_uri()
+    assert exp.tags["mlflow.experimentKind"] == "custom_model_development"
     artefacts = {a.path for a in client.list_artifacts(parent.info.run_id)}
     assert {"optuna", "figures", "trials.csv", "study.json"} <= artefacts
     plots = {a.path for a in client.list_artifacts(parent.info.run_id, "optuna")}
     assert {"optuna/history.png", "optuna/slice.png"} <= plots
     assert "figures/shaping_R.png" in {a.path for a in client.list_artifacts(parent.info.run_id, "figures")}
+    assert (tmp_path / "mlartifacts" / "cleaning-robot-shaping" / parent.info.run_id / "artifacts" / "study.json").is_file()
 
     again = cli(shaping_args(study_overrides, tmp_path), tmp_path)  # the same command continues the same study
     assert again.returncode == 0, again.stderr[-3000:]
@@ -68,9 +79,10 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
     assert len({t.params["shaping.base"] for t in study.trials}) == 4
     roles = study_runs(tmp_path)
-    assert len(roles["parent"]) == 1 and len(roles["trial"]) == 4
-    assert sorted(int(r.data.tags["trial"]) for r in roles["trial"]) == [0, 1, 2, 3]
-    assert {t.user_attrs["run_id"] for t in study.trials} == {r.info.run_id for r in roles["trial"]}
+    assert len(roles["parent"]) == 1 and len(roles["train"]) == 4
+    assert sorted(int(r.data.tags["trial"]) for r in roles["train"]) == [0, 1, 2, 3]
+    assert {t.user_attrs["run_id"] for t in study.trials} == {r.info.run_id for r in roles["train"]}
+    assert roles["parent"][0].data.tags["mlflow.note.content"].count(" | COMPLETE | ") == 4
 
 
 @pytest.mark.parametrize("arg, message", [
@@ -93,24 +105,47 @@ def test_study__diverging_trials_are_recorded_failed_and_the_study_goes_on(run_s
     assert all("non-finite loss" in t.user_attrs["error"] or "nan" in t.user_attrs["error"] for t in study.trials)
     assert doc["failed"] == 2 and doc["complete"] == 0
     roles = study_runs(tmp_path)
-    assert [r.info.status for r in roles["trial"]] == ["FAILED", "FAILED"]
+    assert [r.info.status for r in roles["train"]] == ["FAILED", "FAILED"]
+    assert all("nan" in r.data.tags["error"] or "non-finite" in r.data.tags["error"] for r in roles["train"])
+    note = roles["parent"][0].data.tags["mlflow.note.content"]
+    assert "2 trials (0 complete, 0 running, 2 failed" in note and note.count(" | FAIL | ") == 2
 
 
-def test_study__a_dead_workers_trial_is_failed_and_retried_with_its_parameters(run_study, tmp_path):
+def test_study__a_dead_workers_trial_is_failed_and_retried_with_its_parameters(run_study, tmp_path, caplog):
     from omegaconf import OmegaConf
+
+    from components.tracking.study_runs import StudyRuns
+    from pipeline.study import PARENT_ATTR
     settings = OmegaConf.create({"storage": f"sqlite:///{tmp_path}/optuna.db", "heartbeat_s": 1, "grace_s": 2,
                                  "max_retry": 2})
     storage = open_storage(settings)
     study = optuna.create_study(study_name="shaping", storage=storage)
     dead = study.ask({"shaping.base": optuna.distributions.FloatDistribution(1.0, 3.0)})
     storage.record_heartbeat(dead._trial_id)  # a worker that beat once, then died (kill -9)
+    # ... in the middle of its training run, under the study's parent run.
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    runs = StudyRuns(uri, "cleaning-robot-shaping")
+    parent = runs.start_parent("shaping", {})
+    study.set_user_attr(PARENT_ATTR, {uri: parent})
+    orphan = runs.client.create_run(runs.experiment_id, run_name="shaping-R2-s0",
+                                    tags={"mlflow.parentRunId": parent, "trial": str(dead.number),
+                                          "study_role": "train", "study": "shaping"}).info.run_id
     time.sleep(3)
-    run_study("shaping", **{"study.n_trials": "1", "study.seeds": "[0]", "study.zero_shot_map": "null",
-                            "study.heartbeat_s": "1", "study.grace_s": "2"})
+    with caplog.at_level("WARNING", logger="pipeline.study_stale"):
+        doc, _ = run_study("shaping", **{"study.n_trials": "1", "study.seeds": "[0]", "study.zero_shot_map": "null",
+                                         "study.heartbeat_s": "1", "study.grace_s": "2"})
     study = optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db")
     first, retry = study.trials
     assert first.state == optuna.trial.TrialState.FAIL and retry.state == optuna.trial.TrialState.COMPLETE
     assert retry.params == first.params and retry.system_attrs["failed_trial"] == first.number
+    ended = runs.client.get_run(orphan)
+    assert ended.info.status == "FAILED" and ended.data.tags["retried_as"] == f"trial {retry.number}"
+    [line] = [r.getMessage() for r in caplog.records if r.name == "pipeline.study_stale"]
+    assert "trial 0" in line and "no heartbeat" in line and "1 MLflow run(s) ended FAILED" in line
+    assert f"retried as trial {retry.number}" in line
+    assert doc["failed"] == 1 and doc["complete"] == 1 and doc["running"] == 0
+    note = runs.client.get_run(parent).data.tags["mlflow.note.content"]
+    assert "(retry of 0) | COMPLETE |" in note and " | FAIL | " in note
 
 
 def test_study_alias__task_study_is_study_shaping_unless_a_study_is_named():

@@ -100,11 +100,11 @@ def test_study_workers__two_workers_share_one_postgres_study_every_trial_once(tm
     experiment = client.get_experiment_by_name("cleaning-robot-shaping")
     runs = client.search_runs([experiment.experiment_id], max_results=100)
     parents = [r for r in runs if r.data.tags.get("study_role") == "parent"]
-    trials = [r for r in runs if r.data.tags.get("study_role") == "trial"]
+    trials = [r for r in runs if r.data.tags.get("study_role") == "train"]  # one seed: a training run a trial
     assert len(parents) == 1
     assert sorted(int(r.data.tags["trial"]) for r in trials) == [0, 1, 2, 3]  # each trial ran exactly once
     assert {r.data.tags["mlflow.parentRunId"] for r in trials} == {parents[0].info.run_id}
     assert {t.user_attrs["run_id"] for t in study.trials} == {r.info.run_id for r in trials}
-    assert all("objective" in r.data.metrics for r in trials)
+    assert all("study/objective" in r.data.metrics for r in trials)
     artefacts = {a.path for a in client.list_artifacts(parents[0].info.run_id)}
     assert {"optuna", "trials.csv"} <= artefacts  # logged through the server's artefact proxy
