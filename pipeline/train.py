@@ -75,7 +75,8 @@ def loop_config(cfg: DictConfig, maps: list) -> LoopConfig:
     try:
         return LoopConfig(frames=t.frames, max_seconds=t.max_seconds, eval_every=int(t.eval_every),
                           eval_max_steps=greedy_cap(cfg, maps), target_steps=t.target_steps,
-                          checkpoint_every=int(t.checkpoint_every), progress=bool(t.progress))
+                          checkpoint_every=int(t.checkpoint_every), progress=bool(t.progress),
+                          episodes=t.get("episodes"))
     except ValueError as err:
         raise ConfigError(str(err)) from err
 

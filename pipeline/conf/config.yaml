@@ -42,6 +42,9 @@ train:
   # stopped there still explores and cleans living20 zero-shot (3/3 seeds), while training
   # on to 200k-1.2M frames collapses it into loops (benchmarks/RESULTS.md).
   target_steps: 26
+  # Stop once this many training episodes have ended (null: none). The paper's budgets are
+  # 10,000 and 50,000 episodes (Fig. 10).
+  episodes: null
   max_seconds: 240
   resume: false
   # A resume whose settings (env, variant, algo, shaping, seed, train budget) or map content
