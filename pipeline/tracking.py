@@ -26,6 +26,7 @@ from components.training.checkpoint import previous_path
 from components.tracking.store import NAME_TAG, RUN_KEY_TAG, experiment_id, runs_with_tags, unique_run_name
 from pipeline.errors import ConfigError
 from pipeline.params import planner_params
+from pipeline.store_checks import store_lock
 
 CHECKPOINT_FILE = "last.pt"
 
@@ -75,16 +76,17 @@ def open_train_run(cfg: DictConfig, run_key: str, tags: Mapping[str, Any], run_i
     extra = {str(k): str(v) for k, v in (cfg.tracking.get("tags") or {}).items()}
     name_tags = {RUN_KEY_TAG: run_key, **({NAME_TAG: shown} if shown != run_key else {})}
     name = shown
-    if run_id is None:
-        client = MlflowClient(tracking_uri=store)
-        exp = experiment_id(client, str(cfg.tracking.experiment), store, artifacts(cfg))
-        name = unique_run_name(client, exp, shown, tag=NAME_TAG if shown != run_key else RUN_KEY_TAG)
-    try:
-        return TrackedRun(store, str(cfg.tracking.experiment), name, {**tags, **extra, **name_tags}, run_id=run_id,
-                          parent_run_id=parent_run_id, artifacts=artifacts(cfg),
-                          system_metrics=bool(cfg.tracking.get("system_metrics", False)))
-    except ValueError as err:
-        raise ConfigError(str(err)) from err
+    with store_lock(store):  # the name is picked and taken at once: concurrent runs of a key get distinct names
+        if run_id is None:
+            client = MlflowClient(tracking_uri=store)
+            exp = experiment_id(client, str(cfg.tracking.experiment), store, artifacts(cfg))
+            name = unique_run_name(client, exp, shown, tag=NAME_TAG if shown != run_key else RUN_KEY_TAG)
+        try:
+            return TrackedRun(store, str(cfg.tracking.experiment), name, {**tags, **extra, **name_tags},
+                              run_id=run_id, parent_run_id=parent_run_id, artifacts=artifacts(cfg),
+                              system_metrics=bool(cfg.tracking.get("system_metrics", False)))
+        except ValueError as err:
+            raise ConfigError(str(err)) from err
 
 
 def map_fingerprint(gmap: GridMap) -> str:
@@ -121,10 +123,11 @@ def log_room(cfg: DictConfig, gmap: GridMap, doc: Mapping[str, Any], *, planners
     pictures = {}
     if folder is not None:
         pictures = {p: folder / f"path_{p}.png" for p in planners if (folder / f"path_{p}.png").is_file()}
-    return log_evaluation(uri(cfg), str(cfg.tracking.eval_experiment), sub,
-                          name=f"{kind}-{Path(str(doc['map'])).stem}-s{cfg.seed}",
-                          tags={"task": "evaluate", "seed": cfg.seed, SOURCE_TAG: kind, "episodes": int(episodes)},
-                          params={**params, "eval.planners": list(planners)},
-                          planner_params={p: planner_params(cfg, p) for p in planners}, key=key,
-                          files=list(files), pictures=pictures, extra_metrics=extra_metrics,
-                          parent_run_id=parent_run_id, artifacts=artifacts(cfg))
+    with store_lock(uri(cfg)):  # looked up and logged at once: concurrent runs log a shared baseline once
+        return log_evaluation(uri(cfg), str(cfg.tracking.eval_experiment), sub,
+                              name=f"{kind}-{Path(str(doc['map'])).stem}-s{cfg.seed}",
+                              tags={"task": "evaluate", "seed": cfg.seed, SOURCE_TAG: kind, "episodes": int(episodes)},
+                              params={**params, "eval.planners": list(planners)},
+                              planner_params={p: planner_params(cfg, p) for p in planners}, key=key,
+                              files=list(files), pictures=pictures, extra_metrics=extra_metrics,
+                              parent_run_id=parent_run_id, artifacts=artifacts(cfg))
