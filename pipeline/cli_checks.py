@@ -19,9 +19,8 @@ def one_line(text: object, limit: int = 400) -> str:
     return flat if len(flat) <= limit else flat[: limit - 3] + "..."
 
 
-def _looks_applicable(overrides: Sequence[str], conf_dir: Path) -> bool:
-    """A cheap first look: every plain ``key=value`` names a key of the raw config tree (root
-    config plus the default group options) and sets no section to a scalar."""
+def _raw_tree(conf_dir: Path):
+    """The raw config tree: the root config plus the default group options."""
     from omegaconf import DictConfig, OmegaConf
 
     root = OmegaConf.load(conf_dir / "config.yaml")
@@ -30,6 +29,40 @@ def _looks_applicable(overrides: Sequence[str], conf_dir: Path) -> bool:
             for group, option in entry.items():
                 node = OmegaConf.load(conf_dir / group / f"{option}.yaml")
                 root[group] = node[group] if group in node and len(node) == 1 else node
+    return root
+
+
+def _keys(node, prefix: str = "") -> list[str]:
+    from omegaconf import DictConfig
+
+    out = []
+    for key in node:
+        if str(key).startswith("_") or key == "defaults":
+            continue
+        name = f"{prefix}{key}"
+        out.append(name)
+        value = node._get_node(key)
+        if isinstance(value, DictConfig):
+            out += _keys(value, f"{name}.")
+    return out
+
+
+def nearest_keys(key: str, conf_dir: Path = CONF_DIR, n: int = 3) -> list[str]:
+    """The valid keys closest to ``key`` (for an unknown key's message)."""
+    import difflib
+
+    keys = _keys(_raw_tree(conf_dir))
+    same_section = [k for k in keys if k.rsplit(".", 1)[0] == key.rsplit(".", 1)[0] and "." in key]
+    return difflib.get_close_matches(key, keys, n=n, cutoff=0.6) or difflib.get_close_matches(
+        key, same_section, n=n, cutoff=0.0) or [k for k in keys if "." not in k][:8]
+
+
+def _looks_applicable(overrides: Sequence[str], conf_dir: Path) -> bool:
+    """A cheap first look: every plain ``key=value`` names a key of the raw config tree (root
+    config plus the default group options) and sets no section to a scalar."""
+    from omegaconf import DictConfig, OmegaConf
+
+    root = _raw_tree(conf_dir)
     for arg in overrides:
         key, _, value = arg.partition("=")
         if key[:1] in "+~" or key.startswith("hydra") or (conf_dir / key).is_dir():
@@ -62,14 +95,23 @@ def check_overrides(argv: Sequence[str], conf_dir: Path = CONF_DIR) -> str | Non
             parser.parse_overrides([arg])
         except OverrideParseException as err:
             reason = one_line(err).split(" See https://")[0]
-            return f"cannot read the override {arg!r}: {reason} (expected key=value; quote lists as 'key=[a,b]')"
+            hint = "quote lists as 'key=[a,b]'"
+            if "LexerNoViableAlt" in reason or "token recognition" in reason:  # a character Hydra's grammar lacks
+                key, _, value = arg.partition("=")
+                hint = f"quote a value with such characters, e.g. '{key}=\"{value}\"' in the shell"
+            return f"cannot read the override {arg!r}: {reason} (expected key=value; {hint})"
     if _looks_applicable(overrides, conf_dir):
         return None
     try:
         with initialize_config_dir(config_dir=str(conf_dir.resolve()), version_base=None):
             compose("config", overrides=overrides, return_hydra_config=True)
     except (HydraException, OmegaConfBaseException) as err:
-        return one_line(err)
+        message = one_line(err)
+        if message.startswith("Could not override '"):  # Hydra suggests +key, which adds a key nothing reads
+            key = message.split("'", 2)[1]
+            return (f"Could not override {key!r}: no such key; the nearest valid keys are {nearest_keys(key, conf_dir)} "
+                    "(a '+' before a new key adds one that nothing reads)")
+        return message
     return None
 
 

@@ -79,6 +79,9 @@ BAD = [
     (["task=evaluate", "env.map=HUGEMAP"], "expected 1000000 map rows (the header's height), got 2"),
     (["task=evaluate", "env.map=PGMMAP"], "the header says 40x20 pixels (800 bytes), the file holds 1600"),
     (["env.n_envs=200000000"], "env.n_envs: 200000000 rows of a 5x5 map need about"),
+    # Hints that lead somewhere: the nearest real keys (not +key, which nothing reads), how to quote.
+    (["train.frame=5"], "Could not override 'train.frame': no such key; the nearest valid keys are ['train.frames'"),
+    (["env.map=/tmp/\u00e9/room.txt"], "quote a value with such characters, e.g. 'env.map=\"/tmp/\u00e9/room.txt\"'"),
 ]
 
 

@@ -184,9 +184,20 @@ def _number(config: dict[str, Any], key: str, marks: dict[str, tuple[int, int]],
     ok = ok and (low < value if low_open else low <= value) and value <= high
     if not ok:
         bound = f"> {low}" if high == math.inf else f"in {'(' if low_open else '['}{low}, {high}]"
-        raise MapFormatError(f"expected {key} as a number {bound}, got {value!r}",
+        raise MapFormatError(f"expected {key} as a number {bound}, got {value!r}{_text_hint(value)}",
                              source, *marks.get(key, (None, None)))
     return float(value)
+
+
+def _text_hint(value: object) -> str:
+    """Why a number reads as text: YAML 1.1 takes ``1e-9`` (no ``.`` before the exponent) as a string."""
+    try:
+        number = float(value) if isinstance(value, str) else None
+    except ValueError:
+        number = None
+    if number is None:
+        return ""
+    return f", which YAML reads as text (write {number:.1e}: a '.' before the exponent makes it a number)"
 
 
 def _check_origin(config: dict[str, Any], marks: dict[str, tuple[int, int]], source: str) -> None:

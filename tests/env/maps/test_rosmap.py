@@ -194,3 +194,12 @@ def test_pgm__a_raster_longer_than_its_header_is_an_error_naming_both_sizes() ->
     assert "1600 bytes, 40x40 pixels at the header's width" in message
     # One line end after the raster is what some writers add: still the header's size.
     assert parse_pgm(b"P5\n2 1\n255\n\x00\xff\n").shape == (1, 2)
+
+
+def test_rosmap__an_exponent_yaml_reads_as_text_is_explained(tmp_path: Path) -> None:
+    yaml_path = write_map(tmp_path, sample_pixels())
+    yaml_path.write_text(yaml_path.read_text().replace("resolution: 0.25", "resolution: 1e-9"))
+    with pytest.raises(MapFormatError) as info:
+        read_rosmap(yaml_path)
+    assert "expected resolution as a number > 0.0, got '1e-9', which YAML reads as text" in str(info.value)
+    assert "write 1.0e-09" in str(info.value)
