@@ -30,6 +30,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from components.env.env import CleaningEnv
 from components.evaluation.metrics import EpisodeMetrics, summarize
 from components.evaluation.path_array import PathArray, PathRecorder
+from components.evaluation.progress import EvalProgress
 
 #: Builds the env for ``n`` episodes (its batch size), with the evaluation's cap and seed.
 EnvFactory = Callable[[int], EnvBase]
@@ -169,16 +170,27 @@ def _play(policy: Policy, env: EnvBase, tally: _Tally, path: PathRecorder) -> np
     reachable = base_env(env).bank.reachable.cpu().numpy()[td.get("map_id").cpu().numpy()]
     tally.start(td)
     _record(path, td)
-    while tally.alive.any():
-        first_alive = bool(tally.alive[0])
-        # pop, not get: a "next" left inside the previous tensordict would chain every
-        # step's state (a full grid each) to the reset one for the whole episode.
-        nxt = env.step(policy(td)).pop("next")
-        tally.add(nxt)
-        if first_alive:
-            _record(path, nxt)
-        td = nxt  # the next state, done flags included (what step_mdp keeps, without its copying)
+    progress, step = EvalProgress(type(policy).__name__), 0
+    try:
+        while tally.alive.any():
+            td = _step(policy, env, td, tally, path)
+            step += 1
+            progress.update(step, tally.alive, tally.dirty_left, reachable)
+    finally:
+        progress.close()
     return reachable
+
+
+def _step(policy: Policy, env: EnvBase, td: TensorDictBase, tally: _Tally, path: PathRecorder) -> TensorDictBase:
+    """One step of every row; the next state."""
+    first_alive = bool(tally.alive[0])
+    # pop, not get: a "next" left inside the previous tensordict would chain every
+    # step's state (a full grid each) to the reset one for the whole episode.
+    nxt = env.step(policy(td)).pop("next")
+    tally.add(nxt)
+    if first_alive:
+        _record(path, nxt)
+    return nxt  # the next state, done flags included (what step_mdp keeps, without its copying)
 
 
 def evaluate_planner(planner: Policy, make_env: EnvFactory, episodes: int, *, name: str | None = None,
