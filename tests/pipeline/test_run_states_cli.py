@@ -5,6 +5,7 @@ with one line and exit status 130, and a study refused at once leaves no run and
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -21,16 +22,25 @@ from test_reliability_cli import runs, tiny
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def _tmpfs(folder: Path, size: str):
+    folder.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+    yield folder
+    subprocess.run(["umount", str(folder)], capture_output=True)
+
+
 @pytest.fixture
 def small_disk(tmp_path):
     """A 64 KiB tmpfs (a full disk after the first few writes); skipped where mounting is not allowed."""
-    mount = tmp_path / "small"
-    mount.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount)],
-                      capture_output=True).returncode != 0:
-        pytest.skip("cannot mount a tmpfs here (needs root)")
-    yield mount
-    subprocess.run(["umount", str(mount)], capture_output=True)
+    yield from _tmpfs(tmp_path / "small", "64k")
+
+
+@pytest.fixture
+def store_disk(tmp_path):
+    """A 16 MiB tmpfs for a store that is then made read-only."""
+    yield from _tmpfs(tmp_path / "store", "16m")
 
 
 def test_cli__a_full_disk_after_the_run_exists_ends_it_failed_with_the_reason(tmp_path, small_disk):
@@ -114,3 +124,28 @@ def test_cli__no_training_at_all_is_registered_only_when_asked(tmp_path):
     [run] = runs(tmp_path)
     assert "the weights are unchanged" in run.data.tags["learned_nothing"]
     assert len(_versions(tmp_path, run.info.run_id)) == 1
+
+
+def test_cli__a_read_only_store_is_refused_at_once(tmp_path, store_disk):
+    assert run_cli(["task=evaluate", "eval.planners=[zigzag]", "eval.pictures=false",
+                    f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", f"hydra.run.dir={tmp_path / 'a'}"], tmp_path)[0] == 0
+    shutil.copy(tmp_path / "mlflow.db", store_disk / "mlflow.db")  # a store nothing has open, then read-only
+    subprocess.run(["mount", "-o", "remount,ro", str(store_disk)], check=True)
+    store = f"sqlite:///{store_disk}/mlflow.db"
+    start = time.monotonic()
+    code, err = run_cli(tiny(tmp_path, **{"tracking.uri": store}), tmp_path)
+    assert_one_line_error(code, err, "cannot be written: Read-only file system")
+    assert time.monotonic() - start < 30 and not (tmp_path / "ckpt").exists()
+
+
+def test_cli__a_server_that_does_not_answer_is_reported_within_30_s(tmp_path):
+    import socket
+
+    with socket.socket() as silent:  # accepts connections (the kernel's backlog) and never answers
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(8)
+        start = time.monotonic()
+        code, err = run_cli(tiny(tmp_path, **{"tracking.uri": f"http://127.0.0.1:{silent.getsockname()[1]}"}),
+                            tmp_path)
+    assert_one_line_error(code, err, "no answer from the server within 10 s")
+    assert time.monotonic() - start < 30
