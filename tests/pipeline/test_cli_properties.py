@@ -24,6 +24,8 @@ VALUES = {
     "eval.planners": ["[zigzag]", "[greedy]", "[random,zigzag]", "[nope]", "[]", "zigzag", "[zigzag,zigzag]"],
     "device": ["cpu", "cuda", "gpu"],
     "variant": ["all", "no_dnut", "nope"],
+    # Stores that cannot be used are refused before the evaluation runs (one line, exit 2).
+    "tracking.uri": ["sqlite:///mlflow.db", "bogus://x", "sqlite:///room.txt", "http://127.0.0.1:9"],
 }
 
 rows = st.lists(st.text(alphabet=ROW_CHARS, min_size=1, max_size=7), min_size=0, max_size=6)
