@@ -10,7 +10,6 @@ already stored are not logged again either.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -22,10 +21,10 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 from torchrl.record.loggers.mlflow import MLFlowLogger
 
-from components.tracking.store import experiment_id
+# The store's URI helpers live in the light store module (pipeline.ui needs no torch); kept importable here.
+from components.tracking.store import (DEFAULT_URI, TrackingError, absolute_sqlite, default_uri,  # noqa: F401
+                                       experiment_id, store_error)
 
-#: MLflow 3.18 refuses file stores unless told; SQLite is the embedded default.
-DEFAULT_URI = "sqlite:///mlflow.db"
 #: Metric whose history tells how far a run got (every iteration logs it).
 PROGRESS_METRIC = "perf/frames_per_s"
 #: Per-step metrics wait in memory this long (or up to this many values) and then go in
@@ -74,22 +73,6 @@ def flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
         else:
             out[name] = str(value)[:6000]
     return out
-
-
-class TrackingError(ValueError):
-    """A tracking store that cannot be opened, or a run to resume that it does not hold."""
-
-
-def store_error(uri: str, err: Exception) -> TrackingError:
-    """The one-line error for a tracking store MLflow cannot open (``err`` its reason)."""
-    return TrackingError(f"tracking.uri: expected an MLflow store such as {DEFAULT_URI!r}, a folder or an "
-                         f"http(s):// server, got {uri!r} ({_gist(err)})")
-
-
-def _gist(err: Exception) -> str:
-    """The first sentence of an MLflow error, on one line."""
-    text = " ".join(str(err).split())
-    return text.split(". ")[0][:200]
 
 
 class TrackedRun:
@@ -204,24 +187,3 @@ class TrackedRun:
         self.flush()
         if mlflow.active_run() is not None:
             mlflow.end_run(status=status)
-
-
-def default_uri(uri: str | None) -> str:
-    """The tracking URI to use: the given one, ``MLFLOW_TRACKING_URI``, or local SQLite.
-
-    A relative SQLite path is made absolute against the working directory now. MLflow caches
-    one store (and its open connections) per URI string, so ``sqlite:///mlflow.db`` used from
-    two working directories in one process would write to the first directory's file.
-    """
-    return absolute_sqlite(uri or os.environ.get("MLFLOW_TRACKING_URI") or DEFAULT_URI)
-
-
-def absolute_sqlite(uri: str) -> str:
-    """``sqlite:///rel/path.db`` as ``sqlite:////abs/rel/path.db``; any other URI unchanged."""
-    prefix = "sqlite:///"
-    if not uri.startswith(prefix):
-        return uri
-    path, sep, query = uri[len(prefix):].partition("?")
-    if path in ("", ":memory:") or path.startswith("/"):
-        return uri
-    return f"{prefix}{Path(path).absolute()}{sep}{query}"

@@ -1,4 +1,4 @@
-"""The tracking store: experiments whose artefacts live beside it, unique run names, run look-ups.
+"""The tracking store: its URI, experiments whose artefacts live beside it, unique run names, look-ups.
 
 MLflow puts a new experiment's artefacts under ``./mlruns`` of whatever folder the process
 runs in, wherever the store is. Experiments made here keep them beside a local store
@@ -8,6 +8,7 @@ root (``tracking.artifacts``); a server (``http://...``) keeps its own default.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 from urllib.parse import urlparse
@@ -16,6 +17,8 @@ from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
+#: MLflow 3.18 refuses file stores unless told; SQLite is the embedded default.
+DEFAULT_URI = "sqlite:///mlflow.db"
 #: Folder beside a local store that holds its artefacts (what ``mlflow server`` calls it too).
 ARTIFACTS_FOLDER = "mlartifacts"
 #: Experiment tag that opens the MLflow 3 UI in its model-training view, not the GenAI one.
@@ -98,3 +101,40 @@ def unique_run_name(client: MlflowClient, experiment: str, base: str, tag: str =
 def run_url(experiment: str, run_id: str) -> str:
     """A run's page, relative to the UI's root (``#/experiments/<id>/runs/<id>``)."""
     return f"#/experiments/{experiment}/runs/{run_id}"
+
+
+class TrackingError(ValueError):
+    """A tracking store that cannot be opened, or a run to resume that it does not hold."""
+
+
+def store_error(uri: str, err: Exception) -> TrackingError:
+    """The one-line error for a tracking store MLflow cannot open (``err`` its reason)."""
+    return TrackingError(f"tracking.uri: expected an MLflow store such as {DEFAULT_URI!r}, a folder or an "
+                         f"http(s):// server, got {uri!r} ({_gist(err)})")
+
+
+def _gist(err: Exception) -> str:
+    """The first sentence of an MLflow error, on one line."""
+    text = " ".join(str(err).split())
+    return text.split(". ")[0][:200]
+
+
+def default_uri(uri: str | None) -> str:
+    """The tracking URI to use: the given one, ``MLFLOW_TRACKING_URI``, or local SQLite.
+
+    A relative SQLite path is made absolute against the working directory now. MLflow caches
+    one store (and its open connections) per URI string, so ``sqlite:///mlflow.db`` used from
+    two working directories in one process would write to the first directory's file.
+    """
+    return absolute_sqlite(uri or os.environ.get("MLFLOW_TRACKING_URI") or DEFAULT_URI)
+
+
+def absolute_sqlite(uri: str) -> str:
+    """``sqlite:///rel/path.db`` as ``sqlite:////abs/rel/path.db``; any other URI unchanged."""
+    prefix = "sqlite:///"
+    if not uri.startswith(prefix):
+        return uri
+    path, sep, query = uri[len(prefix):].partition("?")
+    if path in ("", ":memory:") or path.startswith("/"):
+        return uri
+    return f"{prefix}{Path(path).absolute()}{sep}{query}"

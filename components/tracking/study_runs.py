@@ -26,13 +26,7 @@ from mlflow.tracking import MlflowClient
 from components.tracking.mlflow_run import flatten
 from components.tracking.store import experiment_id
 
-#: MLflow's tag that nests a run under another in the UI.
-PARENT_TAG = "mlflow.parentRunId"
-#: A run's part in a study (``parent``, ``train``, ``trial``), and the parent's compare-view link.
-ROLE_TAG, COMPARE_TAG = "study_role", "study.compare_url"
-NOTE_TAG = "mlflow.note.content"
-#: The longest tag value MLflow stores (``mlflow.utils.validation.MAX_TAG_VAL_LENGTH``).
-MAX_TAG = 8000
+from components.tracking.tags import COMPARE_TAG, MAX_TAG, NOTE_TAG, PARENT_TAG, ROLE_TAG  # noqa: F401
 
 
 class StudyRuns:

@@ -1,0 +1,98 @@
+"""``python -m pipeline.ui``: the MLflow UI on the project's store, with the links that answer.
+
+MLflow 3.18 opens every experiment in its GenAI view unless the address says otherwise
+(:mod:`components.tracking.links`), so this command prints the direct links first: each
+experiment's runs table in the model-training view (a study's: its training runs, best
+objective first) and, for each study, its parent run's page (the results table) and the
+compare view of its training runs. Then it becomes
+``mlflow server`` on that store (same process id, so stopping it stops the server).
+
+Usage: ``python -m pipeline.ui [tracking.uri=sqlite:///mlflow.db] [host=127.0.0.1] [port=5000]
+[serve=true]`` (``serve=false``: print the links and exit).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+
+from mlflow.exceptions import MlflowException
+from mlflow.tracking import MlflowClient
+
+from components.tracking.links import run_page_url, runs_table_url
+from components.tracking.schema import OBJECTIVE
+from components.tracking.store import DEFAULT_URI, default_uri, store_error
+from components.tracking.tags import COMPARE_TAG, ROLE_TAG
+
+KEYS = {"tracking.uri": None, "host": "127.0.0.1", "port": "5000", "serve": "true"}
+
+
+def parse(argv: Sequence[str]) -> dict[str, str | None]:
+    """``key=value`` arguments over :data:`KEYS`; ValueError naming the allowed keys otherwise."""
+    out = dict(KEYS)
+    for arg in argv:
+        key, sep, value = arg.partition("=")
+        if not sep or key not in KEYS:
+            raise ValueError(f"pipeline.ui: expected key=value with a key of {sorted(KEYS)}, got {arg!r}")
+        out[key] = value
+    if not str(out["port"]).isdigit():
+        raise ValueError(f"pipeline.ui: port expected a number, got {out['port']!r}")
+    if out["serve"] not in ("true", "false"):
+        raise ValueError(f"pipeline.ui: serve expected true or false, got {out['serve']!r}")
+    return out
+
+
+def links(uri: str, base: str) -> list[tuple[str, str]]:
+    """``(what, address)`` for every experiment of the store and every study parent in it."""
+    client = MlflowClient(tracking_uri=uri)
+    out = []
+    for exp in sorted(client.search_experiments(), key=lambda e: int(e.experiment_id) if e.experiment_id.isdigit()
+                      else 0):
+        if exp.name == "Default" and not client.search_runs([exp.experiment_id], max_results=1):
+            continue
+        parents = client.search_runs([exp.experiment_id], f"tags.{ROLE_TAG} = 'parent'",
+                                     order_by=["attributes.start_time ASC"])
+        if parents:  # a study's experiment: its training runs as rows, best objective first
+            out.append((f"{exp.name}: training runs, best first", base + runs_table_url(
+                exp.experiment_id, f"tags.{ROLE_TAG} = 'train'", f"metrics.`{OBJECTIVE}`")))
+        else:
+            out.append((f"{exp.name}: runs table", base + runs_table_url(exp.experiment_id)))
+        for parent in parents:
+            name = parent.info.run_name
+            out.append((f"{name}: results table", base + run_page_url(exp.experiment_id, parent.info.run_id)))
+            if COMPARE_TAG in parent.data.tags:
+                out.append((f"{name}: compare its training runs", base + parent.data.tags[COMPARE_TAG]))
+    return out
+
+
+def main(argv: Sequence[str]) -> int:
+    try:
+        args = parse(argv)
+        uri = default_uri(args["tracking.uri"])
+        base = f"http://{args['host']}:{args['port']}/"
+        try:
+            found = links(uri, base)
+        except MlflowException as err:
+            raise store_error(uri, err) from err
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"MLflow UI for {uri} at {base} (model-training view; in the sidebar, 'Model training' "
+          "keeps it for the browser):")
+    width = max((len(what) for what, _ in found), default=0)
+    for what, url in found:
+        print(f"  {what:<{width}}  {url}")
+    if not found:
+        print(f"  (no runs yet in {uri}; default store {DEFAULT_URI})")
+    sys.stdout.flush()
+    if args["serve"] == "false":
+        return 0
+    command = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", uri, "--host", str(args["host"]),
+               "--port", str(args["port"]), "--workers", "1"]
+    os.execv(sys.executable, command)  # the server takes this process over
+    return 0  # pragma: no cover - execv does not return
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
