@@ -46,8 +46,17 @@ def printed_links(log: Path, proc: subprocess.Popen) -> dict[str, str]:
     pytest.fail(f"pipeline.ui printed no links: {log.read_text()[-2000:] if log.exists() else ''}")
 
 
+@pytest.fixture(scope="session")
+def chromium() -> str:
+    """Chromium's path, checked before the (minutes-long) store is built; skips without it."""
+    if CHROMIUM is None:
+        pytest.skip("Chromium is not installed: .ci/system-packages.sh installs it (Debian package chromium)")
+    pytest.importorskip("playwright.sync_api", reason="pip install -e '.[test]' installs playwright")
+    return CHROMIUM
+
+
 @pytest.fixture(scope="module")
-def ui(user_store, tmp_path_factory):
+def ui(chromium, user_store, tmp_path_factory):
     """``python -m pipeline.ui`` on the user's store: its printed links, and its server answering."""
     port, log = _free_port(), tmp_path_factory.mktemp("ui") / "ui.log"
     with log.open("w") as out:
@@ -72,12 +81,11 @@ def ui(user_store, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def page(ui):
-    if CHROMIUM is None:
-        pytest.skip("Chromium is not installed: .ci/system-packages.sh installs it (Debian package chromium)")
-    sync_api = pytest.importorskip("playwright.sync_api", reason="pip install -e '.[test]' installs playwright")
-    with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+def page(chromium, ui):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
         tab = browser.new_page(viewport={"width": 1600, "height": 1200})
         tab.set_default_timeout(LOAD_MS)
         yield tab
