@@ -45,7 +45,9 @@ def learning_curves_png(client: MlflowClient, run_id: str, path: str | Path, tit
         ax.set_xlabel(x_label)
         ax.grid(alpha=0.3)
         if not xs:
-            ax.text(0.5, 0.5, "not logged", ha="center", va="center", transform=ax.transAxes, color="grey")
+            # greedy/steps is logged only by a check that cleaned the map (a capped length is no result).
+            why = "no check cleaned the map" if key == "greedy/steps" else "not logged"
+            ax.text(0.5, 0.5, why, ha="center", va="center", transform=ax.transAxes, color="grey")
     fig.suptitle(title or run_id, fontsize=10)
     fig.tight_layout()
     out = Path(path)

@@ -70,7 +70,8 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
     plots = {a.path for a in client.list_artifacts(parent.info.run_id, "optuna")}
     assert {"optuna/history.png", "optuna/slice.png"} <= plots
     assert "figures/shaping_R.png" in {a.path for a in client.list_artifacts(parent.info.run_id, "figures")}
-    assert (tmp_path / "mlartifacts" / "cleaning-robot-shaping" / parent.info.run_id / "artifacts" / "study.json").is_file()
+    stored = tmp_path / "mlartifacts" / "cleaning-robot-shaping" / parent.info.run_id / "artifacts"
+    assert (stored / "study.json").is_file()
 
     again = cli(shaping_args(study_overrides, tmp_path), tmp_path)  # the same command continues the same study
     assert again.returncode == 0, again.stderr[-3000:]
