@@ -194,11 +194,13 @@ def train(cfg: DictConfig, parent_run_id: str | None = None,
     elite = elite_marker(cfg, env)
     tracker = store_call(cfg, open_train_run, cfg, run_name(cfg), run_tags(cfg), run_id=run_id,
                          parent_run_id=parent_run_id)
+    session = _Session(env, eval_env, trainer, elite, loop_cfg, lock, maps_fingerprint(maps))
     try:  # from here on, whatever stops the run ends it in its true state (pipeline/run_end.py)
-        session = _Session(env, eval_env, trainer, elite, loop_cfg, lock, maps_fingerprint(maps))
         return _tracked_training(cfg, tracker, session, state, resumed, cloned, on_metrics)
     except BaseException as err:
         end_run(tracker, err)
+        if session.lock is not None:
+            session.lock.release()  # now, not whenever the traceback's frames are collected
         raise
 
 

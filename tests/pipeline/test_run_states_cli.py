@@ -4,6 +4,7 @@ with one line and exit status 130, and a study refused at once leaves no run and
 
 from __future__ import annotations
 
+import gc
 import os
 import shutil
 import signal
@@ -28,7 +29,9 @@ def _tmpfs(folder: Path, size: str):
                       capture_output=True).returncode != 0:
         pytest.skip("cannot mount a tmpfs here (needs root)")
     yield folder
-    subprocess.run(["umount", str(folder)], capture_output=True)
+    gc.collect()  # files the failed run left open (its frames) are closed first
+    if subprocess.run(["umount", str(folder)], capture_output=True).returncode != 0:
+        subprocess.run(["umount", "-l", str(folder)], capture_output=True)
 
 
 @pytest.fixture
