@@ -41,7 +41,9 @@ def user_store(tmp_path_factory) -> UserStore:
     ``task=evaluate``, tiny budgets, one store."""
     folder = tmp_path_factory.mktemp("user_store")
     uri = f"sqlite:///{folder}/mlflow.db"
-    common = {"env.n_envs": "8", "env.max_steps": "200", "train.frames": "2048", "algo.config.frames_per_batch": "1024",
+    # The room is named, not left to the defaults: the study's names and the UI test's links read it.
+    common = {"env.map": "empty5x5", "env.start": "fixed", "env.n_envs": "8", "env.max_steps": "200",
+              "train.frames": "2048", "algo.config.frames_per_batch": "1024",
               "train.eval_every": "1", "train.progress": "false", "train.checkpoint_dir": str(folder / "ckpt"),
               "tracking.uri": uri, "tracking.system_metrics": "false"}
     study = {**common, "study": "ablation", "study.variants": VARIANTS, "study.seeds": "[0]",
