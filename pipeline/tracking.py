@@ -72,8 +72,8 @@ def open_train_run(cfg: DictConfig, run_key: str, tags: Mapping[str, Any], run_i
     ``tracking.run_name`` names the run instead of its key (a study's trials: what varies),
     ``tracking.tags`` adds tags (a study's ``study``, ``trial``, ...).
     """
-    store, shown = uri(cfg), cfg.tracking.get("run_name") or run_key
-    extra = {str(k): str(v) for k, v in (cfg.tracking.get("tags") or {}).items()}
+    store, shown = uri(cfg), str(cfg.tracking.get("run_name") or run_key)
+    extra = extra_tags(cfg.tracking.get("tags"))
     name_tags = {RUN_KEY_TAG: run_key, **({NAME_TAG: shown} if shown != run_key else {})}
     name = shown
     with store_lock(store):  # the name is picked and taken at once: concurrent runs of a key get distinct names
@@ -87,6 +87,15 @@ def open_train_run(cfg: DictConfig, run_key: str, tags: Mapping[str, Any], run_i
                               system_metrics=bool(cfg.tracking.get("system_metrics", False)))
         except ValueError as err:
             raise ConfigError(str(err)) from err
+
+
+def extra_tags(value: Any) -> dict[str, str]:
+    """``tracking.tags`` as run tags; ConfigError unless it is a mapping."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"tracking.tags: expected a mapping such as {{team: robots}}, got {value!r}")
+    return {str(k): str(v) for k, v in value.items()}
 
 
 def map_fingerprint(gmap: GridMap) -> str:

@@ -190,3 +190,14 @@ def test_tracked_run__nests_under_an_active_parent_and_names_repeat_with_a_suffi
         client.set_terminated(client.create_run(exp, run_name=unique_run_name(client, exp, "k"),
                                                 tags={RUN_KEY_TAG: "k"}).info.run_id)
     assert unique_run_name(client, exp, "k") == "k-r3"
+
+
+def test_tracking__extra_tags_take_a_mapping_and_refuse_anything_else():
+    from omegaconf import OmegaConf
+
+    from pipeline.errors import ConfigError
+    from pipeline.tracking import extra_tags
+    assert extra_tags(OmegaConf.create({"study": "ablation", "trial": 3})) == {"study": "ablation", "trial": "3"}
+    assert extra_tags(None) == {}
+    with pytest.raises(ConfigError, match=r"tracking.tags: expected a mapping such as \{team: robots\}, got 'foo'"):
+        extra_tags("foo")
