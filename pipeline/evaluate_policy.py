@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
+from components.env.env import STARTS
 from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
 from components.env.viewer import render_episode_gif
@@ -30,6 +31,7 @@ from components.tracking.mlflow_run import TrackedRun
 from components.tracking.schema import ZEROSHOT_PREFIX, planner_metrics
 from components.tracking.store import run_url
 from pipeline.builders import GENERATED, make_env
+from pipeline.errors import ConfigError
 from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map
 from pipeline.params import evaluate_params
 from pipeline.tracking import log_room
@@ -45,6 +47,30 @@ class ZeroShot:
     documents: list[dict[str, Any]] = field(default_factory=list)
     skipped: str | None = None
     links: dict[str, str] = field(default_factory=dict)
+
+
+def eval_env_config(cfg: DictConfig) -> DictConfig:
+    """``cfg.env`` with ``train.eval_start`` as the start: the zero-shot rooms are played from their own
+    start (``fixed``, as Table I) whatever start the training drew (the recipe trains from random ones)."""
+    env = OmegaConf.masked_copy(cfg, ["env"]).env
+    start = cfg.train.get("eval_start", "fixed")
+    if start not in STARTS:
+        raise ConfigError(f"train.eval_start: expected one of {list(STARTS)}, got {start!r}")
+    env.start = start
+    return env
+
+
+def policy_rows(cfg: DictConfig) -> list[str]:
+    """``train.eval_policies``: the registry entries that play the trained policy, ``policy`` first.
+
+    Raises:
+        ConfigError: the list does not start with ``policy`` (Table I's row and ``zeroshot/*``).
+    """
+    rows = [str(p) for p in cfg.train.get("eval_policies", [POLICY])]
+    if not rows or rows[0] != POLICY or len(set(rows)) != len(rows):
+        raise ConfigError(f"train.eval_policies: expected {POLICY!r} first, then other registry entries that "
+                          f"play the trained policy (e.g. policy_sample), each once, got {rows}")
+    return rows
 
 
 def observation_size(cfg: DictConfig, gmap: GridMap) -> int:
@@ -126,8 +152,8 @@ def evaluate_trained(cfg: DictConfig, checkpoint: Path, out_dir: Path, tracker: 
         if tracker is not None:
             tracker.set_tags({"zeroshot_skipped": skipped})
     for i, (name, gmap) in enumerate(maps):
-        planners = build_planners(cfg, [POLICY, *cfg.train.eval_planners], checkpoint=checkpoint)
-        doc = evaluate_map(gmap, planners, env_cfg=cfg.env, episodes=int(cfg.train.eval_episodes),
+        planners = build_planners(cfg, [*policy_rows(cfg), *cfg.train.eval_planners], checkpoint=checkpoint)
+        doc = evaluate_map(gmap, planners, env_cfg=eval_env_config(cfg), episodes=int(cfg.train.eval_episodes),
                            max_steps=eval_max_steps(cfg, gmap, env_override=False), seed=int(cfg.seed),
                            label=name, device=str(cfg.device))
         folder = out_dir / Path(name).stem

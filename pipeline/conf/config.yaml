@@ -14,38 +14,51 @@ device: cpu
 
 env:
   # A built-in room, a map file, or `generated` (a bank of generated rooms, one drawn per reset).
-  map: empty5x5
+  # The default is the paper recipe's training room: 5x5 rooms with 1-tile furniture (below),
+  # random start tile and heading (docs/RESULTS.md, "Table I"). The paper's literal reading,
+  # the empty 5x5 with a fixed start: +experiment=paper_literal.
+  map: generated
   n_envs: 512
   max_steps: 500
-  start: fixed
+  start: random
   block_corner_cutting: false
   rewards:
     dirty: 0.0
     clean: -1.0
     obstacle: -2.0
     per_turn: -0.5
-  # Used when env.map=generated.
+  # Used when env.map=generated: 256 rooms of 5x5 tiles, 15% of the floor 1-tile furniture.
   generator:
     _target_: components.env.maps.generator.RoomGenerator
-    height: [5, 12]
-    width: [5, 12]
-    furniture_density: 0.08
+    height: [5, 5]
+    width: [5, 5]
+    furniture_density: 0.15
+    furniture_size: 1
   generator_bank: 256
 
 shaping:
   base: 1.5
 
+# DNUT (the nearest dirty tile) in the variants that use it. encoding: step (the first move
+# of a shortest path there, and the path distance squashed to [0, 1)), bounded (straight-line
+# direction and squashed distance) or raw (the paper's literal offset in tiles); metric: path
+# (around obstacles) or euclidean. step is the paper recipe's reading, measured in
+# docs/RESULTS.md; +experiment=paper_literal sets raw.
+dnut:
+  metric: path
+  encoding: step
+
 train:
-  frames: 400000
+  # Frame budget (a cap; the paper recipe stops at train.episodes first, ~1.6M frames).
+  frames: 4000000
   # Stop early once a greedy evaluation on the training map cleans it within this many
-  # steps on average (null: use the whole budget). 26 suits empty5x5 (optimum 24); a policy
-  # stopped there still explores and cleans living20 zero-shot (3/3 seeds), while training
-  # on to 200k-1.2M frames collapses it into loops (benchmarks/RESULTS.md).
-  target_steps: 26
-  # Stop once this many training episodes have ended (null: none). The paper's budgets are
-  # 10,000 and 50,000 episodes (Fig. 10).
-  episodes: null
-  max_seconds: 240
+  # steps on average (null: use the whole budget; 26 suits empty5x5, optimum 24).
+  target_steps: null
+  # Stop once this many training episodes have ended (null: none): the paper's 50,000
+  # (Fig. 10 also reports 10,000).
+  episodes: 50000
+  # Wall-time cap in seconds (null: none; the recipe takes about 2 minutes on 2 cores).
+  max_seconds: null
   resume: false
   # A resume whose settings (env, variant, algo, shaping, seed, train budget) or map content
   # differ from the checkpoint's is refused, naming the differences; true resumes anyway.
@@ -60,6 +73,12 @@ train:
   # Zero-shot evaluation after training: these maps, the policy beside these planners.
   eval_maps: [living20]
   eval_planners: [random, zigzag, boustrophedon, cleaner]
+  # The registry entries that play the freshly trained policy there: the first is Table I's
+  # ALL(PPO) row and the run's zeroshot/* metrics (policy: argmax), the others add rows
+  # (policy_sample: the same policy sampling its actions).
+  eval_policies: [policy, policy_sample]
+  # Start of that evaluation: fixed (each room's own start, as Table I) or random.
+  eval_start: fixed
   # Episodes per planner in that evaluation (a sampling policy differs from episode to episode).
   eval_episodes: 3
   # Behaviour cloning on a planner's paths before PPO (null: none; see pipeline/warm_start.py

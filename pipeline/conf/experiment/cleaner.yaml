@@ -14,6 +14,7 @@ env:
     width: [8, 24]
     partitions: [0, 4]
     furniture_density: [0.0, 0.2]
+    furniture_size: [1, 3]
   generator_bank: 256
 algo:
   config:
@@ -40,6 +41,7 @@ algo:
 train:
   frames: 500000
   target_steps: null
+  episodes: null
   max_seconds: 1800
   eval_every: 0
   checkpoint_every: 20

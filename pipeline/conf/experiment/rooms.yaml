@@ -8,11 +8,15 @@
 # so this is the recipe for rooms a policy has never seen.
 env:
   map: generated
+  start: fixed
   generator:
     height: [5, 12]
     width: [5, 12]
     furniture_density: 0.08
+    furniture_size: [1, 3]
   generator_bank: 256
 train:
   frames: 400000
   target_steps: null
+  episodes: null
+  max_seconds: 240

@@ -33,7 +33,12 @@ boustrophedon:
   turn_weight: 0.05
 policy:
   _target_: components.planners.policy.PolicyPlanner.from_context
-  # sample: draw from the policy (seeded); greedy: argmax, which can loop in unseen rooms.
+  # greedy: argmax (deterministic; the paper recipe's policy cleans living20 this way, see
+  # docs/RESULTS.md); sample: draw from the policy (seeded), which walks out of any loop.
+  mode: greedy
+# The same trained policy, sampling its actions (the main job's Table I shows both).
+policy_sample:
+  _target_: components.planners.policy.PolicyPlanner.from_context
   mode: sample
 cleaner:
   # The learned cleaner shipped in the package (components/policies/cleaner.pt, model card
