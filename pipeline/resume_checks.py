@@ -18,11 +18,12 @@ from components.env.maps.grid_map import GridMap
 from pipeline.errors import ConfigError
 
 #: Sections whose every value changes what a run learns.
-LEARNING_SECTIONS = ("seed", "env", "variant", "algo", "shaping")
+LEARNING_SECTIONS = ("seed", "env", "variant", "algo", "shaping", "dnut")
 #: ``train`` keys that do not: how the run is operated, its final evaluation, and what only a
 #: fresh run reads (its starting weights: a resume takes them from the checkpoint).
 TRAIN_OPERATIONAL = {"resume", "resume_override", "progress", "checkpoint_dir", "checkpoint_every", "max_seconds",
-                     "eval_maps", "eval_planners", "eval_episodes", "init_from", "warm_start"}
+                     "eval_maps", "eval_planners", "eval_episodes", "eval_policies", "eval_start", "init_from",
+                     "warm_start"}
 OVERRIDE_KEY = "train.resume_override"
 
 

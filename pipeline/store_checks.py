@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import logging
 import os
 import urllib.error
 import urllib.request
@@ -50,6 +51,20 @@ def store_lock(uri: str) -> Iterator[None]:
         yield
     finally:
         os.close(fd)  # closing the descriptor releases the lock
+
+
+@contextlib.contextmanager
+def _quiet(*names: str) -> Iterator[None]:
+    """Hold back the INFO lines a new store's schema creation prints (a refusal stays one line)."""
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
 
 
 def _fail(uri: str, reason: str) -> ConfigError:
@@ -109,7 +124,7 @@ def check_store(cfg: DictConfig) -> str:
         _check_sqlite(uri)
     elif scheme in ("http", "https"):
         _check_server(uri)
-    with store_lock(uri):
+    with store_lock(uri), _quiet("mlflow.store.db.utils", "alembic"):
         try:
             MlflowClient(tracking_uri=uri).search_experiments(max_results=1)
         except Exception as err:  # noqa: BLE001 - whatever the store raises, the user gets one line
