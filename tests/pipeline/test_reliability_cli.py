@@ -18,7 +18,8 @@ RUN = "ppo-all-empty5x5-s0"
 
 
 def tiny(tmp: Path, **extra: str) -> list[str]:
-    args = {
+    args = {  # the empty room, a fixed start and a frame budget, whatever the defaults are
+        "env.map": "empty5x5", "env.start": "fixed", "train.episodes": "null", "train.eval_policies": "[policy]",
         "env.n_envs": "8", "env.max_steps": "60", "train.frames": "2048", "algo.config.frames_per_batch": "1024",
         "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_every": "1",
         "train.eval_episodes": "1", "train.progress": "false", "train.target_steps": "null",

@@ -29,6 +29,7 @@ FRAMES, BATCH = 8192, 1024
 
 def _args(tmp: Path, resume: bool) -> list[str]:
     args = {
+        "env.map": "empty5x5", "env.start": "fixed", "train.episodes": "null", "train.eval_policies": "[policy]",
         "env.n_envs": "8", "env.max_steps": "60", "train.frames": str(FRAMES),
         "algo.config.frames_per_batch": str(BATCH), "train.checkpoint_every": "3", "train.eval_every": "2",
         "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_episodes": "2",
