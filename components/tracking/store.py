@@ -17,6 +17,8 @@ from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
+from components.tracking.links import run_page_url
+
 #: MLflow 3.18 refuses file stores unless told; SQLite is the embedded default.
 DEFAULT_URI = "sqlite:///mlflow.db"
 #: Folder beside a local store that holds its artefacts (what ``mlflow server`` calls it too).
@@ -99,8 +101,8 @@ def unique_run_name(client: MlflowClient, experiment: str, base: str, tag: str =
 
 
 def run_url(experiment: str, run_id: str) -> str:
-    """A run's page, relative to the UI's root (``#/experiments/<id>/runs/<id>``)."""
-    return f"#/experiments/{experiment}/runs/{run_id}"
+    """A run's page, relative to the UI's root, in the model-training view (see :mod:`components.tracking.links`)."""
+    return run_page_url(experiment, run_id)
 
 
 class TrackingError(ValueError):
