@@ -22,6 +22,7 @@ from pipeline.errors import ConfigError
 from pipeline.run_checks import check_run_config
 from pipeline.run_end import reason
 from pipeline.store_checks import check_store
+from pipeline.train_checks import writable_folder
 
 log = logging.getLogger(__name__)
 #: Errors that come from what the user asked for: reported in one line, exit status 2.
@@ -59,12 +60,26 @@ def main(cfg: DictConfig) -> None:
         sys.exit(INTERRUPTED)
 
 
+def output_problem(argv: list[str]) -> str | None:
+    """The error line for a ``hydra.run.dir`` that cannot be written (Hydra makes it before any of
+    this project's code runs, and reports a failure as a traceback), or None."""
+    given = [a.split("=", 1)[1] for a in argv if a.startswith("hydra.run.dir=")]
+    if not given or "${" in given[-1]:
+        return None
+    try:
+        writable_folder(given[-1], "hydra.run.dir")
+    except ConfigError as err:
+        return str(err)
+    return None
+
+
 def cli() -> None:
     """Entry point: refuse unknown group options and overrides Hydra cannot apply in one line,
     then hand over to Hydra."""
     sys.argv[1:] = study_alias(sys.argv[1:])
     argv = sys.argv[1:]
-    problem = check_group_choices(argv) or (check_overrides(argv) if "--help" not in argv else None)
+    problem = check_group_choices(argv) or (check_overrides(argv) if "--help" not in argv else None) \
+        or output_problem(argv)
     if problem is not None:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)

@@ -70,6 +70,7 @@ BAD = [
     (["train.eval_episodes=0"], "train.eval_episodes: expected a positive integer, got 0"),
     (["train.checkpoint_dir=/proc/self/nope/ckpt"], "train.checkpoint_dir: expected a folder that can be written"),
     (["train.checkpoint_dir=FILE/ckpt"], "train.checkpoint_dir: expected a folder, got"),
+    (["hydra.run.dir=/proc/self/nope"], "hydra.run.dir: expected a folder that can be written"),
     # Tracking stores that cannot be used: said before any work.
     (["tracking.uri=sqlite:///CORRUPTDB"], "is not a SQLite database"),
     (["tracking.uri=FOLDER"], "tracking.uri: expected an MLflow store such as"),
@@ -153,7 +154,8 @@ def test_cli__a_finished_run_resumed_trains_no_further_and_logs_nothing_twice(tm
     assert "no readable previous checkpoint" in err
 
     # Its policy evaluated under another variant= is refused; with none, the checkpoint's is used.
-    evaluate = ["task=evaluate", "eval.planners=[policy]", f"eval.checkpoint={good}", "eval.pictures=false",
+    evaluate = ["task=evaluate", "env.map=empty5x5", "env.start=fixed", "eval.planners=[policy]",
+                f"eval.checkpoint={good}", "eval.pictures=false",
                 f"hydra.run.dir={tmp_path / 'eval'}"]
     code, err = run_cli(evaluate + ["variant=no_dnut"], tmp_path)
     assert_one_line_error(code, err, "variant=no_dnut: the policy in eval.checkpoint was trained with variant=all")
@@ -165,7 +167,7 @@ POCKET = "..#.....\n###.....\n........\n"
 
 def test_cli__a_room_with_a_pocket_starts_in_the_floor_and_the_table_says_how_much(tmp_path, capsys):
     (tmp_path / "pocket.txt").write_text(POCKET)
-    base = ["task=evaluate", f"env.map={tmp_path / 'pocket.txt'}", "eval.planners=[zigzag]",
+    base = ["task=evaluate", f"env.map={tmp_path / 'pocket.txt'}", "env.start=fixed", "eval.planners=[zigzag]",
             "eval.pictures=false", f"hydra.run.dir={tmp_path / 'a'}"]
     code, err = run_cli(base, tmp_path)
     assert code == 0, err[-2000:]
@@ -179,7 +181,8 @@ def test_cli__a_room_with_a_pocket_starts_in_the_floor_and_the_table_says_how_mu
     assert "coverage counts the 18 tiles the start reaches, 90.0% of the 20 free tiles" in table
 
     # env.start=[row,col] puts the robot on that tile: here in the pocket, 2 of 20 tiles.
-    code, err = run_cli(base[:-1] + ["env.start=[0,1]", f"hydra.run.dir={tmp_path / 'b'}"], tmp_path)
+    tile = [a for a in base[:-1] if a != "env.start=fixed"] + ["env.start=[0,1]", f"hydra.run.dir={tmp_path / 'b'}"]
+    code, err = run_cli(tile, tmp_path)
     assert code == 0, err[-2000:]
     doc = json.loads((tmp_path / "b" / "results.json").read_text())
     assert doc["reachable_tiles"] == 2 and doc["planners"][0]["path"][0] == [0, 1, 0]

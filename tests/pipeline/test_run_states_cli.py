@@ -130,7 +130,7 @@ def test_cli__no_training_at_all_is_registered_only_when_asked(tmp_path):
 
 
 def test_cli__a_read_only_store_is_refused_at_once(tmp_path, store_disk):
-    assert run_cli(["task=evaluate", "eval.planners=[zigzag]", "eval.pictures=false",
+    assert run_cli(["task=evaluate", "env.map=empty5x5", "env.start=fixed", "eval.planners=[zigzag]", "eval.pictures=false",
                     f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", f"hydra.run.dir={tmp_path / 'a'}"], tmp_path)[0] == 0
     shutil.copy(tmp_path / "mlflow.db", store_disk / "mlflow.db")  # a store nothing has open, then read-only
     subprocess.run(["mount", "-o", "remount,ro", str(store_disk)], check=True)
