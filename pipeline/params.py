@@ -4,8 +4,10 @@ Left out: Hydra's own nodes (``_target_``, ``_partial_``), other tasks' sections
 operational keys (``tracking.*``, ``train.resume``, ``train.progress``, checkpoint
 folders). The variant is one param per transform argument, named by the transform's
 ``short_name``: ``variant.transforms=tl+dnut+rs+es``, ``variant.tl.window=3``,
-``variant.dnut.metric=path``, ...; an argument that only repeats another key
-(``base: ${shaping.base}``) is shown once, under that key.
+``variant.dnut.metric=path``, ...; an argument that only repeats another logged key
+(``base: ${shaping.base}``) is shown once, under that key; one read from a section that
+is not logged on its own (``encoding: ${dnut.encoding}``) is shown resolved, under its
+transform's name.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ def variant_params(cfg: DictConfig) -> dict[str, Any]:
         name = transform_name(str(node._target_))
         short.append(name)
         for key in node:
-            if str(key).startswith("_") or OmegaConf.is_interpolation(node, key):
+            if str(key).startswith("_") or _repeats_logged_key(node, key):
                 continue
             value = node[key]
             out[f"variant.{name}.{key}"] = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
@@ -49,8 +51,20 @@ def variant_params(cfg: DictConfig) -> dict[str, Any]:
     return out
 
 
+#: Config sections logged under their own names: a variant argument interpolated from one of them
+#: would repeat it (``dnut`` is not one: its keys are logged as ``variant.dnut.*``).
+LOGGED_SECTIONS = ("shaping.",)
+
+
+def _repeats_logged_key(node: DictConfig, key: str) -> bool:
+    if not OmegaConf.is_interpolation(node, key):
+        return False
+    text = str(node._get_node(key)._value())
+    return any(text.startswith("${" + section) for section in LOGGED_SECTIONS)
+
+
 def _uses_shaping(cfg: DictConfig) -> bool:
-    return any(OmegaConf.is_interpolation(node, key) for node in cfg.variant.transforms for key in node)
+    return any(_repeats_logged_key(node, key) for node in cfg.variant.transforms for key in node)
 
 
 def _section(node: Any, prefix: str, skip: set[str] = frozenset()) -> dict[str, Any]:

@@ -24,6 +24,7 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.loader import load_map
+from pipeline.builders import training_maps
 from components.tracking.schema import FRAMES_SHARE
 from pipeline.cli_checks import CONF_DIR
 
@@ -42,7 +43,8 @@ def transfers(cfg: DictConfig, variant: str, target: str) -> bool:
     node = OmegaConf.load(CONF_DIR / "variant" / f"{variant}.yaml")
     if not any(str(t.get("_target_", "")).endswith("FullGridObservation") for t in node.transforms):
         return True
-    return load_map(target).obstacles.shape == load_map(str(cfg.env.map)).obstacles.shape
+    shapes = {m.obstacles.shape for m in training_maps(cfg)}  # a room, a file or the generated bank
+    return shapes == {load_map(target).obstacles.shape}
 
 
 class AblationStudy(StudyDefinition):

@@ -23,7 +23,8 @@ KEY = "ppo-all-empty5x5-s0"
 
 
 def tiny(tmp: Path, run: str, **extra: str) -> list[str]:
-    args = {
+    args = {  # the empty room with a fixed start and a frame budget, whatever the defaults are
+        "env.map": "empty5x5", "env.start": "fixed", "train.episodes": "null",
         "env.n_envs": "8", "env.max_steps": "60", "train.frames": "1024", "algo.config.frames_per_batch": "1024",
         "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_episodes": "1",
         "train.eval_every": "1", "train.progress": "false", "train.target_steps": "null",
@@ -125,10 +126,10 @@ def test_tracking__the_policy_is_registered_by_variant_with_tags_and_an_input_ex
     assert len(versions) == 2
     tags = versions[0].tags
     assert tags["variant"] == "all" and tags["algo"] == "ppo" and tags["training_map"] == "empty5x5"
-    assert tags["observation_size"] == "18" and "float32 [B, 18]" in versions[0].description
+    assert tags["observation_size"] == "19" and "float32 [B, 19]" in versions[0].description
     mlflow.set_tracking_uri(client.tracking_uri)
     model = mlflow.pytorch.load_model("models:/cleaning-robot-ppo-all/latest")
-    assert model(__import__("torch").zeros(2, 18)).shape == (2, 8)
+    assert model(__import__("torch").zeros(2, 19)).shape == (2, 8)
 
 
 def test_tracking__evaluate_logs_a_room_run_with_a_child_per_planner(store):

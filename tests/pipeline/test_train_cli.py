@@ -53,7 +53,7 @@ def only_run(tmp: Path):
 def check_run(tmp: Path, algo: str) -> None:
     client, run = only_run(tmp)
     assert run.info.status == "FINISHED"
-    assert run.info.run_name == f"{algo}-all-empty5x5-s0"
+    assert run.info.run_name == f"{algo}-all-generated-s0"  # the main job trains on the 5x5 room bank
     assert run.data.tags["algo"] == algo and run.data.tags["variant"] == "all"
     assert run.data.params["algo.name"] == algo and run.data.params["shaping.base"] == "1.5"
     metrics = run.data.metrics
@@ -70,7 +70,7 @@ def check_run(tmp: Path, algo: str) -> None:
     assert run.info.run_id in doc["train"]["checkpoint"]
     [evaluation] = doc["evaluations"]
     assert evaluation["map"] == "empty5x5" and evaluation["reachable_tiles"] == 25
-    assert [p["planner"] for p in evaluation["planners"]] == ["policy", "zigzag"]
+    assert [p["planner"] for p in evaluation["planners"]] == ["policy", "policy_sample", "zigzag"]
 
 
 def test_train_cli__ppo_end_to_end_logs_params_metrics_artefacts(tmp_path):
@@ -80,7 +80,7 @@ def test_train_cli__ppo_end_to_end_logs_params_metrics_artefacts(tmp_path):
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
     _, run = only_run(tmp_path)
     model = mlflow.pytorch.load_model("models:/cleaning-robot-ppo-all/latest")
-    assert model(torch.zeros(3, 18)).shape == (3, 8)
+    assert model(torch.zeros(3, 19)).shape == (3, 8)  # 8 tile rewards, 8 heading, 3 DNUT (step)
 
 
 @pytest.mark.parametrize("algo", ["dqn", "dueling_dqn"])
@@ -135,7 +135,7 @@ def test_train_cli__resume_after_kill_continues_the_same_run(tmp_path):
 
 
 def _checkpoint_frames(folder: Path) -> int:
-    found = list(folder.glob("ppo-all-empty5x5-s0/*/last.pt"))  # <run key>/<run id>/last.pt
+    found = list(folder.glob("ppo-all-generated-s0/*/last.pt"))  # <run key>/<run id>/last.pt
     if not found:
         return 0
     path = found[0]
