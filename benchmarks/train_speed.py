@@ -33,7 +33,8 @@ CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
 
 
 def _train(seed: int, tmp: Path, overrides: list[str]) -> tuple[dict, object]:
-    base = [f"seed={seed}", "train.max_seconds=120", "train.progress=false", f"tracking.uri=sqlite:///{tmp}/mlflow.db",
+    # the literal reading's setting (empty5x5, fixed start, raw DNUT offset): a solve is defined there
+    base = [f"seed={seed}", "+experiment=paper_literal", "train.max_seconds=120", "train.progress=false", f"tracking.uri=sqlite:///{tmp}/mlflow.db",
             f"train.checkpoint_dir={tmp}/ckpt"]
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose("config", overrides=base + overrides)

@@ -98,7 +98,8 @@ class Task:
 
 #: The tasks. ``cleaner`` is the learned-cleaner recipe without its warm start, the actor learning at once.
 TASKS: dict[str, Task] = {
-    "empty5x5": Task(("env.map=empty5x5", f"train.max_seconds={MAX_SECONDS}"),
+    # The literal reading (empty5x5, fixed start, raw DNUT offset): what the peers' envs reproduce.
+    "empty5x5": Task(("+experiment=paper_literal", f"train.max_seconds={MAX_SECONDS}"),
                      target_steps=26, solve_frames=1_000_000, steady_frames=400_000),
     "cleaner": Task(("+experiment=cleaner", "train.warm_start=null", "algo.config.critic_warmup=0"),
                     target_steps=None, solve_frames=0, steady_frames=500_000,

@@ -15,12 +15,13 @@ device: cpu
 env:
   # A built-in room, a map file, or `generated` (a bank of generated rooms, one drawn per reset).
   # The default is the paper recipe's training room: 5x5 rooms with 1-tile furniture (below),
-  # random start tile and heading (docs/RESULTS.md, "Table I"). The paper's literal reading,
+  # from a random start tile and heading (docs/RESULTS.md, "Table I"). The paper's literal reading,
   # the empty 5x5 with a fixed start: +experiment=paper_literal.
   map: generated
   n_envs: 512
   max_steps: 500
-  start: random
+  # env.start (fixed: each map's own start; random: a tile and heading drawn at every reset;
+  # or a tile [row,col]) is set by the task: random for task=train, fixed for the others.
   block_corner_cutting: false
   rewards:
     dirty: 0.0
