@@ -77,17 +77,13 @@ class NearestDirty(StateObservation):
     Reads:
         ``"grid"``, ``"position"``, ``"map_id"`` of ``CleaningEnv``.
 
-    Defaults, and why: ``metric="path"``, ``encoding="raw"`` (the paper's offset), because
-    that combination transferred best from 5x5 to 20x20 when measured: PPO ``variant=all``
-    trained on ``empty5x5`` (300k frames, seeds 0 and 1, every combination solving 5x5 in
-    30-47 steps), then run zero-shot on ``living20`` from 32 random starts, sampling
-    actions, 3000-step cap. Episodes that cleaned the whole room, mean of both seeds:
-    path/raw 92% (in 765 and 1455 steps), euclidean/raw 80%, path/bounded 53%,
-    euclidean/bounded 48% (two seeds: a ranking, not a significance test). Path distance
-    points at the tile fewest moves away, never at one behind furniture; the bounded
-    encoding, presumably because ``d / (d + c)`` is nearly flat beyond a few tiles, did
-    worse than the raw offset. Acting greedily (argmax) got stuck in every combination
-    (10-48% coverage), so that measure could not rank them.
+    Defaults, and why: the class defaults to the paper's literal ``encoding="raw"``; the
+    pipeline's variants use ``"step"`` (``dnut.encoding`` in the config), because acting by
+    argmax on ``living20`` every raw-offset policy trained on empty 5x5 rooms ended up
+    pushing for ever into an obstacle the offset pointed through (a nearest dirty tile
+    behind an obstacle never occurs in an empty 5x5), while ``"step"`` policies trained on
+    furnished 5x5 rooms cleaned it with no collision (docs/RESULTS.md has the figures, 3
+    seeds). Acting by sampling, the raw offset did clean living20, at 2-4x the distance.
 
     Speed: ``"path"`` precomputes, per map of ``env.bank`` (rebuilt when the env's bank
     object changes), every tile's reachable tiles sorted by (distance, row, col); a step
