@@ -17,6 +17,7 @@ from omegaconf import DictConfig
 
 from components.env.maps.errors import MapError
 from components.training.loop import TrainingDiverged
+from pipeline import interrupts
 from pipeline.cli_checks import check_group_choices, check_overrides, one_line, study_alias
 from pipeline.errors import ConfigError
 from pipeline.run_checks import check_run_config
@@ -46,6 +47,7 @@ def run_task(cfg: DictConfig) -> dict:
 
 @hydra.main(version_base=None, config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> None:
+    interrupts.install()
     try:
         run_task(cfg)
     except USER_ERRORS as err:

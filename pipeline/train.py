@@ -24,6 +24,7 @@ from components.training.learning_checks import learning_gaps, weights_digest
 from components.training.checkpoint import load_checkpoint, load_latest, restore_rng, rng_state, save_checkpoint
 from components.training.run_lock import RunLock, RunLocked
 from components.training.loop import LoopConfig, LoopState, loop_checkpoint, train_loop
+from pipeline import interrupts
 from pipeline.builders import check_shaping, elite_marker, make_env, make_trainer, plain, training_maps
 from pipeline.envs import start_mode
 from pipeline.errors import ConfigError
@@ -135,6 +136,7 @@ def store_call(cfg: DictConfig, call, *args, **kwargs):
 def _metrics_logger(queue: CheckpointedMetrics):
     """Per-iteration metrics at step = frames, and Fig. 9's steps per episode at step = episodes."""
     def on_metrics(metrics: dict[str, float], frames: int) -> None:
+        interrupts.check()  # a Ctrl-C that a finalizer swallowed stops the run here
         queue.add(metrics, frames)
         if "train/episode_steps" in metrics:
             queue.add({FIG9_STEPS: metrics["train/episode_steps"]}, int(metrics[EPISODES]), at=frames)
@@ -338,6 +340,7 @@ def train_task(cfg: DictConfig) -> dict[str, Any]:
             log.info("run %s already holds its model: nothing registered again", tracker.run_name)
         elif not summary["learned_nothing"] or bool(cfg.tracking.get("register_untrained", False)):
             log_policy(cfg, trainer, result["env"], tracker)
+        interrupts.check()
         tracker.finish()
     except BaseException as err:
         end_run(tracker, err)
