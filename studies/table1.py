@@ -22,6 +22,7 @@ from components.env.maps.loader import load_map
 from components.evaluation.report import PAPER_MAP, PAPER_TABLE_I
 from components.tracking.schema import planner_metrics
 from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map
+from pipeline.evaluate_policy import eval_env_config
 from pipeline.train import run_name, train
 from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
 from studies.figures import bars_figure, markdown_table
@@ -66,7 +67,7 @@ class Table1Study(StudyDefinition):
         s, name = ctx.cfg.study, str(ctx.params["map"])
         gmap = load_map(name)
         planners = build_planners(ctx.cfg, ["policy", *s.planners], checkpoint=policy_checkpoint(ctx))
-        doc = evaluate_map(gmap, planners, env_cfg=ctx.cfg.env, episodes=int(s.episodes),
+        doc = evaluate_map(gmap, planners, env_cfg=eval_env_config(ctx.cfg), episodes=int(s.episodes),
                            max_steps=eval_max_steps(ctx.cfg, gmap, env_override=False), seed=int(ctx.cfg.seed),
                            out_dir=ctx.out_dir, label=name, device=str(ctx.cfg.device), echo=None)
         rows = {p["planner"]: {k: float(p[k]) for k in KEPT} for p in doc["planners"]}
