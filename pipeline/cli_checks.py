@@ -27,8 +27,12 @@ def _raw_tree(conf_dir: Path):
     for entry in root.get("defaults", []):
         if isinstance(entry, DictConfig):
             for group, option in entry.items():
-                node = OmegaConf.load(conf_dir / group / f"{option}.yaml")
-                root[group] = node[group] if group in node and len(node) == 1 else node
+                path = conf_dir / group / f"{option}.yaml"
+                node = OmegaConf.load(path)
+                if path.read_text().startswith("# @package _global_"):  # e.g. task/train.yaml sets env.start
+                    root = OmegaConf.merge(root, node)
+                else:
+                    root[group] = node[group] if group in node and len(node) == 1 else node
     return root
 
 

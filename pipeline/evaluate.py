@@ -226,8 +226,7 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     if is_suite(spec):
         from pipeline.evaluate_suite import evaluate_suite_task
 
-        check_store(cfg)
-        return evaluate_suite_task(cfg)
+        return evaluate_suite_task(cfg)  # checks the store once the suite's own settings are known good
     gmap = eval_map(cfg)
     episodes = positive_int(cfg.eval.episodes, "eval.episodes")
     max_steps = eval_max_steps(cfg, gmap)

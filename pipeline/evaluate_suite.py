@@ -41,6 +41,7 @@ from pipeline.envs import make_base_env
 from pipeline.errors import ConfigError, positive_int
 from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map, planner_names
 from pipeline.outputs import output_dir
+from pipeline.store_checks import check_store
 
 log = logging.getLogger(__name__)
 _CONFIG = Path(__file__).resolve().parent / "conf" / "config.yaml"
@@ -49,8 +50,10 @@ _CHATTY = ("pipeline.evaluate", "components.planners.tsp")
 
 
 def default_env_cfg() -> DictConfig:
-    """The ``env`` section of the default config (``pipeline/conf/config.yaml``), without Hydra."""
-    return OmegaConf.load(_CONFIG).env  # type: ignore[return-value]
+    """The ``env`` section of ``task=evaluate``'s default config (``pipeline/conf/config.yaml`` with
+    ``task/evaluate.yaml``'s start: each room's own), without Hydra."""
+    task = OmegaConf.load(_CONFIG.parent / "task" / "evaluate.yaml")
+    return OmegaConf.merge(OmegaConf.load(_CONFIG).env, task.env)  # type: ignore[return-value]
 
 
 @contextmanager
@@ -185,7 +188,10 @@ def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
     names = planner_names(cfg)
     suite = get_suite(str(cfg.env.map)).name
     max_rooms = cfg.eval.get("max_rooms")
+    if max_rooms is not None:
+        positive_int(max_rooms, "eval.max_rooms")
     planners = build_planners(cfg, names)
+    check_store(cfg)  # before the evaluation: a store that cannot take its result is said at once
     out = output_dir()
     log.info("evaluate %s on suite:%s (%d rooms), %s episode(s) a room", names, suite,
              len(get_suite(suite)) if max_rooms is None else min(int(max_rooms), len(get_suite(suite))),
