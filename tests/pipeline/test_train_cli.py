@@ -153,7 +153,8 @@ def _steps(tmp: Path, run_id: str) -> list[int]:
 def test_train_compose__generated_rooms_draw_a_room_per_reset(tmp_path, monkeypatch):
     from pipeline.builders import make_env, training_maps
 
-    overrides = tiny(tmp_path, **{"env.map": "generated", "env.generator_bank": "6"})
+    overrides = tiny(tmp_path, **{"env.map": "generated", "env.generator_bank": "6",  # rooms of several sizes
+                                  "env.generator.height": "[5,12]", "env.generator.width": "[5,12]"})
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose("config", overrides=overrides)
     maps = training_maps(cfg)
