@@ -5,7 +5,9 @@ for ``study.frames`` frames, stopping once the greedy policy solves the map. Obj
 frames to solve as a share of the budget (budget + 1 when never).
 
 Figures: ``fig5_steps.png`` (steps per episode while training, per algorithm) and
-``algorithms.md`` (frames to solve per algorithm and seed).
+``algorithms.md`` (per algorithm: frames to solve per seed when ``train.target_steps`` is set,
+the last sampled steps per episode, and the share of the last greedy check's episodes that
+cleaned their room: on the recipe's bank of furnished 5x5 rooms, 32 random starts).
 """
 
 from __future__ import annotations
@@ -54,10 +56,15 @@ class AlgorithmsStudy(StudyDefinition):
         for a, ts in by.items():
             recs = [t.user_attrs["seed_record"] for t in ts]
             solved = [r["solved_at_frames"] for r in recs]
+            steps = [r["last"].get("train/episode_steps", float("nan")) for r in recs]
+            greedy = [r["checks"][-1][2] if r["checks"] else float("nan") for r in recs]
             rows.append([a, len(recs), sum(x is not None for x in solved),
                          ", ".join("-" if x is None else f"{x:,}" for x in solved),
-                         mean([x for x in solved if x is not None]), mean([r["wall_s"] for r in recs])])
+                         mean([x for x in solved if x is not None]), ", ".join(f"{x:.1f}" for x in steps),
+                         ", ".join(f"{x:.2f}" for x in greedy), mean([r["frames"] for r in recs]),
+                         mean([r["wall_s"] for r in recs])])
         table = out_dir / "algorithms.md"
         table.write_text(markdown_table(["algo", "seeds", "solved", "frames to solve (per seed)", "mean frames",
-                                         "mean wall s"], rows))
+                                         "last sampled steps (per seed)", "last greedy cleaned share (per seed)",
+                                         "mean frames trained", "mean wall s"], rows))
         return [*out, table]

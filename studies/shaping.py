@@ -8,6 +8,10 @@ return: the mean over ``study.seeds`` of
     frames until the greedy policy solves env.map / train.frames  (budget + 1 when never)
   + (1 - zero-shot coverage on study.zero_shot_map)
 
+``study.zero_shot_map`` is a room or map file, or a suite (``suite:dev``, the default: R is
+tuned on rooms nobody evaluates the project with, never on ``living20`` or ``suite:test``),
+of which the first ``study.zero_shot_rooms`` rooms are played; the coverage is their mean.
+
 Pruning: every greedy check during training reports its steps (capped at
 ``study.eval_max_steps``) at the trial's frame count so far (seed after seed), and a
 ``MedianPruner`` stops a trial that is behind the median of earlier trials there.
@@ -27,6 +31,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
+from components.env.maps.errors import MapError  # noqa: E402
+from components.env.maps.suites import is_suite, suite_rooms  # noqa: E402
+from components.env.maps.text_format import write_text  # noqa: E402
 from pipeline.errors import ConfigError  # noqa: E402
 from components.tracking.schema import FRAMES_SHARE, SOLVED_SEEDS  # noqa: E402
 from studies.base import StudyDefinition, TrialContext, TrialResult, best_trials, completed, listed  # noqa: E402
@@ -34,6 +41,23 @@ from studies.runs import (GREEDY_CLEANED, GREEDY_STEPS, frames_share, mean, resu
                           train_seed, without_paths)
 
 PAPER_R = 1.5
+
+
+def zero_shot_maps(spec: str | None, rooms: int, folder: Path) -> list[str]:
+    """The maps a trial's policies play zero-shot: ``spec`` itself, or a suite's first ``rooms``
+    rooms written to ``folder`` as text maps (the evaluation reads map files or built-in names)."""
+    if not spec:
+        return []
+    if not is_suite(spec):
+        return [str(spec)]
+    picked = suite_rooms(str(spec))[:rooms]
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for room in picked:
+        path = folder / f"{room.name}.txt"
+        write_text(room, path)
+        paths.append(str(path))
+    return paths
 
 
 class ShapingStudy(StudyDefinition):
@@ -48,6 +72,14 @@ class ShapingStudy(StudyDefinition):
         low, high = s.base_low, s.base_high
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high)) or not 0 < low < high:
             raise ConfigError(f"study.base_low/base_high: expected 0 < low < high, got {low!r}, {high!r}")
+        rooms = s.get("zero_shot_rooms", 1)
+        if isinstance(rooms, bool) or not isinstance(rooms, int) or rooms < 1:
+            raise ConfigError(f"study.zero_shot_rooms: expected an int >= 1, got {rooms!r}")
+        if is_suite(s.zero_shot_map):
+            try:
+                suite_rooms(str(s.zero_shot_map))
+            except MapError as err:
+                raise ConfigError(f"study.zero_shot_map: {err}") from err
 
     def pruner(self, cfg: DictConfig) -> optuna.pruners.BasePruner:
         p = cfg.study.pruner
@@ -67,7 +99,7 @@ class ShapingStudy(StudyDefinition):
         s, budget = ctx.cfg.study, int(ctx.cfg.train.frames)
         overrides = {"shaping": {"base": ctx.params["shaping.base"]},
                      "train": {"target_steps": float(s.target_steps), "eval_max_steps": int(s.eval_max_steps)}}
-        zero_shot = [str(s.zero_shot_map)] if s.zero_shot_map else []
+        zero_shot = zero_shot_maps(s.zero_shot_map, int(s.get("zero_shot_rooms", 1)), ctx.out_dir)
         seeds = []
         for k, seed in enumerate(s.seeds):
             def report(metrics: dict[str, float], frames: int, offset: int = k * budget) -> None:
@@ -76,10 +108,13 @@ class ShapingStudy(StudyDefinition):
             seeds.append(train_seed(ctx, overrides, int(seed), zero_shot=zero_shot,
                                     episodes=int(s.zero_shot_episodes), on_metrics=report))
         solve = mean([frames_share(r, budget) for r in seeds])
-        coverage = mean([r["zero_shot"][zero_shot[0]]["coverage"] for r in seeds]) if zero_shot else 1.0
+        coverage = mean([d["coverage"] for r in seeds for d in r["zero_shot"].values()]) if zero_shot else 1.0
         metrics = {FRAMES_SHARE: solve, SOLVED_SEEDS: sum(r["solved_at_frames"] is not None for r in seeds)}
         attrs = {"seeds": [without_paths(r) for r in seeds], "frames_share": solve, "zero_shot_coverage": coverage}
-        row = result_row(seeds, zero_shot[0] if zero_shot else None)
+        row = result_row(seeds, None)
+        if zero_shot:
+            row.update(zeroshot_coverage=coverage, zeroshot_distance_m=mean(
+                [d["distance_m"] for r in seeds for d in r["zero_shot"].values()]))
         return TrialResult(solve + (1.0 - coverage), metrics, attrs, row=row)
 
     def trial_label(self, params: dict[str, Any], cfg: DictConfig) -> str:

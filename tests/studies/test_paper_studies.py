@@ -63,3 +63,18 @@ def test_table1__planners_and_policy_on_two_rooms_beside_the_papers_numbers(run_
     table = (tmp_path / "run" / "table1.md").read_text()
     assert "| living20 | zigzag |" in table and "201.0" in table  # the paper's Zigzag distance beside ours
     assert {"figures/table1.md", "figures/table1_distance.png"} <= parent_artefacts(tmp_path, doc)
+
+
+def test_shaping__a_suite_zero_shot_map_writes_its_first_rooms_as_text_maps(tmp_path):
+    from components.env.maps.loader import load_map
+    from components.env.maps.suites import suite_rooms
+    from studies.shaping import zero_shot_maps
+
+    paths = zero_shot_maps("suite:dev", 2, tmp_path / "rooms")
+    rooms = suite_rooms("dev")[:2]
+    assert len(paths) == 2
+    for path, room in zip(paths, rooms):
+        loaded = load_map(path)
+        assert (loaded.obstacles == room.obstacles).all() and loaded.start == room.start
+    assert zero_shot_maps("living20", 3, tmp_path) == ["living20"]
+    assert zero_shot_maps(None, 3, tmp_path) == []

@@ -2,7 +2,8 @@
 # Each trial trains on every seed of study.seeds; its score uses unshaped numbers only (R
 # changes the shaped return's scale): frames until the greedy policy solves env.map, as a
 # share of train.frames (budget + 1 when never), plus (1 - zero-shot coverage) on
-# zero_shot_map. Lower is better. The pruner reads the greedy checks during training.
+# zero_shot_map (suite:dev: the mean over its first zero_shot_rooms rooms; never living20 or
+# suite:test, which report the results). Lower is better. The pruner reads the greedy checks during training.
 defaults:
   - _common
   - _self_
@@ -19,7 +20,8 @@ paper_first: true
 target_steps: 26
 # Cap of the greedy checks, so an unsolved policy still reports how far it got.
 eval_max_steps: 100
-zero_shot_map: living20
+zero_shot_map: suite:dev
+zero_shot_rooms: 4
 zero_shot_episodes: 3
 # MedianPruner: prune a trial whose greedy check is worse than the median of earlier trials at
 # the same frame count, once n_startup_trials have finished and past n_warmup_frames.
