@@ -64,6 +64,20 @@ def check_eval_settings(cfg: DictConfig) -> None:
     if len(set(planners)) != len(planners):
         raise ConfigError(f"train.eval_planners: expected each planner once, got {planners}")
     positive_int(t.eval_episodes, "train.eval_episodes")
+    _check_eval_policies(cfg)
+
+
+def _check_eval_policies(cfg: DictConfig) -> None:
+    """``train.eval_policies`` (``policy`` first, registry entries) and ``train.eval_start``."""
+    from pipeline.evaluate_policy import eval_env_config, policy_rows  # the evaluation imports the trainer's parts
+
+    rows = policy_rows(cfg)
+    registry = sorted(cfg.get("planners") or {})
+    unknown = [n for n in rows if n not in registry]
+    if unknown:
+        raise ConfigError(f"train.eval_policies: unknown registry entry {unknown[0]!r}; expected names from "
+                          f"{registry} (policy first; policy_sample: the same policy sampling)")
+    eval_env_config(cfg)
 
 
 def check_train_config(cfg: DictConfig) -> None:
