@@ -6,7 +6,9 @@ frames to solve as a share of the budget (budget + 1 when never).
 
 Figures: ``fig5_steps.png`` (steps per episode while training, per algorithm) and
 ``algorithms.md`` (per algorithm: frames to solve per seed when ``train.target_steps`` is set,
-the last sampled steps per episode, and the share of the last greedy check's episodes that
+the frames of the first greedy check that cleaned every episode within ``study.solve_steps``
+steps on average (read from the checks, so the recipe's runs train their whole budget), the
+last sampled steps per episode, and the share of the last greedy check's episodes that
 cleaned their room: on the recipe's bank of furnished 5x5 rooms, 32 random starts).
 """
 
@@ -22,6 +24,15 @@ from studies.base import StudyDefinition, TrialContext, TrialResult, completed, 
 from studies.figures import curves_figure, markdown_table
 from components.tracking.schema import FRAMES_SHARE
 from studies.runs import frames_share, mean, result_row, train_seed
+
+
+def first_solve(checks: list[list[Any]], target: float) -> int | None:
+    """Frames of the first greedy check (``[frames, mean steps or None, cleaned share]``) whose
+    episodes all cleaned their room within ``target`` steps on average; None when none did."""
+    for frames, steps, cleaned in checks:
+        if cleaned == 1.0 and steps is not None and steps <= target:
+            return int(frames)
+    return None
 
 
 class AlgorithmsStudy(StudyDefinition):
@@ -52,19 +63,23 @@ class AlgorithmsStudy(StudyDefinition):
         out = [curves_figure({a: [t.user_attrs["seed_record"]["curve"] for t in ts] for a, ts in by.items()},
                              out_dir / "fig5_steps.png", f"Fig. 5 (ours): steps per episode on {cfg.env.map}",
                              note="paper: PPO converges fastest")]
-        rows = []
+        rows, target = [], float(cfg.study.get("solve_steps", 26))
         for a, ts in by.items():
             recs = [t.user_attrs["seed_record"] for t in ts]
             solved = [r["solved_at_frames"] for r in recs]
             steps = [r["last"].get("train/episode_steps", float("nan")) for r in recs]
             greedy = [r["checks"][-1][2] if r["checks"] else float("nan") for r in recs]
+            first = [first_solve(r["checks"], target) for r in recs]
             rows.append([a, len(recs), sum(x is not None for x in solved),
                          ", ".join("-" if x is None else f"{x:,}" for x in solved),
-                         mean([x for x in solved if x is not None]), ", ".join(f"{x:.1f}" for x in steps),
+                         mean([x for x in solved if x is not None]),
+                         ", ".join("-" if x is None else f"{x:,}" for x in first),
+                         ", ".join(f"{x:.1f}" for x in steps),
                          ", ".join(f"{x:.2f}" for x in greedy), mean([r["frames"] for r in recs]),
                          mean([r["wall_s"] for r in recs])])
         table = out_dir / "algorithms.md"
         table.write_text(markdown_table(["algo", "seeds", "solved", "frames to solve (per seed)", "mean frames",
+                                         f"first greedy check within {target:g} steps (per seed)",
                                          "last sampled steps (per seed)", "last greedy cleaned share (per seed)",
                                          "mean frames trained", "mean wall s"], rows))
         return [*out, table]

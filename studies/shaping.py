@@ -113,8 +113,10 @@ class ShapingStudy(StudyDefinition):
         attrs = {"seeds": [without_paths(r) for r in seeds], "frames_share": solve, "zero_shot_coverage": coverage}
         row = result_row(seeds, None)
         if zero_shot:
-            row.update(zeroshot_coverage=coverage, zeroshot_distance_m=mean(
-                [d["distance_m"] for r in seeds for d in r["zero_shot"].values()]))
+            played = [d for r in seeds for d in r["zero_shot"].values()]
+            row.update(zeroshot_coverage=coverage, zeroshot_distance_m=mean([d["distance_m"] for d in played]),
+                       zeroshot_rotations=mean([d["rotations"] for d in played]),
+                       zeroshot_cleaned=f"{sum(d['cleaned_all'] == 1.0 for d in played)}/{len(played)}")
         return TrialResult(solve + (1.0 - coverage), metrics, attrs, row=row)
 
     def trial_label(self, params: dict[str, Any], cfg: DictConfig) -> str:

@@ -78,3 +78,12 @@ def test_shaping__a_suite_zero_shot_map_writes_its_first_rooms_as_text_maps(tmp_
         assert (loaded.obstacles == room.obstacles).all() and loaded.start == room.start
     assert zero_shot_maps("living20", 3, tmp_path) == ["living20"]
     assert zero_shot_maps(None, 3, tmp_path) == []
+
+
+def test_algorithms__first_solve_is_the_first_check_that_cleaned_all_within_the_target():
+    from studies.algorithms import first_solve
+
+    checks = [[100, None, 0.5], [200, 30.0, 1.0], [300, 25.0, 0.9], [400, 25.5, 1.0], [500, 20.0, 1.0]]
+    assert first_solve(checks, 26) == 400
+    assert first_solve(checks, 19) is None
+    assert first_solve([], 26) is None

@@ -10,3 +10,5 @@ seeds: [0, 1, 2]
 n_trials: null
 # DQN needs more frames than PPO's default budget to show its curve.
 frames: 600000
+# The table's "first greedy check within N steps" (read from the checks; 26 suits 5x5).
+solve_steps: 26
