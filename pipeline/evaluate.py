@@ -25,6 +25,7 @@ from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
 from components.env.maps.suites import is_suite
 from components.evaluation.caps import auto_max_steps
+from components.evaluation.metrics import DEFAULT_SPEED_MPS, DEFAULT_TURN_S, CleaningTime
 from components.evaluation.report import PAPER_MAP, format_table, results_document, write_pictures, write_results
 from components.evaluation.table_i import write_table_i
 from components.evaluation.runner import Policy, evaluate_planner
@@ -56,6 +57,20 @@ def planner_names(cfg: DictConfig) -> list[str]:
     if len(set(names)) != len(names):
         raise ConfigError(f"eval.planners: expected each planner once, got {names}")
     return names
+
+
+def cleaning_time(cfg: DictConfig) -> CleaningTime:
+    """The time model of ``cleaning_time_s``: ``eval.speed_mps`` and ``eval.turn_s``.
+
+    Raises:
+        ConfigError: a speed that is not a number > 0, or a turn time that is not a number >= 0.
+    """
+    section = cfg.get("eval") or {}
+    speed, turn = section.get("speed_mps", DEFAULT_SPEED_MPS), section.get("turn_s", DEFAULT_TURN_S)
+    try:
+        return CleaningTime(speed_mps=speed, turn_s=turn)
+    except ValueError as err:
+        raise ConfigError(f"eval.{err}") from err
 
 
 def planner_context(cfg: DictConfig) -> PlannerContext:
@@ -169,7 +184,8 @@ def _tour_notes(planners: Mapping[str, Policy], gmap: GridMap) -> list[str]:
 def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env_cfg: DictConfig, episodes: int,
                  max_steps: int, seed: int = 0, out_dir: str | Path | None = None, pictures: bool = True,
                  label: str | None = None, device: str = "cpu",
-                 echo: Callable[[str], None] | None = print) -> dict[str, object]:
+                 echo: Callable[[str], None] | None = print,
+                 time_model: CleaningTime | None = None) -> dict[str, object]:
     """Evaluate ``planners`` on ``gmap``: the ``results.json`` document (also written when asked).
 
     Args:
@@ -183,6 +199,8 @@ def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env_cfg: Dict
         label: the map's name in the document (default ``gmap.name``).
         device: torch device of the env.
         echo: prints the table (``None``: silent).
+        time_model: prices ``cleaning_time_s`` (default: ``CleaningTime()``, the config's defaults;
+            :func:`cleaning_time` reads ``eval.speed_mps`` and ``eval.turn_s``).
     """
     episodes = positive_int(episodes, "eval.episodes")
     make_env = lambda n: make_base_env(env_cfg, gmap, n_envs=n, max_steps=max_steps, seed=seed,  # noqa: E731
@@ -192,7 +210,7 @@ def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env_cfg: Dict
         result = evaluate_planner(planner, make_env, episodes, name=name)
         log.info("%s: %d episodes in %.1f s", name, episodes, result.seconds)
         results.append(result)
-    doc = results_document(gmap, results, label)
+    doc = results_document(gmap, results, label, time_model)
     if out_dir is not None:
         path = write_results(doc, out_dir)
         log.info("wrote %s", path)
@@ -222,6 +240,7 @@ def eval_map(cfg: DictConfig) -> GridMap:
 def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     """The ``task=evaluate`` entry point (``pipeline/conf/task/evaluate.yaml``)."""
     names = planner_names(cfg)
+    time_model = cleaning_time(cfg)
     spec = cfg.env.map
     if is_suite(spec):
         from pipeline.evaluate_suite import evaluate_suite_task
@@ -238,7 +257,8 @@ def evaluate_task(cfg: DictConfig) -> dict[str, object]:
     out = output_dir()
     pictures = bool(cfg.eval.get("pictures", True))
     doc = evaluate_map(gmap, planners, env_cfg=cfg.env, episodes=episodes, max_steps=max_steps,
-                       seed=int(cfg.seed), out_dir=out, pictures=pictures, label=spec, device=str(cfg.device))
+                       seed=int(cfg.seed), out_dir=out, pictures=pictures, label=spec, device=str(cfg.device),
+                       time_model=time_model)
     track_evaluation(cfg, gmap, doc, names, episodes, max_steps, out)
     return doc
 
@@ -255,4 +275,4 @@ def track_evaluation(cfg: DictConfig, gmap: GridMap, doc: dict[str, object], nam
           + ", ".join(f"{p} {r}" for p, r in runs.planners.items()))
 
 
-__all__ = ["build_planners", "eval_map", "eval_max_steps", "evaluate_map", "evaluate_task", "planner_names"]
+__all__ = ["build_planners", "cleaning_time", "eval_map", "eval_max_steps", "evaluate_map", "evaluate_task", "planner_names"]

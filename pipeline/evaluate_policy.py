@@ -32,7 +32,7 @@ from components.tracking.schema import ZEROSHOT_PREFIX, planner_metrics
 from components.tracking.store import run_url
 from pipeline.builders import GENERATED, make_env
 from pipeline.errors import ConfigError
-from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map
+from pipeline.evaluate import build_planners, cleaning_time, eval_max_steps, evaluate_map
 from pipeline.params import evaluate_params
 from pipeline.tracking import log_room
 
@@ -146,6 +146,7 @@ def evaluate_trained(cfg: DictConfig, checkpoint: Path, out_dir: Path, tracker: 
         frames: the training run's final frame count (the step of ``zeroshot/*``).
     """
     maps, skipped = runnable_maps(cfg, obs_dim)
+    time_model = cleaning_time(cfg)
     result = ZeroShot(skipped=skipped)
     if skipped:
         print(skipped)
@@ -155,7 +156,7 @@ def evaluate_trained(cfg: DictConfig, checkpoint: Path, out_dir: Path, tracker: 
         planners = build_planners(cfg, [*policy_rows(cfg), *cfg.train.eval_planners], checkpoint=checkpoint)
         doc = evaluate_map(gmap, planners, env_cfg=eval_env_config(cfg), episodes=int(cfg.train.eval_episodes),
                            max_steps=eval_max_steps(cfg, gmap, env_override=False), seed=int(cfg.seed),
-                           label=name, device=str(cfg.device))
+                           label=name, device=str(cfg.device), time_model=time_model)
         folder = out_dir / Path(name).stem
         _pictures(cfg, gmap, doc, folder)
         if tracker is not None:

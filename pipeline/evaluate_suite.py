@@ -33,13 +33,13 @@ from components.env.maps.suites import get_suite, suite_rooms
 from components.evaluation.aggregate import CLASSICAL, REFERENCE, aggregate
 from components.evaluation.batched_rooms import run_rooms
 from components.evaluation.caps import auto_max_steps
-from components.evaluation.metrics import summarize
+from components.evaluation.metrics import CleaningTime, summarize
 from components.evaluation.runner import Policy
-from components.evaluation.report import RESULTS_FILE, map_info
+from components.evaluation.report import RESULTS_FILE, map_info, time_info
 from components.evaluation.suite_report import ROOMS_CSV, format_suite_table, slim_room, write_suite_results
 from pipeline.envs import make_base_env
 from pipeline.errors import ConfigError, positive_int
-from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map, planner_names
+from pipeline.evaluate import build_planners, cleaning_time, eval_max_steps, evaluate_map, planner_names
 from pipeline.outputs import output_dir
 from pipeline.store_checks import check_store
 
@@ -81,8 +81,8 @@ def _notes(names: list[str]) -> list[str]:
 
 
 def _document(suite: str, names: list[str], episodes: int, rooms: list[dict[str, object]],
-              complete: bool) -> dict[str, object]:
-    return {"suite": suite, "episodes": episodes, "planners": names, "complete": complete,
+              complete: bool, time_model: CleaningTime | None = None) -> dict[str, object]:
+    return {"suite": suite, "episodes": episodes, "planners": names, "complete": complete, **time_info(time_model),
             "aggregates": aggregate(rooms) if rooms else [], "rooms": rooms, "notes": _notes(names)}
 
 
@@ -111,8 +111,8 @@ def _suite_maps(suite: str, max_rooms: int | None, block_corner_cutting: bool) -
 
 
 def _batched_rows(rooms: list[GridMap], caps: list[int], planners: Mapping[str, Policy], env_cfg: DictConfig,
-                  episodes: int, seed: int, device: str,
-                  progress: Callable[[str], None] | None) -> list[dict[str, object]]:
+                  episodes: int, seed: int, device: str, progress: Callable[[str], None] | None,
+                  time_model: CleaningTime | None = None) -> list[dict[str, object]]:
     """Every room at once, one batched env per planner (:mod:`components.evaluation.batched_rooms`)."""
     results = {}
     for name, planner in planners.items():
@@ -122,7 +122,8 @@ def _batched_rows(rooms: list[GridMap], caps: list[int], planners: Mapping[str, 
         results[name] = run_rooms(planner, env, caps)
         if progress is not None:
             progress(f"{name}: {len(rooms)} rooms x {episodes} episode(s) in one batch [{time.perf_counter() - t0:.1f} s]")
-    return [slim_room({**map_info(g), "planners": [summarize(n, results[n][r], ()) for n in planners]}, caps[r])
+    return [slim_room({**map_info(g), **time_info(time_model),
+                       "planners": [summarize(n, results[n][r], (), time_model) for n in planners]}, caps[r])
             for r, g in enumerate(rooms)]
 
 
@@ -130,7 +131,8 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
                    episodes: int = 1, max_steps: int | Callable[[GridMap], int] | None = None,
                    max_rooms: int | None = None, seed: int = 0, device: str = "cpu",
                    out_dir: str | Path | None = None, batched: bool = False,
-                   progress: Callable[[str], None] | None = log.info) -> dict[str, object]:
+                   progress: Callable[[str], None] | None = log.info,
+                   time_model: CleaningTime | None = None) -> dict[str, object]:
     """Evaluate ``planners`` on every room of ``suite``: the suite's ``results.json`` document.
 
     Args:
@@ -149,6 +151,7 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
             its own cap; the same numbers for deterministic planners, and much faster for a
             learned policy); else room after room.
         progress: gets one line per room, or per planner when batched (``None``: silent).
+        time_model: prices each planner's ``cleaning_time_s`` (default: ``CleaningTime()``).
 
     Raises:
         MapError: an unknown suite. ValueError: bad ``episodes`` or ``max_rooms``.
@@ -159,22 +162,22 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
     rule = _cap_rule(max_steps, positive_int(env_cfg.max_steps, "env.max_steps"))
     caps, names, name = [rule(g) for g in rooms], list(planners), get_suite(suite).name
     if batched:
-        rows = _batched_rows(rooms, caps, planners, env_cfg, episodes, seed, device, progress)
-        doc = _document(name, names, episodes, rows, complete=True)
+        rows = _batched_rows(rooms, caps, planners, env_cfg, episodes, seed, device, progress, time_model)
+        doc = _document(name, names, episodes, rows, complete=True, time_model=time_model)
         if out_dir is not None:
             write_suite_results(doc, out_dir)
         return doc
     rows: list[dict[str, object]] = []
-    doc = _document(name, names, episodes, rows, complete=False)
+    doc = _document(name, names, episodes, rows, complete=False, time_model=time_model)
     for i, (gmap, cap) in enumerate(zip(rooms, caps), 1):
         t0 = time.perf_counter()
         with _quiet(_CHATTY):
             room = evaluate_map(gmap, planners, env_cfg=env_cfg, episodes=episodes, max_steps=cap,
-                                seed=seed, pictures=False, device=device, echo=None)
+                                seed=seed, pictures=False, device=device, echo=None, time_model=time_model)
         rows.append(slim_room(room, cap))
         if progress is not None:
             progress(_room_line(i, len(rooms), rows[-1], time.perf_counter() - t0))
-        doc = _document(name, names, episodes, rows, complete=i == len(rooms))
+        doc = _document(name, names, episodes, rows, complete=i == len(rooms), time_model=time_model)
         if out_dir is not None:
             write_suite_results(doc, out_dir)
     return doc
@@ -186,6 +189,7 @@ def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
     from components.tracking.suite_run import log_suite
 
     names = planner_names(cfg)
+    time_model = cleaning_time(cfg)
     suite = get_suite(str(cfg.env.map)).name
     max_rooms = cfg.eval.get("max_rooms")
     if max_rooms is not None:
@@ -198,7 +202,8 @@ def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
              cfg.eval.episodes)
     doc = evaluate_suite(suite, planners, env_cfg=cfg.env, episodes=cfg.eval.episodes,
                          max_steps=lambda g: eval_max_steps(cfg, g), max_rooms=max_rooms, seed=int(cfg.seed),
-                         device=str(cfg.device), out_dir=out, batched=bool(cfg.eval.get("batched", False)))
+                         device=str(cfg.device), out_dir=out, batched=bool(cfg.eval.get("batched", False)),
+                         time_model=time_model)
     print(format_suite_table(doc))
     files = [out / RESULTS_FILE, out / ROOMS_CSV]
     if bool(cfg.eval.get("pictures", True)):

@@ -109,6 +109,9 @@ def evaluate_params(cfg: DictConfig, max_steps: int) -> dict[str, Any]:
                 else [cfg.eval.planners]})
     if cfg.eval.get("checkpoint") is not None:
         out["eval.checkpoint"] = cfg.eval.checkpoint
+    for key in ("speed_mps", "turn_s"):  # what prices cleaning_time_s
+        if cfg.eval.get(key) is not None:
+            out[f"eval.{key}"] = cfg.eval[key]
     return out
 
 

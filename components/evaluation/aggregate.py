@@ -11,7 +11,9 @@ The input is one ``results.json`` document per room (``map``, ``lower_bound_m``,
   ``distance_vs_bound`` (distance / the room's lower bound), ``distance_vs_zigzag`` and
   ``rotations_vs_zigzag`` (against Zigzag in the same room), and
   ``distance_vs_best_classical`` (against the shortest of the classical planners
-  :data:`CLASSICAL` that ran and cleaned the room).
+  :data:`CLASSICAL` that ran and cleaned the room), and ``cleaning_time_vs_zigzag`` (the
+  cleaning time in seconds against Zigzag's in the same room; added after the others, so
+  the older fields keep their places).
 
 Percentiles interpolate linearly between the closest ranks (numpy's default), so the
 median of an even count is the mean of the middle two. A room where a ratio's reference
@@ -31,7 +33,7 @@ REFERENCE = "zigzag"
 CLASSICAL: tuple[str, ...] = ("zigzag", "greedy", "tour", "boustrophedon")
 #: Ratios summarised by a median and a 90th percentile.
 RATIOS: tuple[str, ...] = ("distance_vs_bound", "distance_vs_zigzag", "rotations_vs_zigzag",
-                           "distance_vs_best_classical")
+                           "distance_vs_best_classical", "cleaning_time_vs_zigzag")
 #: Fields of each planner's aggregate, in order (a public contract).
 AGGREGATE_FIELDS: tuple[str, ...] = (
     "planner", "rooms", "rooms_cleaned", "capped", "collisions", "coverage_mean",
@@ -56,6 +58,16 @@ def _ratio(value: float, reference: float | None) -> float | None:
     return value / reference if reference else None
 
 
+def _time_ratio(value: float | None, reference: float | None) -> float | None:
+    return None if value is None else _ratio(value, reference)
+
+
+def _optional(entry: Mapping[str, object] | None, key: str) -> float | None:
+    """``entry[key]`` as a float; ``None`` without the entry or the key (results written before it)."""
+    value = None if entry is None else entry.get(key)
+    return None if value is None else float(value)  # type: ignore[arg-type]
+
+
 def _best_classical(entries: Mapping[str, Mapping[str, object]], classical: Sequence[str]) -> float | None:
     cleaned = [float(entries[n]["distance_m"]) for n in classical if n in entries and entries[n]["cleaned_all"] == 1]
     return min(cleaned) if cleaned else None
@@ -76,6 +88,7 @@ def room_ratios(room: Room, reference: str = REFERENCE,
             "distance_vs_zigzag": _ratio(distance, float(ref["distance_m"]) if ref else None),
             "rotations_vs_zigzag": _ratio(rotations, float(ref["rotations"]) if ref else None),
             "distance_vs_best_classical": _ratio(distance, best),
+            "cleaning_time_vs_zigzag": _time_ratio(_optional(p, "cleaning_time_s"), _optional(ref, "cleaning_time_s")),
         }
     return out
 

@@ -2,12 +2,51 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from statistics import fmean
 
 #: A robot state in a path: ``[row, col, heading]``.
 PathState = tuple[int, int, int]
+
+#: Cruise speed of a typical home cleaning robot, metres a second: robot vacuums drive at
+#: about 0.25-0.35 m/s while cleaning (e.g. iRobot Roomba's top speed is 0.5 m/s and it
+#: cleans slower; the ``eval.speed_mps`` default of ``pipeline/conf/config.yaml``).
+DEFAULT_SPEED_MPS = 0.3
+#: Seconds a 45-degree turn in place takes (``eval.turn_s``): such a robot spins at about
+#: 90 degrees a second (wheels ~0.23 m apart turning at ~0.2 m/s: 0.2 / 0.115 rad/s, ~100
+#: degrees/s), and it slows, stops and starts again at each turn, so 0.5 s per 45 degrees,
+#: turning rather slower than driving (a 45-degree turn costs as much time as 0.15 m).
+DEFAULT_TURN_S = 0.5
+
+
+@dataclass(frozen=True)
+class CleaningTime:
+    """What a path costs a robot in seconds: ``distance_m / speed_mps + rotations * turn_s``.
+
+    Args:
+        speed_mps: driving speed, metres a second (> 0).
+        turn_s: seconds a 45-degree turn unit takes (>= 0).
+
+    Raises:
+        ValueError: a speed that is not a finite number > 0, or a turn time that is not a
+            finite number >= 0.
+    """
+
+    speed_mps: float = DEFAULT_SPEED_MPS
+    turn_s: float = DEFAULT_TURN_S
+
+    def __post_init__(self) -> None:
+        number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)  # noqa: E731
+        if not number(self.speed_mps) or self.speed_mps <= 0:
+            raise ValueError(f"speed_mps: expected a number of metres a second > 0, got {self.speed_mps!r}")
+        if not number(self.turn_s) or self.turn_s < 0:
+            raise ValueError(f"turn_s: expected a number of seconds per 45-degree turn >= 0, got {self.turn_s!r}")
+
+    def seconds(self, distance_m: float, rotations: float) -> float:
+        """Seconds to drive ``distance_m`` metres and turn ``rotations`` 45-degree units."""
+        return float(distance_m) / self.speed_mps + float(rotations) * self.turn_s
 
 
 @dataclass(frozen=True)
@@ -23,6 +62,9 @@ class EpisodeMetrics:
         coverage: share of the reachable tiles clean at the end (the start tile counts).
         cleaned_all: whether the episode ended with no dirty tile left (terminated).
         capped: whether it was cut at ``max_steps`` (truncated).
+        paper_return: the paper's return: the env's unshaped reward summed over the episode
+            (tile rewards: dirty 0, clean -1, obstacle or wall -2; plus -0.5 a 45-degree
+            turn, or whatever ``env.rewards`` set); 0 is a perfect episode.
     """
 
     steps: int
@@ -33,31 +75,36 @@ class EpisodeMetrics:
     coverage: float
     cleaned_all: bool
     capped: bool
+    paper_return: float
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
 
 
-#: Fields of a planner's summary in ``results.json``, in order (a public contract).
+#: Fields of a planner's summary in ``results.json``, in order (a public contract; fields
+#: are only ever added: ``cleaning_time_s`` and ``paper_return`` came after ``capped``).
 SUMMARY_FIELDS: tuple[str, ...] = (
     "planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
-    "collisions", "revisits", "capped", "path",
+    "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "path",
 )
 
 
-def summarize(planner: str, episodes: Sequence[EpisodeMetrics], path: Sequence[PathState]) -> dict[str, object]:
+def summarize(planner: str, episodes: Sequence[EpisodeMetrics], path: Sequence[PathState],
+              time_model: CleaningTime | None = None) -> dict[str, object]:
     """A planner's entry of ``results.json``: means over ``episodes``, ``capped`` a count.
 
     Args:
         planner: the planner's name.
         episodes: at least one episode.
         path: the first episode's states, start first.
+        time_model: prices ``cleaning_time_s`` (default: :class:`CleaningTime`'s defaults).
 
     Raises:
         ValueError: no episodes.
     """
     if not episodes:
         raise ValueError(f"planner {planner!r}: expected at least one episode, got none")
+    time_model = CleaningTime() if time_model is None else time_model
     return {
         "planner": planner,
         "episodes": len(episodes),
@@ -69,5 +116,7 @@ def summarize(planner: str, episodes: Sequence[EpisodeMetrics], path: Sequence[P
         "collisions": fmean(e.collisions for e in episodes),
         "revisits": fmean(e.revisits for e in episodes),
         "capped": sum(int(e.capped) for e in episodes),
+        "cleaning_time_s": fmean(time_model.seconds(e.distance_m, e.rotations) for e in episodes),
+        "paper_return": fmean(e.paper_return for e in episodes),
         "path": path.tolist() if hasattr(path, "tolist") else [[int(r), int(c), int(h)] for r, c, h in path],
     }

@@ -3,10 +3,15 @@
 ``results.json`` (a public contract; field names fixed)::
 
     {"map": ..., "height": H, "width": W, "free_tiles": F, "reachable_tiles": ...,
-     "lower_bound_m": ...,
+     "lower_bound_m": ..., "speed_mps": 0.3, "turn_s": 0.5,
      "planners": [{"planner": "zigzag", "episodes": K, "cleaned_all": ..., "coverage": ...,
                    "steps": ..., "distance_m": ..., "rotations": ..., "collisions": ...,
-                   "revisits": ..., "capped": ..., "path": [[row, col, heading], ...]}]}
+                   "revisits": ..., "capped": ..., "cleaning_time_s": ..., "paper_return": ...,
+                   "path": [[row, col, heading], ...]}]}
+
+``cleaning_time_s`` is ``distance_m / speed_mps + rotations * turn_s`` (the settings that
+priced it are the document's ``speed_mps`` and ``turn_s``); ``paper_return`` is the env's
+unshaped reward summed over the episode (see :class:`~components.evaluation.metrics.EpisodeMetrics`).
 
 On the paper's room (``living20``) the table shows the paper's Table I beside ours.
 """
@@ -18,6 +23,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from components.env.maps.grid_map import GridMap
+from components.evaluation.metrics import CleaningTime
 from components.evaluation.runner import PlannerResult
 
 #: The room the paper's Table I was measured on (our stand-in for its Fig. 11a).
@@ -40,10 +46,19 @@ def map_info(gmap: GridMap, label: str | None = None) -> dict[str, object]:
             "lower_bound_m": gmap.lower_bound_m}
 
 
-def results_document(gmap: GridMap, results: Iterable[PlannerResult], label: str | None = None) -> dict[str, object]:
-    """The ``results.json`` document of ``results`` on ``gmap`` (``label``: the map's name in it)."""
-    doc = map_info(gmap, label)
-    doc["planners"] = [r.summary() for r in results]
+def time_info(time_model: CleaningTime | None = None) -> dict[str, float]:
+    """The settings that price ``cleaning_time_s``: ``{"speed_mps": ..., "turn_s": ...}``."""
+    time_model = CleaningTime() if time_model is None else time_model
+    return {"speed_mps": float(time_model.speed_mps), "turn_s": float(time_model.turn_s)}
+
+
+def results_document(gmap: GridMap, results: Iterable[PlannerResult], label: str | None = None,
+                     time_model: CleaningTime | None = None) -> dict[str, object]:
+    """The ``results.json`` document of ``results`` on ``gmap`` (``label``: the map's name in it;
+    ``time_model``: prices ``cleaning_time_s``, default :class:`CleaningTime`'s defaults)."""
+    time_model = CleaningTime() if time_model is None else time_model
+    doc = {**map_info(gmap, label), **time_info(time_model)}
+    doc["planners"] = [r.summary(time_model) for r in results]
     return doc
 
 
@@ -90,6 +105,11 @@ def table_lines(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]
     return [fmt(head), fmt(["-" * w for w in widths]), *(fmt(r) for r in rows)]
 
 
+def _opt(value: object) -> str:
+    """A number of an optional field (documents written before it existed lack it)."""
+    return "-" if value is None else f"{float(value):.1f}"  # type: ignore[arg-type]
+
+
 def _gap(distance: float, bound: float) -> str:
     return f"{100 * (distance - bound) / bound:+.1f}%" if bound > 0 else "-"
 
@@ -106,7 +126,7 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
     # (a start in a pocket reports 100% coverage of a sliver of the room).
     floor = doc["reachable_tiles"] / doc["free_tiles"] if doc["free_tiles"] else 1.0
     head = ["planner", "episodes", "cleaned", "coverage", "of floor", "steps", "distance m", "vs bound",
-            "rotations", "collisions", "revisits", "capped"]
+            "rotations", "collisions", "revisits", "capped", "time s", "return"]
     if paper:
         head += ["paper m", "paper rot"]
     rows: list[Sequence[str]] = []
@@ -114,7 +134,8 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
         row = [p["planner"], str(p["episodes"]), f"{100 * p['cleaned_all']:.0f}%", f"{100 * p['coverage']:.1f}%",
                f"{100 * p['coverage'] * floor:.1f}%", f"{p['steps']:.1f}", f"{p['distance_m']:.1f}",
                _gap(p["distance_m"], doc["lower_bound_m"]),
-               f"{p['rotations']:.1f}", f"{p['collisions']:.1f}", f"{p['revisits']:.1f}", str(p["capped"])]
+               f"{p['rotations']:.1f}", f"{p['collisions']:.1f}", f"{p['revisits']:.1f}", str(p["capped"]),
+               _opt(p.get("cleaning_time_s")), _opt(p.get("paper_return"))]
         if paper:
             ref = PAPER_TABLE_I.get(p["planner"])
             row += [f"{ref[1]:.1f}", str(ref[2])] if ref else ["", ""]
@@ -125,6 +146,10 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
     if doc["reachable_tiles"] < doc["free_tiles"]:
         lines.append(f"coverage counts the {doc['reachable_tiles']} tiles the start reaches, {100 * floor:.1f}% "
                      f"of the {doc['free_tiles']} free tiles; 'of floor' is the share of all free tiles cleaned")
+    if "speed_mps" in doc:
+        lines.append(f"time s: cleaning time, distance / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s "
+                     "per 45 degrees (eval.speed_mps, eval.turn_s); return: the env's unshaped reward summed "
+                     "over the episode, as Moon et al. score it (0 is perfect)")
     if paper:
         lines.append("paper: Table I of the paper, its own 20x20 room (Random / Zigzag / ALL(PPO)); "
                      "ours is the built-in living20")

@@ -28,7 +28,7 @@ from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from components.env.env import CleaningEnv
-from components.evaluation.metrics import EpisodeMetrics, summarize
+from components.evaluation.metrics import CleaningTime, EpisodeMetrics, summarize
 from components.evaluation.path_array import PathArray, PathRecorder
 from components.evaluation.progress import EvalProgress
 
@@ -58,18 +58,20 @@ class PlannerResult:
     path: PathArray
     seconds: float
 
-    def summary(self) -> dict[str, object]:
-        """The planner's entry of ``results.json``."""
-        return summarize(self.planner, self.episodes, self.path)
+    def summary(self, time_model: CleaningTime | None = None) -> dict[str, object]:
+        """The planner's entry of ``results.json`` (``time_model`` prices ``cleaning_time_s``)."""
+        return summarize(self.planner, self.episodes, self.path, time_model)
 
 
 class _Tally:
     """Running per-row sums of the env's report keys while rows are alive."""
 
-    def __init__(self, n: int, caps: np.ndarray | None = None) -> None:
+    def __init__(self, n: int, caps: np.ndarray | None = None, per_turn: float = 0.0) -> None:
         self.caps = caps  # each row's own episode cap (rows of several rooms), else the env's
+        self.per_turn = float(per_turn)  # the env's reward a 45-degree turn unit
         self.alive = np.ones(n, dtype=bool)
         self.distance = np.zeros(n, dtype=np.float64)
+        self.tile_reward = np.zeros(n, dtype=np.float64)
         self.turns = np.zeros(n, dtype=np.int64)
         self.collisions = np.zeros(n, dtype=np.int64)
         self.revisits = np.zeros(n, dtype=np.int64)
@@ -89,6 +91,7 @@ class _Tally:
         a = self.alive
         collision = col("collision")
         self.distance += np.where(a, col("distance"), 0.0)
+        self.tile_reward += np.where(a, col("tile_reward").astype(np.float64), 0.0)
         self.turns += np.where(a, col("turns"), 0)
         self.collisions += a & collision
         self.revisits += a & ~collision & ~col("new_tile")
@@ -107,7 +110,8 @@ class _Tally:
         return [EpisodeMetrics(int(self.steps[i]), float(self.distance[i]), int(self.turns[i]),
                                int(self.collisions[i]), int(self.revisits[i]),
                                float((reachable[i] - self.dirty_left[i]) / reachable[i]),
-                               bool(self.terminated[i]), bool(self.truncated[i] and not self.terminated[i]))
+                               bool(self.terminated[i]), bool(self.truncated[i] and not self.terminated[i]),
+                               float(self.tile_reward[i] + self.per_turn * self.turns[i]))
                 for i in range(len(self.steps))]
 
 
@@ -151,7 +155,8 @@ def run_episodes(policy: Policy, env: EnvBase,
     base = base_env(env)
     if hasattr(policy, "reset"):
         policy.reset()
-    tally = _Tally(base.n_envs, None if row_caps is None else np.asarray(row_caps, dtype=np.int64))
+    tally = _Tally(base.n_envs, None if row_caps is None else np.asarray(row_caps, dtype=np.int64),
+                   per_turn=base.rewards[3])
     path = PathRecorder()
     threads = torch.get_num_threads()
     if base.n_envs <= SERIAL_ROWS:

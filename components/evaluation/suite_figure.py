@@ -15,7 +15,8 @@ from components.evaluation.aggregate import RATIOS, room_ratios
 
 SUITE_PNG = "suite.png"
 _TITLES = {"distance_vs_bound": "distance / lower bound", "distance_vs_zigzag": "distance / Zigzag",
-           "rotations_vs_zigzag": "rotations / Zigzag", "distance_vs_best_classical": "distance / best classical"}
+           "rotations_vs_zigzag": "rotations / Zigzag", "distance_vs_best_classical": "distance / best classical",
+           "cleaning_time_vs_zigzag": "cleaning time / Zigzag"}
 
 
 def _points(rooms: Sequence[Mapping[str, object]], names: Sequence[str],

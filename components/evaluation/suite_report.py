@@ -13,7 +13,9 @@ Each room is the single-map document (see :mod:`components.evaluation.report`) p
 episode cap ``max_steps``, without the planners' ``path`` (108 rooms x 5 planners of
 paths would be tens of megabytes). The aggregates' fields are
 :data:`~components.evaluation.aggregate.AGGREGATE_FIELDS`. ``rooms.csv`` holds one row
-per room and planner.
+per room and planner (its columns include each planner's ``cleaning_time_s`` and
+``paper_return``); the suite's document also names the settings that priced the cleaning
+time (``speed_mps``, ``turn_s``).
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ from components.evaluation.report import RESULTS_FILE, table_lines
 ROOMS_CSV = "rooms.csv"
 _ROOM_FIELDS = ("map", "height", "width", "reachable_tiles", "lower_bound_m", "max_steps")
 _LABELS = {"distance_vs_bound": "dist/bound", "distance_vs_zigzag": "dist/zigzag",
-           "rotations_vs_zigzag": "rot/zigzag", "distance_vs_best_classical": "dist/best"}
+           "rotations_vs_zigzag": "rot/zigzag", "distance_vs_best_classical": "dist/best",
+           "cleaning_time_vs_zigzag": "time/zigzag"}
 
 
 def slim_room(doc: Mapping[str, object], max_steps: int) -> dict[str, object]:
@@ -68,4 +71,7 @@ def format_suite_table(doc: Mapping[str, object]) -> str:
             for a in doc["aggregates"]]  # type: ignore[union-attr]
     rooms: Sequence[object] = doc["rooms"]  # type: ignore[assignment]
     title = f"suite:{doc['suite']}: {len(rooms)} rooms, {doc['episodes']} episode(s) a room and planner"
+    if "speed_mps" in doc:
+        title += (f"; time: distance / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s per 45 degrees "
+                  "(eval.speed_mps, eval.turn_s)")
     return "\n".join([title, *table_lines(head, rows), *(str(n) for n in doc.get("notes", []))])  # type: ignore[union-attr]

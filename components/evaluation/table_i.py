@@ -2,7 +2,9 @@
 
 Rows are the planners of one results document (Random, Zigzag, the trained policy, ...);
 columns are ours (coverage, distance, rotations) and, on the paper's room (``living20``),
-the paper's distance and rotations (Random / Zigzag / ALL(PPO)).
+the paper's distance and rotations (Random / Zigzag / ALL(PPO)); then ours again: the
+cleaning time in seconds and the paper's return (the env's unshaped reward summed), which
+the paper's table does not give.
 """
 
 from __future__ import annotations
@@ -15,7 +17,12 @@ from typing import Any
 from components.evaluation.report import PAPER_MAP, PAPER_TABLE_I
 
 COLUMNS = ("planner", "paper_label", "coverage", "cleaned_all", "distance_m", "rotations",
-           "paper_distance_m", "paper_rotations")
+           "paper_distance_m", "paper_rotations", "cleaning_time_s", "paper_return")
+
+
+def _rounded(value: Any) -> Any:
+    """``value`` to 0.1, or empty for a document written before the field existed."""
+    return "" if value is None else round(float(value), 1)
 
 
 def table_rows(doc: Mapping[str, Any], policy_label: str = "policy") -> list[dict[str, Any]]:
@@ -28,7 +35,9 @@ def table_rows(doc: Mapping[str, Any], policy_label: str = "policy") -> list[dic
                      "paper_label": ref[0] if ref else "", "coverage": round(float(p["coverage"]), 4),
                      "cleaned_all": round(float(p["cleaned_all"]), 4), "distance_m": round(float(p["distance_m"]), 1),
                      "rotations": round(float(p["rotations"]), 1),
-                     "paper_distance_m": ref[1] if ref else "", "paper_rotations": ref[2] if ref else ""})
+                     "paper_distance_m": ref[1] if ref else "", "paper_rotations": ref[2] if ref else "",
+                     "cleaning_time_s": _rounded(p.get("cleaning_time_s")),
+                     "paper_return": _rounded(p.get("paper_return"))})
     return rows
 
 
@@ -40,6 +49,9 @@ def table_markdown(doc: Mapping[str, Any], policy_label: str = "policy") -> str:
     body = ["| " + " | ".join(str(r[c]) for c in COLUMNS) + " |" for r in rows]
     note = ("The paper's columns are its Table I (its own 20x20 room); ours is the built-in living20."
             if doc["map"] == PAPER_MAP else f"The paper measured another room ({PAPER_MAP}): no paper columns here.")
+    if "speed_mps" in doc:
+        note += (f" cleaning_time_s = distance_m / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s per "
+                 "45 degrees; paper_return = the env's unshaped reward summed over the episode (0 is perfect).")
     title = f"Table I on {doc['map']} ({doc['height']}x{doc['width']}, lower bound {doc['lower_bound_m']:.1f} m)"
     return "\n".join([f"# {title}", "", head, rule, *body, "", note]) + "\n"
 

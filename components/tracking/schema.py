@@ -31,7 +31,8 @@ FRAMES = "frames"
 EPISODES = "train/episodes"
 FIG9_STEPS = "episodes/episode_steps"
 #: Per-planner fields of a results document logged as ``eval/<field>`` / ``zeroshot/<field>``.
-EVAL_FIELDS = ("coverage", "cleaned_all", "steps", "distance_m", "rotations", "collisions", "revisits")
+EVAL_FIELDS = ("coverage", "cleaned_all", "steps", "distance_m", "rotations", "collisions", "revisits",
+               "cleaning_time_s", "paper_return")
 #: End-of-run summary of a training run.
 SOLVED, FRAMES_TO_SOLVE, SECONDS_TO_SOLVE = "summary/solved", "summary/frames_to_solve", "summary/seconds_to_solve"
 WALL_S, TOTAL_FRAMES = "summary/wall_s", "summary/frames"
@@ -80,7 +81,7 @@ def planner_metrics(doc: Mapping[str, Any], planner: str, prefix: str = EVAL_PRE
     if entry is None:
         raise ValueError(f"expected planner {planner!r} in the results of {doc.get('map')!r}, got "
                          f"{[p.get('planner') for p in doc.get('planners', [])]}")
-    out = {f"{prefix}{k}": float(entry[k]) for k in EVAL_FIELDS}
+    out = {f"{prefix}{k}": float(entry[k]) for k in EVAL_FIELDS if entry.get(k) is not None}
     bound = float(doc.get("lower_bound_m", 0.0))
     if bound > 0:
         out[f"{prefix}{VS_BOUND}"] = float(entry["distance_m"]) / bound

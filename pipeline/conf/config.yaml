@@ -101,6 +101,13 @@ eval:
   # own cap; the same numbers for deterministic planners; several times faster; progress
   # per planner, not per room).
   batched: false
+  # Every report's cleaning_time_s = distance_m / speed_mps + rotations x turn_s (rotations:
+  # 45-degree units), what a robot pays for a path. Defaults of a typical home robot: it
+  # cleans at about 0.3 m/s (iRobot's Create 2, a Roomba, drives at up to 0.5 m/s and cleans
+  # slower), and spins in place at about 90-100 degrees/s (0.2 m/s a wheel, 0.235 m apart)
+  # and slows and starts again at each turn: 0.5 s per 45 degrees (0.15 m of driving).
+  speed_mps: 0.3
+  turn_s: 0.5
 
 watch:
   # task=watch: a planner of the registry (policy: the trained one at eval.checkpoint).

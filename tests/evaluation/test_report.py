@@ -20,9 +20,10 @@ from components.evaluation.runner import evaluate_planner
 from components.planners.greedy import GreedyPlanner
 from components.planners.zigzag import ZigzagPlanner
 
-TOP_FIELDS = ["map", "height", "width", "free_tiles", "reachable_tiles", "lower_bound_m", "planners"]
+TOP_FIELDS = ["map", "height", "width", "free_tiles", "reachable_tiles", "lower_bound_m", "speed_mps", "turn_s",
+              "planners"]
 PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
-                  "collisions", "revisits", "capped", "path"]
+                  "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "path"]
 
 
 def _doc(name: str = "kitchen12x8", label: str | None = None):

@@ -132,11 +132,13 @@ def test_a_transformed_env_is_accepted_and_gives_the_same_metrics():
 
 
 def test_summarize_means_and_bad_input():
-    eps = [EpisodeMetrics(10, 5.0, 4, 1, 2, 1.0, True, False), EpisodeMetrics(20, 7.0, 6, 3, 4, 0.5, False, True)]
+    eps = [EpisodeMetrics(10, 5.0, 4, 1, 2, 1.0, True, False, -4.0),
+           EpisodeMetrics(20, 7.0, 6, 3, 4, 0.5, False, True, -13.0)]
     s = summarize("x", eps, [(0, 0, 0), (0, 1, 0)])
     assert s["episodes"] == 2 and s["cleaned_all"] == 0.5 and s["coverage"] == 0.75 and s["steps"] == 15
     assert s["distance_m"] == 6.0 and s["rotations"] == 5 and s["collisions"] == 2 and s["revisits"] == 3
     assert s["capped"] == 1 and s["path"] == [[0, 0, 0], [0, 1, 0]]
+    assert s["cleaning_time_s"] == pytest.approx(6.0 / 0.3 + 5 * 0.5) and s["paper_return"] == -8.5
     with pytest.raises(ValueError, match="expected at least one episode"):
         summarize("x", [], [])
     with pytest.raises(ValueError, match="episodes: expected a positive integer"):

@@ -21,7 +21,7 @@ from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map, plan
 ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "pipeline" / "conf"
 PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
-                  "collisions", "revisits", "capped", "path"]
+                  "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "path"]
 
 
 def _cli(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess:
@@ -56,7 +56,11 @@ def test_cli__writes_results_json_pictures_and_a_table(tmp_path):
 @pytest.mark.parametrize("overrides,message", [
     (["env.map=kitchen12x8", "eval.planners=[zigzag,astar]"], "unknown planner 'astar'"),
     (["env.map=BAD", "eval.planners=[zigzag]"], "unknown tile character 'x'"),
-], ids=["bad-planner", "unreadable-map"])
+    (["env.map=kitchen12x8", "eval.planners=[zigzag]", "eval.speed_mps=0"],
+     "eval.speed_mps: expected a number of metres a second > 0, got 0"),
+    (["env.map=suite:smoke", "eval.planners=[zigzag]", "eval.turn_s=-1"],
+     "eval.turn_s: expected a number of seconds per 45-degree turn >= 0, got -1"),
+], ids=["bad-planner", "unreadable-map", "bad-speed", "bad-turn-time-suite"])
 def test_cli__user_errors_are_one_line_and_exit_non_zero(tmp_path, overrides, message):
     bad = tmp_path / "bad.txt"
     bad.write_text("....\n..x.\n")
