@@ -1,6 +1,7 @@
 # The root config of `python -m pipeline.run`. Public keys (a contract): task, variant, algo,
 # env.map, env.n_envs, env.max_steps, train.frames, seed, train.resume, train.init_from,
-# tracking.uri, shaping.base, eval.planners, eval.episodes, eval.checkpoint, study (a group: none, shaping, ...).
+# tracking.uri, shaping.base, eval.planners, eval.episodes, eval.checkpoint, eval.speed_mps, eval.turn_s,
+# plan.planner, study (a group: none, shaping, ...).
 defaults:
   - task: train
   - variant: all
@@ -120,6 +121,12 @@ watch:
   # Scripted look: pause after this many steps, write the window's picture here, close.
   stop_after: null
   screenshot: null
+
+plan:
+  # task=plan: the planner of the registry whose path is written as poses (policy: the
+  # trained one at eval.checkpoint). cleaner (the shipped learned policy) took less cleaning
+  # time than zigzag on all 7 rooms measured (docs/maps.md, "Paths for a robot").
+  planner: cleaner
 
 tracking:
   uri: sqlite:///mlflow.db

@@ -16,7 +16,8 @@ if ``p < free_thresh``, occupied if ``p > occupied_thresh`` and unknown otherwis
 free only if every pixel it overlaps is free (SPEC section 9); the map covers
 ``ceil(size * resolution / tile)`` tiles, and the part of a border tile outside the
 image counts as unknown, so such a tile is an obstacle. Row 0 is the top of the image.
-PGM images (``P5`` binary and ``P2`` text) are read here; other formats need Pillow.
+The tiles ignore ``origin``; :func:`ros_frame` places them in the map's frame (metres, ``y``
+up) for a robot to follow (:mod:`components.env.maps.frame`). PGM images (``P5`` binary and ``P2`` text) are read here; other formats need Pillow.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import yaml
 
 from components.env.constants import TILE_SIZE_M
 from components.env.maps.errors import MapError, MapFormatError
+from components.env.maps.frame import MapFrame
 from components.env.maps.grid_map import GridMap
 from components.env.maps.text_format import first_free_tile, read_file_text
 
@@ -201,10 +203,11 @@ def _text_hint(value: object) -> str:
 
 
 def _check_origin(config: dict[str, Any], marks: dict[str, tuple[int, int]], source: str) -> None:
-    """The origin is not used (tiles start at the image's top-left) but must be well formed."""
+    """The tiles start at the image's top-left whatever the origin (:func:`ros_frame` uses it), but it
+    must be well formed."""
     origin = config["origin"]
     numbers = isinstance(origin, (list, tuple)) and all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) for v in origin)
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in origin)
     if not (numbers and len(origin) in (2, 3)):
         raise MapFormatError(f"expected origin as [x, y, yaw] numbers, got {origin!r}",
                              source, *marks.get("origin", (None, None)))
@@ -332,3 +335,31 @@ def read_rosmap(yaml_path: str | os.PathLike[str], tile_size_m: float = TILE_SIZ
         return GridMap(obstacles, start, heading, yaml_path.stem)
     except MapError as exc:
         raise MapFormatError(str(exc), source) from exc
+
+
+def ros_frame(yaml_path: str | os.PathLike[str], tile_size_m: float = TILE_SIZE_M) -> MapFrame:
+    """The frame of a ROS map's tiles (as :func:`read_rosmap` cuts them): poses in metres.
+
+    ``origin`` is the pose of the image's bottom-left corner, ``x`` runs along the image's
+    columns and ``y`` up its rows (row 0 of the image is its top, ``H x resolution`` metres
+    above the origin), and a non-zero yaw turns the map about the origin; see
+    :mod:`components.env.maps.frame`.
+
+    Raises:
+        ValueError: ``tile_size_m`` is not a positive number.
+        MapFormatError: what :func:`read_rosmap` refuses in the YAML or the image.
+    """
+    if isinstance(tile_size_m, bool) or not isinstance(tile_size_m, (int, float)) or not tile_size_m > 0:
+        raise ValueError(f"expected tile_size_m as a number > 0, got {tile_size_m!r}")
+    yaml_path = Path(yaml_path)
+    source = str(yaml_path)
+    config, marks = _read_config(yaml_path)
+    resolution = _number(config, "resolution", marks, source, 0.0, math.inf, low_open=True)
+    if not isinstance(config["image"], str) or not config["image"]:
+        raise MapFormatError(f"expected image as a file name, got {config['image']!r}",
+                             source, *marks.get("image", (None, None)))
+    height_px = read_image(yaml_path.parent / config["image"]).shape[0]
+    origin = [float(v) for v in config["origin"]]
+    yaw = origin[2] if len(origin) == 3 else 0.0
+    return MapFrame(origin_x=origin[0], origin_y=origin[1], yaw=yaw, top_m=height_px * resolution,
+                    tile_size_m=float(tile_size_m))
