@@ -97,16 +97,16 @@ def plan_task(cfg: DictConfig) -> dict[str, object]:
     out = output_dir()
     files = [write_path_csv(poses, out),
              write_path_yaml(poses, out, frame, {"map": spec, "planner": name})]
+    coverage = 100 * float(summary["coverage"])  # type: ignore[arg-type]
     print(f"plan: {name} on {spec}: {len(poses)} poses ({summary['steps']:.0f} steps), "
           f"{summary['distance_m']:.1f} m, {summary['rotations']:.0f} rotations, cleaning time "
-          f"{summary['cleaning_time_s']:.1f} s, coverage {100 * float(summary['coverage']):.1f}%, "  # type: ignore[arg-type]
-          f"{summary['collisions']:.0f} collisions")
+          f"{summary['cleaning_time_s']:.1f} s, coverage {coverage:.1f}%, {summary['collisions']:.0f} collisions")
     print(describe_frame(frame, spec))
     print(f"wrote {files[0]} and {files[1]}")
     if summary["cleaned_all"] != 1:
-        print(f"warning: {name} left {spec} partly dirty (coverage {100 * float(summary['coverage']):.1f}%"  # type: ignore[arg-type]
-              f"{', cut at the cap of ' + str(max_steps) + ' steps' if summary['capped'] else ''}); the path is "
-              "written as it went", file=sys.stderr)
+        cut = f", cut at the cap of {max_steps} steps" if summary["capped"] else ""
+        print(f"warning: {name} left {spec} partly dirty (coverage {coverage:.1f}%{cut}); the path is written as "
+              "it went", file=sys.stderr)
     return {**{k: v for k, v in summary.items() if k != "path"}, "map": spec, "poses": len(poses),
             "files": [str(f) for f in files]}
 

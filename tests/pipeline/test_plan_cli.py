@@ -105,6 +105,16 @@ def test_plan__a_text_map_has_exact_poses_from_the_top_left_corner(tmp_path):
     assert doc["poses"][3] == {"x": 1.25, "y": -0.75, "theta": -1.570796}
 
 
+def test_plan__a_path_cut_at_the_cap_is_written_with_a_warning(tmp_path):
+    room = tmp_path / "corridor.txt"
+    room.write_text("^..\n##.\n##.\n##.\n", encoding="utf-8")
+    code, err = run_cli(["task=plan", f"env.map={room}", "plan.planner=zigzag", "env.max_steps=2",
+                         f"hydra.run.dir={tmp_path / 'run'}"], ROOT)
+    assert code == 0, err[-3000:]
+    assert "warning: zigzag left" in err and "cut at the cap of 2 steps" in err
+    assert len(_csv(tmp_path / "run" / "path.csv")) == 3
+
+
 @pytest.mark.parametrize("overrides,message", [
     (["plan.planner=astar"], "plan.planner: expected one of ["),
     (["plan.planner=astar"], "got 'astar'"),

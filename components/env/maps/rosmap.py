@@ -17,7 +17,8 @@ free only if every pixel it overlaps is free (SPEC section 9); the map covers
 ``ceil(size * resolution / tile)`` tiles, and the part of a border tile outside the
 image counts as unknown, so such a tile is an obstacle. Row 0 is the top of the image.
 The tiles ignore ``origin``; :func:`ros_frame` places them in the map's frame (metres, ``y``
-up) for a robot to follow (:mod:`components.env.maps.frame`). PGM images (``P5`` binary and ``P2`` text) are read here; other formats need Pillow.
+up) for a robot to follow (:mod:`components.env.maps.frame`). PGM images (``P5`` binary
+and ``P2`` text) are read here; other formats need Pillow.
 """
 
 from __future__ import annotations
