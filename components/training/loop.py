@@ -18,7 +18,7 @@ from tqdm.auto import tqdm
 from components.training.elite_hold import EliteHold
 from components.training.episode_stats import EpisodeTracker, finite
 from components.tracking.schema import greedy_metrics
-from components.training.greedy_eval import greedy_episodes
+from components.training.fast_greedy import GreedyCheck
 
 
 class TrainingDiverged(FloatingPointError):
@@ -120,7 +120,9 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
         trainer: the algorithm.
         config: budget, evaluation and checkpoint cadence.
         state: counters to continue from (resume); a new run starts from zero.
-        eval_env: env for greedy evaluation (default: no evaluation).
+        eval_env: env for greedy evaluation (default: no evaluation); played by
+            ``GreedyCheck``, a plain-tensor loop with ``greedy_episodes``'s result (its
+            rollout where the fast path does not apply).
         elite: ES: holds each episode's transitions until it ends and releases only finished
             episodes (``EliteHold``); ``None`` learns from every transition as collected.
         on_metrics: called with ``(metrics, frames)`` after every iteration.
@@ -140,13 +142,14 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
                           total_frames=-1, auto_register_policy_transforms=False, return_same_td=True,
                           track_traj_ids=False)
     tracker = EpisodeTracker(env.batch_size[0], env.base_env.bank.reachable)
+    check = GreedyCheck(eval_env, trainer.policy) if eval_env is not None else None
     bar = tqdm(total=config.frames, initial=state.frames, unit="frames", disable=not config.progress,
                dynamic_ncols=True, desc=trainer.algo)
     start = time.perf_counter() - state.wall_s
     try:
         for batch in collector:
             metrics, stats = _learn(batch, trainer, tracker, elite, state, start)
-            if _solved(eval_env, trainer, config, state, metrics):
+            if _solved(check, config, state, metrics):
                 state.solved_at_s, state.solved_at_frames = state.wall_s, state.frames
             state.last_metrics = metrics
             if on_metrics is not None:
@@ -194,11 +197,11 @@ def _learn(batch: TensorDictBase, trainer: Trainer, tracker: EpisodeTracker,
     return {**_iteration_metrics(stats, losses, state.episodes, fps), **elite_stats}, stats
 
 
-def _solved(eval_env: EnvBase | None, trainer: Trainer, config: LoopConfig, state: LoopState,
-            metrics: dict[str, float]) -> bool:
-    if eval_env is None or config.eval_every <= 0 or state.iteration % config.eval_every:
+def _solved(check: GreedyCheck | None, config: LoopConfig, state: LoopState, metrics: dict[str, float]) -> bool:
+    """Run the greedy check when one is due; whether it counts as the first solve."""
+    if check is None or config.eval_every <= 0 or state.iteration % config.eval_every:
         return False
-    result = greedy_episodes(eval_env, trainer.policy, config.eval_max_steps)
+    result = check(config.eval_max_steps)
     metrics.update(greedy_metrics(result))  # no greedy/steps for a capped check: the cap is no result
     target = config.target_steps
     return (state.solved_at_s is None and target is not None and result["cleaned_all"] == 1.0
