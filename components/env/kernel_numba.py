@@ -9,6 +9,7 @@ arrays, so tensordicts handed out earlier (rollouts) are never changed afterward
 from __future__ import annotations
 
 import math
+import types
 
 import numba
 import numpy as np
@@ -122,10 +123,25 @@ def _reset(mask, map_id, start, start_heading,
         dirty[i] = bank_dirty[m] - 1
 
 
-_step_parallel = numba.njit(parallel=True, cache=True, nogil=True)(_step)
-_step_serial = numba.njit(cache=True, nogil=True)(_step)
-_reset_parallel = numba.njit(parallel=True, cache=True, nogil=True)(_reset)
-_reset_serial = numba.njit(cache=True, nogil=True)(_reset)
+def compile_variants(fn):
+    """``(serial, parallel)``: ``fn`` compiled by ``numba.njit`` (cached, nogil) both ways.
+
+    Each variant compiles a copy of ``fn`` under its own ``__qualname__``: numba's on-disk
+    cache is keyed by the function's name, line, signature and bytecode, not by its
+    compile options, so two cached variants of one function share one cache entry and the
+    second loads the first's code (measured: the "serial" step kernel ran the parallel
+    one's code, 16.6 us a call at N = 1 against 1.7 us for real serial code).
+    """
+    def variant(parallel: bool):
+        copy = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
+        copy.__qualname__ = f"{fn.__qualname__}_{'parallel' if parallel else 'serial'}"
+        copy.__doc__ = fn.__doc__
+        return numba.njit(parallel=parallel, cache=True, nogil=True)(copy)
+    return variant(False), variant(True)
+
+
+_step_serial, _step_parallel = compile_variants(_step)
+_reset_serial, _reset_parallel = compile_variants(_reset)
 
 
 def step_kernel(grid, *args):

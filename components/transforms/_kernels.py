@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from components.env.constants import DELTAS, DIRTY, OBSTACLE
-from components.env.kernel_numba import move_blocked
+from components.env.kernel_numba import compile_variants, move_blocked
 
 _DELTAS = np.array(DELTAS, dtype=np.int64)
 #: Below this many envs a kernel runs serial: a parallel region costs more than the work,
@@ -29,9 +29,9 @@ PARALLEL_MIN_ENVS = 256
 
 
 def _serial_or_parallel(fn):
-    """``fn`` compiled twice; the call picks by the batch size (first argument's rows)."""
-    parallel = numba.njit(parallel=True, cache=True, nogil=True)(fn)
-    serial = numba.njit(cache=True, nogil=True)(fn)
+    """``fn`` compiled twice (each with its own cache entry, ``compile_variants``); the call
+    picks by the batch size (first argument's rows)."""
+    serial, parallel = compile_variants(fn)
 
     def call(*args):
         return (parallel if args[0].shape[0] >= PARALLEL_MIN_ENVS else serial)(*args)
