@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import math
 import types
+from collections.abc import Callable
 
 import numba
 import numpy as np
+from numba.core.registry import CPUDispatcher as Dispatcher
 
 from components.env.constants import CLEAN, DELTAS, DIRTY, N_HEADINGS, OBSTACLE, STRAIGHT_M
 
@@ -123,7 +125,7 @@ def _reset(mask, map_id, start, start_heading,
         dirty[i] = bank_dirty[m] - 1
 
 
-def compile_variants(fn):
+def compile_variants(fn: Callable) -> tuple[Dispatcher, Dispatcher]:
     """``(serial, parallel)``: ``fn`` compiled by ``numba.njit`` (cached, nogil) both ways.
 
     Each variant compiles a copy of ``fn`` under its own ``__qualname__``: numba's on-disk
@@ -132,7 +134,7 @@ def compile_variants(fn):
     second loads the first's code (measured: the "serial" step kernel ran the parallel
     one's code, 16.6 us a call at N = 1 against 1.7 us for real serial code).
     """
-    def variant(parallel: bool):
+    def variant(parallel: bool) -> Dispatcher:
         copy = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
         copy.__qualname__ = f"{fn.__qualname__}_{'parallel' if parallel else 'serial'}"
         copy.__doc__ = fn.__doc__

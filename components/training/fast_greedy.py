@@ -169,9 +169,9 @@ class GreedyCheck:
         self.env, self.policy = env, policy
         stack, act = supported_stack(env), _actor(policy)
         if stack is not None and act is not None:
-            produced = {stack[1].out_keys[0], *(k for t in stack[0] for k in t.out_keys)}
-            if not set(act.in_keys) <= produced:  # type: ignore[attr-defined]
-                stack = None
+            observed = {k for t in stack[0] for k in t.out_keys}
+            if not set(stack[1].in_keys) <= observed or not set(act.in_keys) <= observed | {stack[1].out_keys[0]}:
+                stack = None  # the concatenation or the policy reads a key no observer writes
         self.fast = stack is not None and act is not None
         if self.fast:
             self._base: CleaningEnv = env.base_env  # type: ignore[assignment]

@@ -1,12 +1,14 @@
 """A transform stack's observations on plain tensors, for the fast greedy check.
 
-:func:`bind_observers` reads a ``TransformedEnv`` over a ``CleaningEnv`` and returns, for a
-fixed :class:`BatchState`, one callable per observation transform that writes that
-transform's keys from the state, exactly as its ``_call`` would, with no TensorDict:
+:func:`supported_stack` reads the stack of a ``TransformedEnv`` over a ``CleaningEnv``;
+:func:`bind_observers` returns, for a fixed :class:`BatchState`, one callable per
+observation transform that writes that transform's keys from the state, exactly as its
+``_call`` would, with no TensorDict:
 
-- ``LocalTileRewards`` and ``NearestDirty`` on the numba backend call their numba kernels
-  directly on views of the state and on preallocated outputs (the settings a transform
-  reads from its env, its tables and offsets, are resolved once per check);
+- ``LocalTileRewards`` and ``NearestDirty`` on CPU (where their ``backend`` runs numba)
+  call the numba kernels their ``_compute`` would pick, directly on numpy views of the
+  state and on preallocated outputs (the settings a transform reads from its env, its
+  tables and offsets, are resolved once per check);
 - every other observation transform reading the env's own keys runs its own compute
   function (``_compute`` or ``compute``), which is also what the torch backend runs;
 - transforms that change the reward only (RS, ``DistanceCost``, ``DirtProgress``) or the
@@ -14,7 +16,7 @@ transform's keys from the state, exactly as its ``_call`` would, with no TensorD
   ``max_steps`` truncation; the stack must end in one ``CatTensors`` over the last dim.
 
 Any other transform, or an observation transform reading other keys, makes the stack
-unsupported (:func:`bind_observers` returns None; the caller falls back to the rollout).
+unsupported (:func:`supported_stack` returns None; the caller falls back to the rollout).
 """
 
 from __future__ import annotations
@@ -85,7 +87,7 @@ class BatchState:
 
 
 def _local_view(t: LocalTileRewards, s: BatchState, numba: bool) -> Observer:
-    """``LocalTileRewards``: its numba kernel on the state (numba backend), else its ``_compute``."""
+    """``LocalTileRewards``: its numba kernel on the state's arrays (``numba``), else its ``_compute``."""
     out = list(t.out_keys)
     if not numba:
         def compute() -> dict[str, torch.Tensor]:
@@ -107,7 +109,7 @@ def _local_view(t: LocalTileRewards, s: BatchState, numba: bool) -> Observer:
 
 
 def _nearest_dirty(t: NearestDirty, s: BatchState, numba: bool) -> Observer:
-    """``NearestDirty``: the kernels its ``_compute_numba`` picks, bound once (numba), else ``_compute``."""
+    """``NearestDirty``: the kernels its ``_compute_numba`` picks, bound once (``numba``), else ``_compute``."""
     key = t.out_keys[0]
     if not numba:
         return lambda: {key: t._compute(s.grid, s.pos, s.map_id)}
