@@ -11,7 +11,8 @@ episodes, then plays each policy
 Episodes are capped at 50 steps a reachable tile (the evaluation's default). It prints one
 JSON line per seed and budget, then the medians over seeds with the issue's targets.
 Usage: ``python benchmarks/paper_table1.py [--seeds 0 1 2] [--rooms test|dev]
-[--checkpoints A.pt ...]`` (given checkpoints are scored as they are, budget ``null``).
+[--checkpoints A.pt ...] [--keep DIR] [key=value ...]`` (given checkpoints are scored as they
+are, budget ``null``; ``--keep`` copies the trained ones to DIR; overrides change the training).
 A full run (3 seeds, both budgets) takes about 15-20 minutes on 2 cores.
 """
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import statistics
 import sys
 import tempfile
@@ -135,6 +137,8 @@ def main() -> None:
     parser.add_argument("--checkpoints", nargs="+", default=None, help="score these instead of training")
     parser.add_argument("--rooms", default="test", choices=["test", "dev"], help="suite of the generated rooms")
     parser.add_argument("--samples", type=int, default=3, help="sampled living20 episodes per policy")
+    parser.add_argument("--keep", default=None, help="keep the trained checkpoints in this folder (to score "
+                        "them again with --checkpoints)")
     parser.add_argument("overrides", nargs="*", help="config overrides for the training (key=value)")
     args = parser.parse_args()
     torch.set_num_threads(1)  # a few rows a step: threads only wait for each other
@@ -147,6 +151,11 @@ def main() -> None:
                 [(b, s, None) for b in args.budgets for s in args.seeds])
         for budget, seed, ckpt in jobs:
             ckpt = ckpt or train_recipe(seed, budget, Path(tmp), args.overrides)
+            if args.keep and budget is not None:
+                kept = Path(args.keep) / f"s{seed}-ep{budget}.pt"
+                kept.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(ckpt, kept)
+                ckpt = str(kept)
             line = {"bench": "paper_table1", "seed": seed, "episodes": budget,
                     **score(ckpt, rooms, zigzag, zz20, args.samples, seed)}
             print(json.dumps(line), flush=True)

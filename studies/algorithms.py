@@ -23,16 +23,7 @@ from omegaconf import DictConfig
 from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
 from studies.figures import curves_figure, markdown_table
 from components.tracking.schema import FRAMES_SHARE
-from studies.runs import frames_share, mean, result_row, train_seed
-
-
-def first_solve(checks: list[list[Any]], target: float) -> int | None:
-    """Frames of the first greedy check (``[frames, mean steps or None, cleaned share]``) whose
-    episodes all cleaned their room within ``target`` steps on average; None when none did."""
-    for frames, steps, cleaned in checks:
-        if cleaned == 1.0 and steps is not None and steps <= target:
-            return int(frames)
-    return None
+from studies.runs import first_solve, frames_share, mean, result_row, train_seed
 
 
 class AlgorithmsStudy(StudyDefinition):

@@ -55,9 +55,13 @@ def seed_config(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, zero
     return out
 
 
-def frames_share(summary: Mapping[str, Any], budget: int) -> float:
-    """Frames until solved as a share of the budget; ``(budget + 1) / budget`` when never solved."""
-    solved = summary.get("solved_at_frames")
+def frames_share(summary: Mapping[str, Any], budget: int, target: float | None = None) -> float:
+    """Frames until solved as a share of the budget; ``(budget + 1) / budget`` when never solved.
+
+    With ``target``, "solved" is read from the seed's greedy checks (:func:`first_solve`), so a
+    run that trained on past its first solve still says when that was.
+    """
+    solved = first_solve(summary["checks"], target) if target is not None else summary.get("solved_at_frames")
     return float(solved) / budget if solved is not None else (budget + 1) / budget
 
 
@@ -96,6 +100,15 @@ def train_seed(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, *, ze
             "solved_at_frames": summary["solved_at_frames"], "wall_s": summary["wall_s"],
             "checkpoint": summary["checkpoint"], "curve": curve, "checks": checks, "zero_shot": zero,
             "last": {k: v for k, v in summary["metrics"].items() if k in LAST}}
+
+
+def first_solve(checks: Sequence[Sequence[Any]], target: float) -> int | None:
+    """Frames of the first greedy check (``[frames, mean steps or None, cleaned share]``) whose
+    episodes all cleaned their room within ``target`` steps on average; None when none did."""
+    for frames, steps, cleaned in checks:
+        if cleaned == 1.0 and steps is not None and steps <= target:
+            return int(frames)
+    return None
 
 
 def mean(values: Sequence[float]) -> float:

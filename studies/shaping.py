@@ -5,7 +5,7 @@ Search space: ``shaping.base`` uniform in ``[study.base_low, study.base_high]``.
 Objective (lower is better), from unshaped numbers only, since R rescales the shaped
 return: the mean over ``study.seeds`` of
 
-    frames until the greedy policy solves env.map / train.frames  (budget + 1 when never)
+    frames until the greedy policy first solves env.map / train.frames  (budget + 1 when never)
   + (1 - zero-shot coverage on study.zero_shot_map)
 
 ``study.zero_shot_map`` is a room or map file, or a suite (``suite:dev``, the default: R is
@@ -29,7 +29,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
-from omegaconf import DictConfig  # noqa: E402
+from omegaconf import DictConfig, ListConfig  # noqa: E402
 
 from components.env.maps.errors import MapError  # noqa: E402
 from components.env.maps.suites import is_suite, suite_rooms  # noqa: E402
@@ -72,6 +72,10 @@ class ShapingStudy(StudyDefinition):
         low, high = s.base_low, s.base_high
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high)) or not 0 < low < high:
             raise ConfigError(f"study.base_low/base_high: expected 0 < low < high, got {low!r}, {high!r}")
+        values = s.get("first_values") or []
+        if not isinstance(values, (list, tuple, ListConfig)) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            raise ConfigError(f"study.first_values: expected a list of R values, got {values!r}")
         rooms = s.get("zero_shot_rooms", 1)
         if isinstance(rooms, bool) or not isinstance(rooms, int) or rooms < 1:
             raise ConfigError(f"study.zero_shot_rooms: expected an int >= 1, got {rooms!r}")
@@ -89,7 +93,9 @@ class ShapingStudy(StudyDefinition):
     def initial_trials(self, cfg: DictConfig) -> list[dict[str, Any]]:
         """The paper's R = 1.5 first (when in range), so the study measures it beside its own picks."""
         s = cfg.study
-        return [{"shaping.base": PAPER_R}] if bool(s.paper_first) and s.base_low <= PAPER_R <= s.base_high else []
+        first = [PAPER_R] if bool(s.paper_first) else []
+        first += [float(v) for v in s.get("first_values") or [] if float(v) not in first]
+        return [{"shaping.base": v} for v in first if s.base_low <= v <= s.base_high]
 
     def suggest(self, trial: optuna.Trial, cfg: DictConfig) -> dict[str, Any]:
         s = cfg.study
@@ -97,8 +103,10 @@ class ShapingStudy(StudyDefinition):
 
     def run_trial(self, ctx: TrialContext) -> TrialResult:
         s, budget = ctx.cfg.study, int(ctx.cfg.train.frames)
+        # Trained for the whole budget (train.episodes: the recipe), not stopped at the first solve:
+        # the zero-shot rooms see the policy the recipe ships; the first solve is read from the checks.
         overrides = {"shaping": {"base": ctx.params["shaping.base"]},
-                     "train": {"target_steps": float(s.target_steps), "eval_max_steps": int(s.eval_max_steps)}}
+                     "train": {"target_steps": None, "eval_max_steps": int(s.eval_max_steps)}}
         zero_shot = zero_shot_maps(s.zero_shot_map, int(s.get("zero_shot_rooms", 1)), ctx.out_dir)
         seeds = []
         for k, seed in enumerate(s.seeds):
@@ -107,7 +115,7 @@ class ShapingStudy(StudyDefinition):
                     ctx.report(metrics.get(GREEDY_STEPS, float(s.eval_max_steps)), offset + frames)
             seeds.append(train_seed(ctx, overrides, int(seed), zero_shot=zero_shot,
                                     episodes=int(s.zero_shot_episodes), on_metrics=report))
-        solve = mean([frames_share(r, budget) for r in seeds])
+        solve = mean([frames_share(r, budget, float(s.target_steps)) for r in seeds])
         coverage = mean([d["coverage"] for r in seeds for d in r["zero_shot"].values()]) if zero_shot else 1.0
         metrics = {FRAMES_SHARE: solve, SOLVED_SEEDS: sum(r["solved_at_frames"] is not None for r in seeds)}
         attrs = {"seeds": [without_paths(r) for r in seeds], "frames_share": solve, "zero_shot_coverage": coverage}

@@ -16,7 +16,11 @@ base_low: 1.0
 base_high: 3.0
 # Run the paper's R = 1.5 as the first trial of a new study.
 paper_first: true
-# Solved: the greedy policy cleans env.map within this many steps (empty5x5: optimum 24).
+# Then these R values, before the sampler's picks (e.g. [1.0, 1.25]: weaker stacking than the paper's).
+first_values: []
+# Solved: a greedy check cleans env.map within this many steps (empty5x5: optimum 24). Read from
+# the checks: each seed trains its whole budget (train.episodes), so the zero-shot rooms see the
+# policy the recipe ships.
 target_steps: 26
 # Cap of the greedy checks, so an unsolved policy still reports how far it got.
 eval_max_steps: 100
