@@ -35,13 +35,22 @@ def test_vs_peers__tiny_run_prints_a_row_per_trainer_and_the_ratios(tmp_path):
     pytest.importorskip("stable_baselines3")
     rows = _tiny_run(tmp_path, "empty5x5")
     runs = [r for r in rows if "trainer" in r]
-    assert {(r["trainer"], r["env"]) for r in runs} == {("this", "default"), ("sb3", "transforms")}
+    # Seed 0 runs the stacks in order, each in its own process.
+    assert [(r["stack"], r["trainer"], r["env"]) for r in runs] == [
+        ("this", "this", "default"), ("sb3", "sb3", "transforms"), ("sb3-numba", "sb3", "numba"),
+        ("cleanrl", "cleanrl", "numba"), ("cleanrl-es", "cleanrl-es", "numba")]
     assert all(r["frames_per_s"] > 0 for r in runs)
     summary = rows[-1]
     assert summary["bench"] == "vs_peers" and summary["task"] == "empty5x5"
+    # The ratios hold the fastest peer, whichever it is; the adapter peer keeps its row.
+    fastest = max((r for r in runs if r["trainer"] != "this"), key=lambda r: r["frames_per_s"])
+    assert summary["sb3_best_frames_per_s"] == fastest["frames_per_s"]
+    assert summary["best_peer_frames_per_s"] == f"{fastest['trainer']}/{fastest['env']}"
     assert summary["frames_per_s_vs_sb3_best"] == pytest.approx(
         summary["this"]["frames_per_s"] / summary["sb3_best_frames_per_s"], rel=1e-2)
-    assert {"solve_time_vs_sb3_best", "sb3_best_seconds_to_solve"} <= set(summary)
+    assert {"solve_time_vs_sb3_best", "sb3_best_seconds_to_solve", "best_peer_solve"} <= set(summary)
+    assert {"sb3_transforms", "sb3_numba", "cleanrl_numba", "cleanrl-es_numba"} <= set(summary)
+    assert set(summary["peers"]) == {"sb3/transforms", "sb3/numba", "cleanrl/numba", "cleanrl-es/numba"}
 
 
 @pytest.mark.slow
@@ -50,7 +59,8 @@ def test_vs_peers__tiny_cleaner_run_gives_frames_per_s_against_maskable_ppo(tmp_
     pytest.importorskip("sb3_contrib")
     rows = _tiny_run(tmp_path, "cleaner")
     runs = [r for r in rows if "trainer" in r]
-    assert [(r["trainer"], r["env"]) for r in runs] == [("this", "default"), ("sb3", "transforms")]
+    assert [(r["stack"], r["trainer"], r["env"]) for r in runs] == [("this", "this", "default"),
+                                                                   ("sb3", "sb3", "transforms")]
     assert runs[1]["algo"] == "MaskablePPO"
     for r in runs:
         assert r["task"] == "cleaner" and r["frames_per_s"] > 0
@@ -74,8 +84,29 @@ def test_vs_peers__summary_of_a_task_without_solve_runs_gives_frames_per_s_alone
     assert s["sb3_best_frames_per_s"] == 100.0 and s["frames_per_s_vs_sb3_best"] == 2.0
     assert s["sb3_best_seconds_to_solve"] is None and s["solve_time_vs_sb3_best"] is None
     assert s["sb3_algo"] == "MaskablePPO"
+    assert s["best_peer_frames_per_s"] == "sb3/transforms" and s["best_peer_solve"] is None
     with pytest.raises(ValueError, match="expected runs"):
         vp.summary("cleaner", rows[:3])
+
+
+def test_vs_peers__summary_holds_the_fastest_peer_not_sb3_alone():
+    vp = _vs_peers()
+
+    def rows(trainer, env, times, fps):
+        return [{"trainer": trainer, "env": env, "algo": "PPO", "seconds_to_solve": t, "frames_to_solve": 1000,
+                 "frames_per_s": f} for t, f in zip(times, fps)]
+
+    s = vp.summary("empty5x5", rows("this", "default", (2.0, 1.8, 1.6), (60.0, 63.0, 66.0))
+                   + rows("sb3", "transforms", (1.9, 1.85, 1.8), (80.0, 82.0, 84.0))
+                   + rows("sb3", "numba", (1.0, 1.04, 1.1), (100.0, 110.0, 120.0))
+                   + rows("cleanrl", "numba", (0.7, 0.76, 0.8), (190.0, 196.0, 200.0))
+                   + rows("cleanrl-es", "numba", (0.9, 0.95, 1.0), (180.0, 189.0, 195.0)))
+    assert s["best_peer_solve"] == "cleanrl/numba" and s["sb3_best_seconds_to_solve"] == 0.76
+    assert s["best_peer_frames_per_s"] == "cleanrl/numba" and s["sb3_best_frames_per_s"] == 196.0
+    assert s["solve_time_vs_sb3_best"] == round(1.8 / 0.76, 3)
+    assert s["frames_per_s_vs_sb3_best"] == round(63.0 / 196.0, 3)
+    assert s["sb3_transforms"]["frames_per_s"] == 82.0 and s["sb3_numba"]["seconds_to_solve"] == 1.04
+    assert s["sb3_algo"] == "PPO" and s["peers"]["cleanrl-es/numba"]["frames_per_s"] == 189.0
 
 
 def test_vs_peers__tiny_cleaner_is_a_few_small_batches_of_the_recipe_without_warm_start():
@@ -88,6 +119,8 @@ def test_vs_peers__tiny_cleaner_is_a_few_small_batches_of_the_recipe_without_war
     assert vp.plan(task, tiny=True).steady_frames // cfg.algo.config.frames_per_batch == 3
     assert vp.plan(task, tiny=True).modes == ("steady",) and vp.plan(vp.TASKS["empty5x5"], False).modes == (
         "solve", "steady")
+    assert task.stacks == ("this", "sb3")  # the peers' numba env is variant=all on one map
+    assert set(vp.TASKS["empty5x5"].stacks) == set(vp.STACKS) and vp.TASKS["empty5x5"].stacks[0] == "this"
     # The solve target reaches both trainers' config from the task's one number.
     five = vp._config(Path("/nonexistent"), 0, vp.plan(vp.TASKS["empty5x5"], tiny=False).overrides)
     assert five.train.target_steps == vp.TASKS["empty5x5"].target_steps == 26
