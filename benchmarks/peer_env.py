@@ -22,8 +22,9 @@ holds it equal, step for step):
   angle to the offset, then the lowest action) and ``d / (d + 2)`` (D = 19); zeros when no
   dirty tile is left.
 - shaped reward (RS): a streak ``k`` per env, 0 at reset, ``k + 1`` after a step whose env
-  reward is ``>= 0`` and 0 otherwise (capped where ``base**k`` nears float32's max); the
-  reward is ``env reward + base**k``, summed in float64 and stored in float32.
+  reward (``streak_source="tile"``: tile reward) is ``>= 0`` and 0 otherwise (capped where
+  ``base**k`` nears float32's max); the reward is ``env reward + base**k``, summed in float64
+  and stored in float32.
 - auto-reset: ``step`` returns the next observation where an episode goes on and the reset
   one where it ended; ``terminal_obs`` holds every row's observation before any reset.
 - starts: ``"fixed"`` (the map's start and heading) or ``"random"`` (a reachable tile and a
@@ -139,7 +140,7 @@ def _reset_row(i, r, c, hd, init_grid, n_dirty, grid, pos, heading, steps, dirty
     streak[i] = 0
 
 
-def _step(grid, pos, heading, steps, dirty, streak, action, max_steps, rewards, block, powers, k_cap,
+def _step(grid, pos, heading, steps, dirty, streak, action, max_steps, rewards, block, powers, k_cap, streak_tile,
           init_grid, n_dirty, start, start_heading, reset_inline, values, order, dist, encoding,
           obs, terminal_obs, reward, terminated, truncated):
     """Step every row in place; observe; reset ended rows when ``reset_inline`` (fixed starts).
@@ -172,7 +173,7 @@ def _step(grid, pos, heading, steps, dirty, streak, action, max_steps, rewards, 
         heading[i] = a
         steps[i] += 1
         env_reward = np.float32(tile + rewards[3] * t)
-        k = streak[i] + 1 if env_reward >= 0 else 0
+        k = streak[i] + 1 if (tile if streak_tile else env_reward) >= 0 else 0
         if k > k_cap:
             k = k_cap
         streak[i] = k
@@ -266,15 +267,21 @@ class PeerCleaningEnv:
         shaping_base: RS's ``R``.
         encoding: DNUT's ``"raw"`` or ``"step"``.
         block_corner_cutting: the diagonal rule.
+        streak_source: what RS's streak reads: ``"reward"`` (the env reward, so a turn breaks
+            a streak) or ``"tile"`` (the tile reward alone).
         seed: the random starts' generator seed.
     """
 
     def __init__(self, reachable: np.ndarray, start: tuple[int, int], heading: int, n_envs: int, *,
                  max_steps: int = 500, start_mode: str = "fixed",
                  rewards: tuple[float, float, float, float] = (0.0, -1.0, -2.0, -0.5), shaping_base: float = 1.5,
-                 encoding: str = "raw", block_corner_cutting: bool = False, seed: int = 0) -> None:
+                 encoding: str = "raw", block_corner_cutting: bool = False, streak_source: str = "reward",
+                 seed: int = 0) -> None:
         if start_mode not in ("fixed", "random"):
             raise ValueError(f"start_mode: expected 'fixed' or 'random', got {start_mode!r}")
+        if streak_source not in ("reward", "tile"):
+            raise ValueError(f"streak_source: expected 'reward' or 'tile', got {streak_source!r}")
+        self.streak_tile = streak_source == "tile"
         if encoding not in ENCODINGS:
             raise ValueError(f"encoding: expected one of {list(ENCODINGS)}, got {encoding!r}")
         reachable = np.ascontiguousarray(reachable, dtype=np.bool_)
@@ -349,6 +356,7 @@ class PeerCleaningEnv:
         inline = self.start_mode == "fixed"
         bad = _STEP[self._parallel](self.grid, self.pos, self.heading, self.steps, self.dirty, self.streak, actions,
                                     self.max_steps, self.rewards, self.block, self.powers, self.k_cap,
+                                    self.streak_tile,
                                     self.init_grid, self.n_dirty, self.start, self.start_heading, inline,
                                     self.values, self.order, self.dist, self.encoding, self.obs,
                                     self.terminal_obs, self.reward, self.terminated, self.truncated)

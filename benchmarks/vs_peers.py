@@ -206,7 +206,8 @@ def peer_env(cfg: DictConfig, maps: list, *, n_envs: int | None = None, seed: in
                                     max_steps=int(cfg.env.max_steps), start_mode=str(cfg.env.start),
                                     rewards=(float(r.dirty), float(r.clean), float(r.obstacle), float(r.per_turn)),
                                     shaping_base=float(cfg.shaping.base), encoding=str(cfg.dnut.encoding),
-                                    block_corner_cutting=bool(cfg.env.block_corner_cutting), seed=seed)
+                                    block_corner_cutting=bool(cfg.env.block_corner_cutting),
+                                    streak_source=str(cfg.shaping.get("streak_source", "reward")), seed=seed)
 
 
 def _sb3_model(cfg: DictConfig, seed: int, masked: bool, env_kind: str = "transforms"):

@@ -50,7 +50,8 @@ def _compare(overrides: list[str], n_envs: int, steps: int, seed: int, greedy: f
     peer = PeerCleaningEnv.from_map(maps[0], n_envs, max_steps=int(cfg.env.max_steps), start_mode=str(cfg.env.start),
                                     rewards=(r.dirty, r.clean, r.obstacle, r.per_turn),
                                     shaping_base=float(cfg.shaping.base), encoding=str(cfg.dnut.encoding),
-                                    block_corner_cutting=bool(cfg.env.block_corner_cutting), seed=seed)
+                                    block_corner_cutting=bool(cfg.env.block_corner_cutting),
+                                    streak_source=str(cfg.shaping.get("streak_source", "reward")), seed=seed)
     assert str(cfg.dnut.metric) == "path" and cfg.variant.name == "all"
     obs_ref, obs_peer = ref.reset(), peer.reset().copy()
     assert obs_peer.shape == obs_ref.shape
@@ -74,8 +75,12 @@ def _compare(overrides: list[str], n_envs: int, steps: int, seed: int, greedy: f
     ["env.max_steps=30"],  # empty5x5 from its fixed start, the vs_peers task, episodes cut at 30 steps
     ["env.max_steps=30", "env.start=random"],  # a start tile and heading drawn at every reset
     ["env.max_steps=30", "env.start=random", "dnut.encoding=step"],  # DNUT as the first move of a path
-], ids=["fixed-raw", "random-raw", "random-step"])
+    # RS's streak read from the tile reward (where the config has shaping.streak_source).
+    ["env.max_steps=30", "env.start=random", "dnut.encoding=step", "++shaping.streak_source=tile"],
+], ids=["fixed-raw", "random-raw", "random-step", "random-step-tile-streak"])
 def test_peer_env__equals_cleaning_env_under_variant_all_step_for_step(overrides):
+    if any("streak_source" in o for o in overrides) and "streak_source" not in _config([]).variant.transforms[2]:
+        pytest.skip("this config's RS has no shaping.streak_source")
     out = _compare(overrides, n_envs=64, steps=2000, seed=3, greedy=0.6)
     assert out["mismatches"] == 0, out
     # Both ways an episode ends happened many times (so auto-resets after either were compared).
