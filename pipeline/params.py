@@ -91,7 +91,7 @@ def train_params(cfg: DictConfig) -> dict[str, Any]:
     out: dict[str, Any] = {"task": "train", "seed": cfg.seed, "device": cfg.device, **env_params(cfg)}
     out.update(variant_params(cfg))
     if _uses_shaping(cfg):
-        out["shaping.base"] = cfg.shaping.base
+        out.update(_section(cfg.shaping, "shaping."))
     out["algo.name"] = cfg.algo.name
     out.update(_section(cfg.algo.config, "algo."))
     out.update(_section(cfg.train, "train.", OPERATIONAL))

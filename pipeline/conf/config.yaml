@@ -40,6 +40,10 @@ env:
 
 shaping:
   base: 1.5
+  # What RS's streak reads: tile (the tile reward alone: a turn onto a dirty tile keeps the streak)
+  # or reward (tile + turn, so every turn breaks it). tile is the paper recipe's reading, chosen
+  # on suite:dev (docs/RESULTS.md, "The recipe"); +experiment=paper_literal sets reward.
+  streak_source: tile
 
 # DNUT (the nearest dirty tile) in the variants that use it. encoding: step (the first move
 # of a shortest path there, and the path distance squashed to [0, 1)), bounded (straight-line

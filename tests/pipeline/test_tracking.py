@@ -84,6 +84,7 @@ def test_tracking__train_runs_share_one_schema_of_metrics_params_and_tags(store)
         assert params["variant.tl.window"] == "3" and params["variant.dnut.metric"] == "path"
         assert params["variant.transforms"] == "tl+dnut+rs+es" and params["shaping.base"] == "1.5"
         assert "variant.rs.base" not in params  # shown once, as shaping.base
+        assert params["shaping.streak_source"] == "tile" and "variant.rs.streak_source" not in params
         assert not [k for k in params if "_target_" in k or "_partial_" in k or k.startswith(("tracking.", "eval.",
                                                                                               "study."))]
         assert {"train.resume", "train.progress", "train.checkpoint_dir"}.isdisjoint(params)

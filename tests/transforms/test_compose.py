@@ -29,8 +29,8 @@ EMPTY_5X5 = (".....",) * 5
 
 def _variant_cfg(name: str):
     # The sections a variant reads by interpolation, as the root config (pipeline/conf/config.yaml) has them.
-    dnut = OmegaConf.load(CONF.parent / "config.yaml").dnut
-    root = OmegaConf.create({"shaping": {"base": 1.5}, "dnut": dnut, "variant": OmegaConf.load(CONF / f"{name}.yaml")})
+    top = OmegaConf.load(CONF.parent / "config.yaml")
+    root = OmegaConf.create({"shaping": top.shaping, "dnut": top.dnut, "variant": OmegaConf.load(CONF / f"{name}.yaml")})
     OmegaConf.resolve(root)
     return root.variant
 

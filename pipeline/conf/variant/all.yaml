@@ -13,4 +13,5 @@ transforms:
     encoding: ${dnut.encoding}
   - _target_: components.transforms.stacked_shaping.StackedValueShaping
     base: ${shaping.base}
+    streak_source: ${shaping.streak_source}
   - _target_: components.transforms.elite_set.EliteSet

@@ -6,4 +6,5 @@ transforms:
     window: 3
   - _target_: components.transforms.stacked_shaping.StackedValueShaping
     base: ${shaping.base}
+    streak_source: ${shaping.streak_source}
   - _target_: components.transforms.elite_set.EliteSet

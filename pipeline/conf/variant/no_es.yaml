@@ -10,3 +10,4 @@ transforms:
     encoding: ${dnut.encoding}
   - _target_: components.transforms.stacked_shaping.StackedValueShaping
     base: ${shaping.base}
+    streak_source: ${shaping.streak_source}
