@@ -5,7 +5,9 @@ argmax on every room of ``suite:test`` (100 generated rooms and the built-in roo
 Zigzag, greedy, the LKH tour and boustrophedon decomposition (those registered):
 
 - one line per policy with its suite aggregates (``components.evaluation.aggregate``), its
-  ``living20`` ratio, and ``targets``: each target of the issue, met or not;
+  ``living20`` ratio, its distance, rotations and cleaning time over boustrophedon's (medians
+  over the rooms), and ``targets``: each target of the issues (8, and 18's against
+  boustrophedon), met or not;
 - with several checkpoints (e.g. 3 training seeds of the recipe), one ``median`` line of
   their aggregates;
 - one ``inference`` line: greedy steps per second of the shipped policy on 4096 envs of
@@ -50,6 +52,12 @@ TARGETS = {
     "rotations_vs_zigzag_median<=1.0": lambda a, l20: _le(a["rotations_vs_zigzag_median"], 1.0),
     "distance_vs_bound_median<=1.15": lambda a, l20: _le(a["distance_vs_bound_median"], 1.15),
     "no_worse_than_boustrophedon_median": lambda a, l20: _le(a.get("distance_vs_boustrophedon_median"), 1.0),
+    # Issue 18: what a robot pays, against boustrophedon decomposition (the commercial bar).
+    "distance_vs_boustrophedon_median<=0.97": lambda a, l20: _le(a.get("distance_vs_boustrophedon_median"), 0.97),
+    "distance_vs_bound_median<=1.08": lambda a, l20: _le(a["distance_vs_bound_median"], 1.08),
+    "rotations_vs_boustrophedon_median<=1.0": lambda a, l20: _le(a.get("rotations_vs_boustrophedon_median"), 1.0),
+    "cleaning_time_vs_boustrophedon_median<=0.95":
+        lambda a, l20: _le(a.get("cleaning_time_vs_boustrophedon_median"), 0.95),
 }
 
 
@@ -68,13 +76,14 @@ def _classical(names: list[str]) -> dict[str, object]:
     return {n: instantiate(registry[n], _partial_=True)(PlannerContext()) for n in names if n in registry}
 
 
-def _vs_boustrophedon(doc: dict, name: str) -> float | None:
+def _vs_boustrophedon(doc: dict, name: str, key: str = "distance_m") -> float | None:
+    """Median over the rooms boustrophedon cleaned of ``name``'s ``key`` over boustrophedon's."""
     ratios = []
     for room in doc["rooms"]:
         entries = {p["planner"]: p for p in room["planners"]}
         ref = entries.get("boustrophedon")
-        if ref and ref["cleaned_all"] == 1 and ref["distance_m"] > 0:
-            ratios.append(entries[name]["distance_m"] / ref["distance_m"])
+        if ref and ref["cleaned_all"] == 1 and ref.get(key, 0) > 0:
+            ratios.append(entries[name][key] / ref[key])
     return statistics.median(ratios) if ratios else None
 
 
@@ -95,6 +104,8 @@ def quality(policies: dict[str, PolicyPlanner], suite: str, max_rooms: int | Non
     for agg in doc["aggregates"]:
         line = {"bench": "policy_quality", "suite": suite, "rooms": agg["rooms"], **agg,
                 "distance_vs_boustrophedon_median": _vs_boustrophedon(doc, agg["planner"]),
+                "rotations_vs_boustrophedon_median": _vs_boustrophedon(doc, agg["planner"], "rotations"),
+                "cleaning_time_vs_boustrophedon_median": _vs_boustrophedon(doc, agg["planner"], "cleaning_time_s"),
                 "living20_distance_vs_zigzag": _living20(doc, agg["planner"])}
         if agg["planner"] in policies:
             line["targets"] = {k: bool(f(line, line["living20_distance_vs_zigzag"])) for k, f in TARGETS.items()}
