@@ -294,6 +294,28 @@ def resample_free(free: np.ndarray, resolution: float, tile_size_m: float = TILE
     return ~by_tiles
 
 
+def _open_map(yaml_path: Path, tile_size_m: object) -> tuple[dict[str, Any], dict[str, tuple[int, int]], float, Path]:
+    """A ROS map's checked YAML, its key marks, its resolution and its image's path.
+
+    Raises:
+        ValueError: ``tile_size_m`` is not a positive number.
+        MapFormatError: bad YAML, a bad resolution, or an image name that names no file.
+    """
+    if isinstance(tile_size_m, bool) or not isinstance(tile_size_m, (int, float)) or not tile_size_m > 0:
+        raise ValueError(f"expected tile_size_m as a number > 0, got {tile_size_m!r}")
+    source = str(yaml_path)
+    config, marks = _read_config(yaml_path)
+    resolution = _number(config, "resolution", marks, source, 0.0, math.inf, low_open=True)
+    if not isinstance(config["image"], str) or not config["image"]:
+        raise MapFormatError(f"expected image as a file name, got {config['image']!r}",
+                             source, *marks.get("image", (None, None)))
+    image_path = yaml_path.parent / config["image"]
+    if not image_path.is_file():
+        raise MapFormatError(f"expected the image file {str(image_path)!r} to exist, got no such file",
+                             source, *marks.get("image", (None, None)))
+    return config, marks, resolution, image_path
+
+
 def read_rosmap(yaml_path: str | os.PathLike[str], tile_size_m: float = TILE_SIZE_M,
                 start: tuple[int, int] | None = None, heading: int = 0) -> GridMap:
     """Read a ROS ``map_server`` map (YAML + image) as 0.5 m tiles.
@@ -314,19 +336,9 @@ def read_rosmap(yaml_path: str | os.PathLike[str], tile_size_m: float = TILE_SIZ
         MapFormatError: a missing file, bad YAML, an unknown or bad key, a bad image, or
             no free tile, naming the file (and line and column where there is one).
     """
-    if isinstance(tile_size_m, bool) or not isinstance(tile_size_m, (int, float)) or not tile_size_m > 0:
-        raise ValueError(f"expected tile_size_m as a number > 0, got {tile_size_m!r}")
     yaml_path = Path(yaml_path)
     source = str(yaml_path)
-    config, marks = _read_config(yaml_path)
-    resolution = _number(config, "resolution", marks, source, 0.0, math.inf, low_open=True)
-    if not isinstance(config["image"], str) or not config["image"]:
-        raise MapFormatError(f"expected image as a file name, got {config['image']!r}",
-                             source, *marks.get("image", (None, None)))
-    image_path = yaml_path.parent / config["image"]
-    if not image_path.is_file():
-        raise MapFormatError(f"expected the image file {str(image_path)!r} to exist, got no such file",
-                             source, *marks.get("image", (None, None)))
+    config, marks, resolution, image_path = _open_map(yaml_path, tile_size_m)
     free = _free_pixels(read_image(image_path), config, marks, source)
     obstacles = resample_free(free, resolution, float(tile_size_m))
     if first_free_tile(obstacles) is None:
@@ -350,16 +362,8 @@ def ros_frame(yaml_path: str | os.PathLike[str], tile_size_m: float = TILE_SIZE_
         ValueError: ``tile_size_m`` is not a positive number.
         MapFormatError: what :func:`read_rosmap` refuses in the YAML or the image.
     """
-    if isinstance(tile_size_m, bool) or not isinstance(tile_size_m, (int, float)) or not tile_size_m > 0:
-        raise ValueError(f"expected tile_size_m as a number > 0, got {tile_size_m!r}")
-    yaml_path = Path(yaml_path)
-    source = str(yaml_path)
-    config, marks = _read_config(yaml_path)
-    resolution = _number(config, "resolution", marks, source, 0.0, math.inf, low_open=True)
-    if not isinstance(config["image"], str) or not config["image"]:
-        raise MapFormatError(f"expected image as a file name, got {config['image']!r}",
-                             source, *marks.get("image", (None, None)))
-    height_px = read_image(yaml_path.parent / config["image"]).shape[0]
+    config, _, resolution, image_path = _open_map(Path(yaml_path), tile_size_m)
+    height_px = read_image(image_path).shape[0]
     origin = [float(v) for v in config["origin"]]
     yaw = origin[2] if len(origin) == 3 else 0.0
     return MapFrame(origin_x=origin[0], origin_y=origin[1], yaw=yaw, top_m=height_px * resolution,
