@@ -11,7 +11,7 @@ observation transform that writes that transform's keys from the state, exactly 
   tables and offsets, are resolved once per check);
 - every other observation transform reading the env's own keys runs its own compute
   function (``_compute`` or ``compute``), which is also what the torch backend runs;
-- transforms that change the reward only (RS, ``DistanceCost``, ``DirtProgress``) or the
+- transforms that change the reward only (RS, ``DistanceCost``, ``TimeCost``, ``DirtProgress``) or the
   action spec only (TorchRL's ``ActionMask``) are left out; ``EliteSet`` only adds its
   ``max_steps`` truncation; the stack must end in one ``CatTensors`` over the last dim.
 
@@ -39,9 +39,10 @@ from components.transforms.full_grid import FullGridObservation
 from components.transforms.local_view import LocalTileRewards
 from components.transforms.nearest_dirty import _MODES, NearestDirty
 from components.transforms.stacked_shaping import StackedValueShaping
+from components.transforms.time_cost import TimeCost
 
 #: Transforms that change the reward or the action spec only: no observation depends on them.
-REWARD_ONLY = (StackedValueShaping, DistanceCost, DirtProgress, ActionMask)
+REWARD_ONLY = (StackedValueShaping, DistanceCost, TimeCost, DirtProgress, ActionMask)
 #: What one observation transform writes for the current state.
 Observer = Callable[[], dict[str, torch.Tensor]]
 

@@ -14,12 +14,14 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from components.training.fast_policy import sampler_for
+from components.training.kl_anchor import KLAnchor
 from components.training.networks import ExportedPolicy, make_actor, make_critic
 from components.training.ppo_batch import gae_keys, loss_keys, write_values
 
 #: ClipPPOLoss outputs logged (as ``losses/<name>``).
 _LOGGED = {"loss_objective": "objective", "loss_critic": "critic", "loss_entropy": "entropy_bonus",
-           "entropy": "entropy", "kl_approx": "kl_approx", "clip_fraction": "clip_fraction"}
+           "entropy": "entropy", "kl_approx": "kl_approx", "clip_fraction": "clip_fraction",
+           "loss_anchor": "anchor"}
 
 
 #: Time steps from which GAE runs vectorised rather than as a loop over time.
@@ -45,6 +47,9 @@ class PPOConfig:
         critic_warmup: frames at the start during which only the critic learns: a policy
             warm-started by behaviour cloning then meets value estimates that fit it, instead
             of a random critic's noisy advantages.
+        anchor_coeff: weight of ``KL(policy || anchor)`` in the actor's loss, where the anchor
+            is a frozen copy of the actor taken when it starts learning (after the warm-up:
+            the behaviour clone in the learned cleaner's recipe); 0 leaves PPO as it is.
         networks: a factory of other networks (``actor(obs_dim, action_spec)``,
             ``critic(obs_dim)``, ``spec()``; e.g. ``move_scorer.ScorerNetworks``); None: the
             MLPs of ``hidden`` and ``activation``.
@@ -63,6 +68,7 @@ class PPOConfig:
     hidden: Sequence[int] = field(default_factory=lambda: (64, 64))
     activation: str = "relu"
     critic_warmup: int = 0
+    anchor_coeff: float = 0.0
     networks: Any = None
 
     def __post_init__(self) -> None:
@@ -74,6 +80,9 @@ class PPOConfig:
             raise ValueError(f"ppo.lr: expected a value in (0, 1), got {self.lr!r}")
         if not (0.0 <= self.gamma <= 1.0 and 0.0 <= self.lmbda <= 1.0):
             raise ValueError(f"ppo.gamma/lmbda: expected values in [0, 1], got {self.gamma!r}, {self.lmbda!r}")
+        if isinstance(self.anchor_coeff, bool) or not isinstance(self.anchor_coeff, (int, float)) \
+                or not self.anchor_coeff >= 0:
+            raise ValueError(f"ppo.anchor_coeff: expected a number >= 0, got {self.anchor_coeff!r}")
         self.hidden = tuple(int(h) for h in self.hidden)
 
 
@@ -112,6 +121,7 @@ class PPOTrainer:
         self.optim = torch.optim.Adam(self.loss.parameters(), lr=config.lr)
         self._actor_learns = config.critic_warmup <= 0
         self._sampler = sampler_for(self.actor)
+        self.anchor = KLAnchor(self.actor, self._sampler, config.anchor_coeff)
         self._gae_keys = gae_keys(self.critic, self.loss)
         self._loss_keys = loss_keys(self.loss)
 
@@ -140,8 +150,10 @@ class PPOTrainer:
         return ExportedPolicy(self.actor[0].module)
 
     def step_schedules(self, frames: int) -> None:
-        """The actor learns once ``critic_warmup`` frames have passed."""
+        """The actor learns once ``critic_warmup`` frames have passed (the anchor is taken then)."""
         self._actor_learns = frames >= self.config.critic_warmup
+        if self._actor_learns:
+            self.anchor.take()
 
     @torch.no_grad()
     def advantage(self, batch: TensorDictBase) -> TensorDictBase:
@@ -173,6 +185,9 @@ class PPOTrainer:
                 total = out["loss_critic"]
                 if self._actor_learns:
                     total = total + out["loss_objective"] + out["loss_entropy"]
+                    if self.anchor.active:
+                        out["loss_anchor"] = self.anchor.loss(flat[perm[start:start + mb]])
+                        total = total + out["loss_anchor"]
                 self.optim.zero_grad(set_to_none=True)
                 total.backward()
                 nn.utils.clip_grad_norm_(params, self.config.max_grad_norm)
@@ -184,8 +199,11 @@ class PPOTrainer:
         return {_LOGGED[k]: v for k, v in zip(names, means)}
 
     def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-                "optim": self.optim.state_dict()}
+        state = {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+                 "optim": self.optim.state_dict()}
+        if self.anchor.network is not None:
+            state["anchor"] = self.anchor.network.state_dict()
+        return state
 
     def load_state_dict(self, state: dict, weights_only: bool = False) -> None:
         """Load networks (and, unless ``weights_only``, the optimiser) from ``state``."""
@@ -193,6 +211,8 @@ class PPOTrainer:
         self.critic.load_state_dict(state["critic"])
         if not weights_only and "optim" in state:
             self.optim.load_state_dict(state["optim"])
+        if "anchor" in state:
+            self.anchor.load_state_dict(state["anchor"])
 
     def policy_spec(self) -> dict:
         """What it takes to rebuild the acting network from a checkpoint."""

@@ -18,3 +18,8 @@ config:
   hidden: [64, 64]
   # relu: torch's CPU tanh costs 25x a relu here, and PPO learns as fast (measured).
   activation: relu
+  # Frames during which only the critic learns (0: the actor learns from the start).
+  critic_warmup: 0
+  # Weight of KL(policy || the actor as it was when it started learning), e.g. a behaviour
+  # clone; 0 = plain PPO.
+  anchor_coeff: 0.0

@@ -20,3 +20,9 @@ transforms:
   - _target_: torchrl.envs.ActionMask
   - _target_: components.transforms.distance_cost.DistanceCost
     weight: 0.2
+  # Seconds of cleaning time (metres at eval.speed_mps, turns at eval.turn_s) as a reward
+  # term, for an RL stage that learns on what a robot pays; 0 = off (the recipe's clone).
+  - _target_: components.transforms.time_cost.TimeCost
+    weight: 0.0
+    speed_mps: ${eval.speed_mps}
+    turn_s: ${eval.turn_s}
