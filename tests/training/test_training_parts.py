@@ -163,3 +163,59 @@ def test_loop__a_finished_state_collects_nothing_more():
                        on_metrics=lambda m, step: seen.append(step), on_checkpoint=seen.append)
     assert state.frames == 512 and state.iteration == 2 and seen == []
     assert torch.equal(params(trainer.actor), before)
+
+
+def _anchored(coeff: float, warmup: int = 0) -> tuple[TransformedEnv, PPOTrainer]:
+    env = tiny_env()
+    config = PPOConfig(frames_per_batch=128, minibatch_size=64, epochs=2, lr=0.05, anchor_coeff=coeff,
+                       critic_warmup=warmup)
+    return env, PPOTrainer(18, env.action_spec, config)
+
+
+def test_ppo_anchor__taken_when_the_actor_starts_learning_and_frozen():
+    env, trainer = _anchored(1.0, warmup=256)
+    trainer.step_schedules(0)
+    assert trainer.anchor.network is None  # critic warm-up: nothing to anchor to yet
+    trainer.step_schedules(256)
+    anchor = params(trainer.anchor.network)
+    assert torch.equal(anchor, params(trainer.actor))
+    losses = trainer.update(collect(env, trainer.actor))
+    assert torch.equal(anchor, params(trainer.anchor.network))  # the anchor does not learn
+    assert not torch.equal(anchor, params(trainer.actor))
+    assert losses["anchor"] >= 0.0
+
+
+def test_ppo_anchor__kl_is_zero_at_the_anchor_and_holds_the_policy_closer():
+    torch.manual_seed(0)
+    env, free = _anchored(0.0)
+    torch.manual_seed(0)
+    _, held = _anchored(5.0)
+    held.step_schedules(0)
+    batch = collect(env, free.actor, steps=32)
+    flat = batch.reshape(-1)
+    assert held.anchor.loss(flat).item() == pytest.approx(0.0, abs=1e-6)
+    for _ in range(5):
+        free.update(batch.clone())
+        held.update(batch.clone())
+    start = torch.log_softmax(held.anchor.network(flat["observation"]), -1)
+
+    def kl_to_start(trainer: PPOTrainer) -> float:
+        log_p = torch.log_softmax(trainer.actor[0].module(flat["observation"]), -1)
+        return (log_p.exp() * (log_p - start)).sum(-1).mean().item()
+
+    assert kl_to_start(held) < 0.5 * kl_to_start(free)
+
+
+def test_ppo_anchor__survives_a_checkpoint_round_trip():
+    env, trainer = _anchored(1.0)
+    trainer.step_schedules(0)
+    trainer.update(collect(env, trainer.actor))
+    state = trainer.state_dict()
+    _, restored = _anchored(1.0)
+    restored.load_state_dict(state)
+    assert torch.equal(params(restored.anchor.network), params(trainer.anchor.network))
+
+
+def test_ppo_anchor__negative_weight_is_refused():
+    with pytest.raises(ValueError, match="anchor_coeff"):
+        PPOConfig(anchor_coeff=-0.1)

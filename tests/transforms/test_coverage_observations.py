@@ -134,3 +134,33 @@ def test_dirt_progress__without_dirt_distance_says_what_it_needs(drawn_map):
     env = TransformedEnv(CleaningEnv(drawn_map("....."), 1), make_transforms([LocalTileRewards(7), DirtProgress()]))
     with pytest.raises((KeyError, ValueError), match="dirt_distance"):
         env.reset()
+
+
+def test_time_cost__charges_driving_and_turning_seconds(drawn_map):
+    from components.transforms.time_cost import TimeCost
+
+    env = TransformedEnv(CleaningEnv(drawn_map("...", "...", "..."), 1),
+                         TimeCost(weight=0.6, speed_mps=0.25, turn_s=0.4))
+    td = env.reset()
+    out, td = _step(env, td, 0)  # east onto dirt: 0.5 m at 0.25 m/s = 2 s, no turn
+    assert out["next", "reward"].item() == pytest.approx(-0.6 * 2.0)
+    out, td = _step(env, td, 6)  # south onto dirt: two turn units (-1.0 tile reward), 2 s + 0.8 s
+    assert out["next", "reward"].item() == pytest.approx(-1.0 - 0.6 * (2.0 + 0.8))
+    assert out["next", "turns"].item() == 2  # the reports are untouched
+
+
+def test_time_cost__weight_zero_leaves_the_reward_as_is(drawn_map):
+    from components.transforms.time_cost import TimeCost
+
+    env = TransformedEnv(CleaningEnv(drawn_map("...", "..."), 1), TimeCost(weight=0.0))
+    out, _ = _step(env, env.reset(), 6)
+    assert out["next", "reward"].item() == pytest.approx(-1.0)
+
+
+@pytest.mark.parametrize("kwargs", [{"weight": -1.0}, {"speed_mps": 0.0}, {"turn_s": -0.1}, {"weight": True}])
+def test_time_cost__bad_settings_name_the_setting(kwargs):
+    from components.transforms.time_cost import TimeCost
+
+    name = next(iter(kwargs))
+    with pytest.raises(ValueError, match=name):
+        TimeCost(**kwargs)
