@@ -61,11 +61,15 @@ class KLAnchor:
         logits = self._sampler.net.module(*inputs)
         with torch.no_grad():
             anchor = self.network(*inputs)
-        if self._sampler.mask_key is not None:
-            allowed = batch.get(self._sampler.mask_key)
+        allowed = batch.get(self._sampler.mask_key) if self._sampler.mask_key is not None else None
+        if allowed is not None:
             logits = logits.masked_fill(~allowed, float("-inf"))
             anchor = anchor.masked_fill(~allowed, float("-inf"))
         log_p, log_q = torch.log_softmax(logits, -1), torch.log_softmax(anchor, -1)
-        # Masked moves: p = 0, and 0 * (-inf - -inf) would be NaN.
-        terms = torch.where(torch.isfinite(log_p), log_p.exp() * (log_p - log_q), torch.zeros_like(log_p))
+        if allowed is None:
+            return self.coeff * (log_p.exp() * (log_p - log_q)).sum(-1).mean()
+        # Masked moves carry probability 0 under both; their -inf must not reach the product,
+        # whose gradient would be 0 * inf = NaN even where torch.where does not select it.
+        log_p, log_q = log_p.masked_fill(~allowed, 0.0), log_q.masked_fill(~allowed, 0.0)
+        terms = log_p.exp() * (log_p - log_q) * allowed
         return self.coeff * terms.sum(-1).mean()

@@ -219,3 +219,23 @@ def test_ppo_anchor__survives_a_checkpoint_round_trip():
 def test_ppo_anchor__negative_weight_is_refused():
     with pytest.raises(ValueError, match="anchor_coeff"):
         PPOConfig(anchor_coeff=-0.1)
+
+
+def test_ppo_anchor__masked_moves_give_finite_gradients():
+    from components.training.fast_policy import CategoricalSampler
+    from components.training.kl_anchor import KLAnchor
+    from tensordict.nn import TensorDictModule
+
+    torch.manual_seed(0)
+    net = TensorDictModule(torch.nn.Linear(4, 8), in_keys=["observation"], out_keys=["logits"])
+    anchor = KLAnchor(net, CategoricalSampler(net, mask_key="action_mask"), 1.0)
+    anchor.take()
+    with torch.no_grad():
+        net.module.weight.add_(torch.randn_like(net.module.weight))
+    mask = torch.rand(16, 8) < 0.5
+    mask[:, 0] = True
+    batch = TensorDict({"observation": torch.randn(16, 4), "action_mask": mask}, [16])
+    loss = anchor.loss(batch)
+    loss.backward()
+    assert torch.isfinite(loss) and loss.item() > 0
+    assert all(torch.isfinite(p.grad).all() for p in net.module.parameters())
