@@ -26,6 +26,7 @@ class TourPlan:
         tour_distance_m, greedy_distance_m: of the followed tour and of greedy's path.
         lower_bound_m: ``(F - 1) * 0.5`` for the F reachable tiles.
         solve_s: solver seconds when it was solved; ``cached``: whether it came from the cache.
+        order: the tour's tiles in visiting order (empty when greedy's path won).
     """
 
     actions: tuple[int, ...]
@@ -37,6 +38,7 @@ class TourPlan:
     lower_bound_m: float
     solve_s: float
     cached: bool
+    order: tuple[tuple[int, int], ...] = ()
 
     @property
     def gap(self) -> float:
@@ -84,8 +86,11 @@ class TourPlanner(GridPlanner):
     nearest-dirty's path from the same state: the shorter one (distance, then rotations)
     is followed, so the tour is never worse than greedy; :attr:`plans` says which won and
     how far it is from the lower bound ``(F - 1) * 0.5`` m. Plans are cached per
-    ``(layout, start, heading)``; should the robot ever leave the plan, it finishes the
-    room greedily from where it is.
+    ``(layout, start, heading)``. Should the robot leave the plan (another policy acted, as
+    when the tour labels a learner's states for DAgger), ``recover`` says how it goes on:
+    ``"greedy"`` finishes the room by nearest dirty tile; ``"order"`` heads for the first
+    dirty tile of the tour's own order, leg by leg as the tour itself is expanded, so its
+    answer off the plan agrees with the plan.
 
     Args:
         block_corner_cutting: the env's diagonal rule.
@@ -94,12 +99,19 @@ class TourPlanner(GridPlanner):
         cache_dir: folder of the disk cache of solved tours (default
             :func:`~components.planners.tsp.default_cache_dir`).
         disk_cache: keep solved tours on disk (memory only when False).
+        recover: off the plan, ``"greedy"`` or ``"order"`` (above).
     """
+
+    RECOVER = ("greedy", "order")
 
     def __init__(self, block_corner_cutting: bool = False, runs: int = 1, max_trials: int = 100,
                  initial_period: int = 100, lkh_seed: int = 1, row_bias: int = 100,
-                 cache_dir: str | os.PathLike[str] | None = None, disk_cache: bool = True) -> None:
+                 cache_dir: str | os.PathLike[str] | None = None, disk_cache: bool = True,
+                 recover: str = "greedy") -> None:
         super().__init__(block_corner_cutting)
+        if recover not in self.RECOVER:
+            raise ValueError(f"tour recover: expected one of {list(self.RECOVER)}, got {recover!r}")
+        self.recover = recover
         self.settings = LKHSettings(runs, max_trials, initial_period, lkh_seed, row_bias)
         directory = (cache_dir if cache_dir is not None else default_cache_dir()) if disk_cache else None
         self.cache = TourCache(directory)
@@ -123,7 +135,8 @@ class TourPlanner(GridPlanner):
         use_tour = (round(tour_m, 6), tour_rot) <= (round(greedy_m, 6), greedy_rot)
         plan = TourPlan(tuple(tour if use_tour else greedy), "lkh" if use_tour else "greedy",
                         tour_m if use_tour else greedy_m, tour_rot if use_tour else greedy_rot,
-                        tour_m, greedy_m, (len(solved.order) - 1) * TILE_SIZE_M, solved.solve_s, solved.cached)
+                        tour_m, greedy_m, (len(solved.order) - 1) * TILE_SIZE_M, solved.solve_s, solved.cached,
+                        tuple(solved.order) if use_tour else ())
         self.plans[cache_key] = plan
         return plan
 
@@ -133,6 +146,16 @@ class TourPlanner(GridPlanner):
 
     def new_plan(self, row: RowState, grid: np.ndarray, state: State) -> list[int]:
         plan = row.memo.pop("tour", None)
-        if plan is not None and plan.actions:
-            return list(plan.actions)
-        return self.nearest_dirty(row, grid, state)
+        if plan is not None:
+            row.memo["order"] = plan.order if self.recover == "order" else ()
+            if plan.actions:
+                return list(plan.actions)
+        order, pos = row.memo.get("order", ()), row.memo.get("order_pos", 0)
+        # The order's first dirty tile: where the tour's own expansion would go next (a tile
+        # once clean stays clean, so the position only moves forward).
+        while pos < len(order) and grid[order[pos]] != DIRTY:
+            pos += 1
+        row.memo["order_pos"] = pos
+        if pos == len(order):
+            return self.nearest_dirty(row, grid, state)
+        return row.graph.plan_to(order[pos], (state[0], state[1]), state[2])

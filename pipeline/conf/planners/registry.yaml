@@ -23,6 +23,9 @@ tour:
   # Solved tours are kept here (null: $CLEANING_ROBOTS_CACHE/tours or ~/.cache/cleaning-robots/tours).
   cache_dir: null
   disk_cache: true
+  # Off the plan (another policy acted): greedy (nearest dirty tile) or order (the tour's
+  # first dirty tile: a consistent expert for DAgger).
+  recover: greedy
 boustrophedon:
   _target_: components.planners.boustrophedon.BoustrophedonPlanner.from_context
   # Sweep-line directions tried (columns and/or rows); the cheapest plan is kept.
