@@ -10,6 +10,10 @@ Zigzag, greedy, the LKH tour and boustrophedon decomposition (those registered):
   boustrophedon), met or not;
 - with several checkpoints (e.g. 3 training seeds of the recipe), one ``median`` line of
   their aggregates;
+- with ``--clones`` (the behaviour clones the checkpoints' RL stage started from, in the same
+  order), one ``rl_stage`` line per pair: medians over the rooms of the RL policy's distance,
+  rotations, cleaning time and paper cost (minus the paper's return) over its clone's on the
+  same room, and issue 18's target (cleaning time at least 3% below the clone's);
 - one ``inference`` line: greedy steps per second of the shipped policy on 4096 envs of
   suite rooms (its observation transforms included).
 
@@ -18,6 +22,7 @@ Usage::
     python benchmarks/policy_quality.py                       # the shipped policy
     python benchmarks/policy_quality.py --checkpoints a.pt b.pt c.pt --max-rooms 20
     python benchmarks/policy_quality.py --inference-only      # the speed line alone
+    python benchmarks/policy_quality.py --shipped '' --checkpoints rl0.pt rl1.pt --clones bc0.pt bc1.pt
 """
 
 from __future__ import annotations
@@ -95,8 +100,37 @@ def _living20(doc: dict, name: str) -> float | None:
     return None
 
 
-def quality(policies: dict[str, PolicyPlanner], suite: str, max_rooms: int | None) -> list[dict]:
-    """One aggregate line per policy, each with its targets."""
+def _paired(doc: dict, name: str, ref: str) -> dict[str, float | None]:
+    """Medians over the rooms both cleaned of ``name``'s figures over ``ref``'s on the same room."""
+    keys = {"distance": "distance_m", "rotations": "rotations", "cleaning_time": "cleaning_time_s"}
+    ratios: dict[str, list[float]] = {k: [] for k in [*keys, "paper_cost"]}
+    for room in doc["rooms"]:
+        entries = {p["planner"]: p for p in room["planners"]}
+        mine, theirs = entries[name], entries[ref]
+        if not (mine["cleaned_all"] == 1 and theirs["cleaned_all"] == 1):
+            continue
+        for label, key in keys.items():
+            if theirs[key] > 0:
+                ratios[label].append(mine[key] / theirs[key])
+        if theirs["paper_return"] < 0:  # a perfect episode's return is 0
+            ratios["paper_cost"].append(mine["paper_return"] / theirs["paper_return"])
+    return {f"{k}_vs_clone_median": statistics.median(v) if v else None for k, v in ratios.items()}
+
+
+def rl_stage_lines(doc: dict, pairs: list[tuple[str, str]], suite: str) -> list[dict]:
+    """One line per (RL policy, its clone) pair, with issue 18's RL-stage target."""
+    lines = []
+    for name, ref in pairs:
+        line = {"bench": "policy_quality", "suite": suite, "rl_stage": name, "clone": ref, **_paired(doc, name, ref)}
+        time_ratio = line["cleaning_time_vs_clone_median"]
+        line["targets"] = {"cleaning_time_vs_clone_median<=0.97": time_ratio is not None and time_ratio <= 0.97}
+        lines.append(line)
+    return lines
+
+
+def quality(policies: dict[str, PolicyPlanner], suite: str, max_rooms: int | None,
+            pairs: list[tuple[str, str]] = ()) -> list[dict]:
+    """One aggregate line per policy, each with its targets, then one line per RL/clone pair."""
     planners = {**policies, **_classical(list(CLASSICAL))}
     t0 = time.perf_counter()
     doc = evaluate_suite(suite, planners, max_rooms=max_rooms, progress=None, batched=True)
@@ -110,6 +144,7 @@ def quality(policies: dict[str, PolicyPlanner], suite: str, max_rooms: int | Non
         if agg["planner"] in policies:
             line["targets"] = {k: bool(f(line, line["living20_distance_vs_zigzag"])) for k, f in TARGETS.items()}
         lines.append(line)
+    lines.extend(rl_stage_lines(doc, list(pairs), suite))
     lines.append({"bench": "policy_quality", "suite_seconds": round(time.perf_counter() - t0, 1)})
     return lines
 
@@ -133,6 +168,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shipped", default="cleaner", help="shipped policy name ('' to skip)")
     parser.add_argument("--checkpoints", nargs="*", default=[], help="training checkpoints (e.g. 3 seeds)")
+    parser.add_argument("--clones", nargs="*", default=[],
+                        help="the clones the checkpoints' RL stage started from, in the same order")
     parser.add_argument("--suite", default="test")
     parser.add_argument("--max-rooms", type=int, default=None)
     parser.add_argument("--inference-only", action="store_true", help="only the inference line (a quiet timing)")
@@ -140,14 +177,22 @@ def main() -> None:
     policies: dict[str, PolicyPlanner] = {}
     if args.shipped:
         policies[f"shipped:{args.shipped}"] = PolicyPlanner.from_shipped(PlannerContext(), args.shipped)
+    if args.clones and len(args.clones) != len(args.checkpoints):
+        parser.exit(2, f"policy_quality: expected one clone per checkpoint, got {len(args.clones)} clones "
+                       f"for {len(args.checkpoints)} checkpoints\n")
+    pairs = []
     for i, path in enumerate(args.checkpoints):
-        policies[f"ckpt{i}:{Path(path).parent.name or Path(path).stem}"] = PolicyPlanner.from_checkpoint(path)
+        name = f"ckpt{i}:{Path(path).parent.name or Path(path).stem}"
+        policies[name] = PolicyPlanner.from_checkpoint(path)
+        if args.clones:
+            pairs.append((name, f"clone{i}:{Path(args.clones[i]).stem}"))
+            policies[pairs[-1][1]] = PolicyPlanner.from_checkpoint(args.clones[i])
     if args.inference_only:
         if not policies:
             parser.exit(2, "policy_quality: --inference-only needs a policy (--shipped or --checkpoints)\n")
         print(json.dumps(inference(next(iter(policies.values())))), flush=True)
         return
-    lines = quality(policies, args.suite, args.max_rooms)
+    lines = quality(policies, args.suite, args.max_rooms, pairs)
     for line in lines:
         print(json.dumps(line), flush=True)
     trained = [ln for ln in lines if ln.get("planner", "").startswith("ckpt")]
