@@ -25,12 +25,20 @@ A last line times one 512-env step of the env with its transforms against the ba
 ``CleaningEnv`` alone (random actions, ``step_and_maybe_reset``), for the transforms' share,
 and one ``collect_policy`` call on those 512 rows.
 
-Usage: ``python benchmarks/collection_options.py [--batches 40] [--check 40]``.
+``--against COMMIT`` (issue 19's transform changes) times instead, in one process, one
+512-env step of today's transforms against those of ``COMMIT`` (``benchmarks/_baseline.py``
+imports that commit's ``components`` beside today's) over the same base env class, in turn,
+for the default recipe and ``+experiment=paper_literal`` (the stack ``vs_peers`` times),
+with random actions; each line has both medians, their ratio and whether the two stacks
+gave equal outputs (``torch.equal`` on every key of ``next`` over the timed steps).
+
+Usage: ``python benchmarks/collection_options.py [--batches 40] [--check 40] [--against COMMIT]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import statistics
 import sys
@@ -184,13 +192,74 @@ def step_share(cfg, maps, policy, repeats: int = 7, block: int = 50) -> dict:
             "policy_us": round(statistics.median(policy_times), 1)}
 
 
+RECIPES = {"default": [], "paper_literal": ["+experiment=paper_literal"]}
+
+
+def _baseline_env(cfg, maps, base_pkg, seed: int = 0) -> TransformedEnv:
+    """``make_env``'s stack with the transforms (and ``make_transforms``) of ``base_pkg``."""
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    compose_mod = importlib.import_module(f"{base_pkg.__name__}.transforms.compose")
+    node = OmegaConf.to_container(cfg.variant.transforms, resolve=True)
+    for t in node:
+        t["_target_"] = t["_target_"].replace("components.", f"{base_pkg.__name__}.", 1)
+    base = make_base_env(cfg.env, maps, seed=seed, device=str(cfg.device),
+                         map_sampling="random" if len(maps) > 1 else "cycle")
+    return TransformedEnv(base, compose_mod.make_transforms(list(instantiate(node))))
+
+
+def step_against(commit: str, repeats: int = 30, block: int = 20) -> list[dict]:
+    """Per recipe: median us of one 512-env ``step_and_maybe_reset``, today's transforms and
+    ``commit``'s in turn in this process, and whether their outputs are equal."""
+    from benchmarks._baseline import load_components
+
+    base_pkg = load_components(commit)
+    rows = []
+    for recipe, overrides in RECIPES.items():
+        with initialize_config_dir(config_dir=str(CONF), version_base=None):
+            cfg = compose("config", overrides=overrides)
+        maps = training_maps(cfg)
+        envs = {"today": make_env(cfg, maps, seed=0), "base": _baseline_env(cfg, maps, base_pkg)}
+        tds = {k: e.reset() for k, e in envs.items()}
+        actions = torch.randint(8, (block, envs["today"].batch_size[0]), generator=torch.Generator().manual_seed(0))
+        times: dict[str, list[float]] = {k: [] for k in envs}
+        equal = True
+        for r in range(repeats + 2):  # 2 warm-up rounds
+            outs = {}
+            for key, env in envs.items():
+                td, steps = tds[key], []
+                start = time.perf_counter()
+                for i in range(block):
+                    td["action"] = actions[i]
+                    data, td = env.step_and_maybe_reset(td)
+                    steps.append(data.get("next"))
+                if r >= 2:
+                    times[key].append((time.perf_counter() - start) / block * 1e6)
+                tds[key], outs[key] = td, steps
+            equal &= all(a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a.keys(True, True))
+                         for a, b in zip(outs["today"], outs["base"]))
+        today, base = statistics.median(times["today"]), statistics.median(times["base"])
+        rows.append({"bench": "collection_options", "case": "step_against", "recipe": recipe, "against": commit,
+                     "n_envs": int(envs["today"].batch_size[0]), "today_us": round(today, 1),
+                     "base_us": round(base, 1), "ratio_to_base": round(today / base, 3), "equal": equal,
+                     "steps": (repeats + 2) * block})
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batches", type=int, default=40)
     parser.add_argument("--check", type=int, default=40,
                         help="batches compared with today's (40 x 16 steps: past the 500-step cap)")
     parser.add_argument("--options", default="today,use_buffers,auto_reset,raw")
+    parser.add_argument("--against", metavar="COMMIT",
+                        help="time one step of today's transforms against COMMIT's instead (see above)")
     args = parser.parse_args()
+    if args.against:
+        for row in step_against(args.against):
+            print(json.dumps(row), flush=True)
+        return
     cfg = _config()
     torch.manual_seed(0)
     maps = training_maps(cfg)
