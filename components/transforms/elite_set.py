@@ -94,8 +94,11 @@ class EliteSet(Transform):
             truncated = truncated | cut
             next_tensordict.set(trunc_key, truncated)
             next_tensordict.set(done_key, batch_rows(next_tensordict, done_key) | cut)
-        self._kept = self._kept.to(terminated.device) + terminated.sum()
-        self._dropped = self._dropped.to(truncated.device) + (truncated & ~terminated).sum()
+        if self._kept.device != terminated.device:
+            self._kept, self._dropped = self._kept.to(terminated.device), self._dropped.to(terminated.device)
+        # In place: assigning a buffer goes through nn.Module.__setattr__, dearer than the sums.
+        self._kept.add_(terminated.sum())
+        self._dropped.add_((truncated & ~terminated).sum())
         return next_tensordict
 
     # ----------------------------------------------------------------- batch side
