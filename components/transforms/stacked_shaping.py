@@ -12,6 +12,7 @@ from torchrl.data import Composite, Unbounded
 from torchrl.envs import Transform
 
 from components.transforms._common import batch_rows, check_choice
+from components.transforms._reward_kernels import stacked_value_step
 
 STREAK_SOURCES = ("reward", "tile")
 _F32_MAX = float(torch.finfo(torch.float32).max)
@@ -101,26 +102,49 @@ class StackedValueShaping(Transform):
 
     def _streak_state(self, shape: torch.Size, device: torch.device) -> torch.Tensor:
         if self.k.shape != shape or self.k.device != device:
-            self.k = torch.zeros(shape, dtype=torch.int64, device=device)
+            self._set_streak(torch.zeros(shape, dtype=torch.int64, device=device))
         return self.k
+
+    def _power_table(self, device: torch.device) -> torch.Tensor:
+        """``base**k`` in float64 for ``k = 0..k_cap`` on ``device`` (needs a cap)."""
+        table = self._powers
+        if table is None or table.device != device:
+            table = torch.pow(self.base, torch.arange(self.k_cap + 1, dtype=torch.float64)).to(device)
+            self._powers = table
+        return table
 
     def _bonus(self, k: torch.Tensor) -> torch.Tensor:
         """``base**k`` in float64: a lookup table up to the cap (``index_select`` beats ``pow``
         and, unlike ``table[k]``, opens no parallel region for a small batch)."""
         if self.k_cap is None:
             return torch.pow(self.base, k.to(torch.float64))
-        table = self._powers
-        if table is None or table.device != k.device:
-            table = torch.pow(self.base, torch.arange(self.k_cap + 1, dtype=torch.float64)).to(k.device)
-            self._powers = table
-        return table.index_select(0, k.reshape(-1)).reshape(k.shape)
+        return self._power_table(k.device).index_select(0, k.reshape(-1)).reshape(k.shape)
+
+    def _set_streak(self, k: torch.Tensor) -> None:
+        # The buffer is replaced, never written in place (the step's output holds it too);
+        # straight into ``_buffers``: nn.Module.__setattr__'s checks cost more than this step's math.
+        self._buffers["k"] = k
+
+    def _kernel_applies(self, reward: torch.Tensor, streak_reward: torch.Tensor, k: torch.Tensor) -> bool:
+        """The numba step runs on CPU float32 rewards, with a cap (its power table)."""
+        return (self.k_cap is not None and reward.device.type == "cpu" and reward.dtype == torch.float32
+                and streak_reward.dtype == torch.float32 and streak_reward.shape == reward.shape
+                and k.shape == reward.shape)
 
     def shape_reward(self, reward: torch.Tensor, streak_reward: torch.Tensor) -> torch.Tensor:
         """Advance the streak by one step and return the shaped reward (same shape, dtype)."""
-        k = (self._streak_state(reward.shape, reward.device) + 1) * (streak_reward >= 0)
+        k_prev = self._streak_state(reward.shape, reward.device)
+        if self._kernel_applies(reward, streak_reward, k_prev):
+            k, shaped = torch.empty_like(k_prev), torch.empty_like(reward)
+            stacked_value_step(reward.reshape(-1).numpy(), streak_reward.reshape(-1).numpy(),
+                               k_prev.reshape(-1).numpy(), self._power_table(reward.device).numpy(),
+                               k.view(-1).numpy(), shaped.view(-1).numpy())
+            self._set_streak(k)
+            return shaped
+        k = (k_prev + 1) * (streak_reward >= 0)
         if self.k_cap is not None:
             k = k.clamp_(max=self.k_cap)
-        self.k = k
+        self._set_streak(k)
         shaped = reward.to(torch.float64) + self._bonus(k)
         return shaped.clamp_(-_F32_MAX, _F32_MAX).to(reward.dtype)
 
@@ -131,7 +155,7 @@ class StackedValueShaping(Transform):
         streak = reward if self.streak_source == "reward" else batch_rows(next_tensordict, tile_key)
         next_tensordict.set(env_key, reward)
         next_tensordict.set(shaped_key, self.shape_reward(reward, streak))
-        next_tensordict.set(k_key, self.k.clone())
+        next_tensordict.set(k_key, self.k)  # a new tensor every step: no clone needed
         return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -139,12 +163,9 @@ class StackedValueShaping(Transform):
         shape = (*tensordict_reset.batch_size, 1)
         k = self._streak_state(torch.Size(shape), tensordict_reset.device or self.k.device)
         mask = tensordict.get("_reset", None) if tensordict is not None else None
-        if mask is None:
-            self.k = torch.zeros_like(k)
-        else:
-            self.k = torch.where(mask.reshape(shape), 0, k)
+        self._set_streak(torch.zeros_like(k) if mask is None else torch.where(mask.reshape(shape), 0, k))
         tensordict_reset.set(env_key, torch.zeros(shape, dtype=torch.float32, device=self.k.device))
-        tensordict_reset.set(k_key, self.k.clone())
+        tensordict_reset.set(k_key, self.k)  # a new tensor: no clone needed
         return tensordict_reset
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

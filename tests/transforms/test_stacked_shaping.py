@@ -101,6 +101,22 @@ def test_stacked_shaping__long_streak_never_non_finite():
     assert torch.isfinite(shaped).all()
 
 
+@pytest.mark.parametrize("base, max_streak", [(1.5, None), (1.5, 7), (1e30, None)])
+def test_stacked_shaping__numba_step_equals_the_torch_formula_bit_for_bit(base, max_streak):
+    """The CPU kernel (issue 19) against the float64 formula it replaced, caps and clamps included."""
+    rs = StackedValueShaping(base, max_streak=max_streak)
+    gen = torch.Generator().manual_seed(0)
+    k = torch.zeros(64, 1, dtype=torch.int64)
+    table = torch.pow(base, torch.arange(rs.k_cap + 1, dtype=torch.float64))
+    for _ in range(40):
+        reward = torch.tensor([-2.0, -1.5, -1.0, -0.5, 0.0, 0.25, 3e38, -3e38])[torch.randint(8, (64, 1), generator=gen)]
+        streak = torch.where(torch.rand(64, 1, generator=gen) < 0.8, reward.abs(), reward)
+        k = ((k + 1) * (streak >= 0)).clamp(max=rs.k_cap)
+        expected = (reward.double() + table[k]).clamp(-3.4028234663852886e38, 3.4028234663852886e38).float()
+        shaped = rs.shape_reward(reward, streak)
+        assert torch.equal(rs.k, k) and torch.equal(shaped, expected)
+
+
 def test_stacked_shaping__max_streak_caps_k():
     rs = StackedValueShaping(2.0, max_streak=2)
     bonus = [rs.shape_reward(torch.zeros(1, 1), torch.zeros(1, 1)).item() for _ in range(4)]
