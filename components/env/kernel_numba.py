@@ -23,6 +23,15 @@ _DIAG_M = STRAIGHT_M * math.sqrt(2.0)
 #: Below this many envs the serial kernels win: a parallel region costs more than the
 #: work, and on a busy machine its threads wait for a core (measured 10x slower at N=1).
 PARALLEL_MIN_ENVS = 256
+#: ... and below this many grid tiles in the batch (envs x H x W), too: one 512-env step of
+#: the default recipe (5x5 rooms, 12,800 tiles) ran 12% faster with every kernel serial, and
+#: 512 ``living20`` envs (204,800) no slower (issue 19; ``benchmarks/RESULTS.md``).
+PARALLEL_MIN_CELLS = 2**18
+
+
+def run_parallel(grid) -> bool:
+    """Whether a kernel over the batch ``grid`` ``[N, H, W]`` (numpy) should run parallel."""
+    return grid.shape[0] >= PARALLEL_MIN_ENVS and grid.size >= PARALLEL_MIN_CELLS
 
 
 @numba.njit(inline="always", cache=True)
@@ -148,11 +157,11 @@ _reset_serial, _reset_parallel = compile_variants(_reset)
 
 def step_kernel(grid, *args):
     """``_step`` compiled serial or parallel by batch size (see ``PARALLEL_MIN_ENVS``)."""
-    kernel = _step_parallel if grid.shape[0] >= PARALLEL_MIN_ENVS else _step_serial
+    kernel = _step_parallel if run_parallel(grid) else _step_serial
     return kernel(grid, *args)
 
 
-def reset_kernel(mask, *args):
-    """``_reset`` compiled serial or parallel by batch size."""
-    kernel = _reset_parallel if mask.shape[0] >= PARALLEL_MIN_ENVS else _reset_serial
-    return kernel(mask, *args)
+def reset_kernel(mask, map_id, start, start_heading, bank_grid, bank_dirty, grid, *state):
+    """``_reset`` compiled serial or parallel by batch size (``run_parallel`` of ``grid``)."""
+    kernel = _reset_parallel if run_parallel(grid) else _reset_serial
+    return kernel(mask, map_id, start, start_heading, bank_grid, bank_dirty, grid, *state)

@@ -26,15 +26,21 @@ _DELTAS = np.array(DELTAS, dtype=np.int64)
 #: Below this many envs a kernel runs serial: a parallel region costs more than the work,
 #: and on a busy machine its threads wait for a core (the env's kernels do the same).
 PARALLEL_MIN_ENVS = 256
+#: ... or below this many grid tiles (the first argument's size, envs x tiles): on 512 5x5
+#: rooms the serial TL and DNUT kernels took 7-12 us a call against 21-23 us parallel
+#: (issue 19); the env's kernels use the same bound (``kernel_numba.PARALLEL_MIN_CELLS``).
+PARALLEL_MIN_CELLS = 2**18
 
 
 def _serial_or_parallel(fn):
     """``fn`` compiled twice (each with its own cache entry, ``compile_variants``); the call
-    picks by the batch size (first argument's rows)."""
+    picks by the batch (the first argument's rows and size: a grid ``[N, H, W]`` or ``[N, H*W]``)."""
     serial, parallel = compile_variants(fn)
 
     def call(*args):
-        return (parallel if args[0].shape[0] >= PARALLEL_MIN_ENVS else serial)(*args)
+        grid = args[0]
+        big = grid.shape[0] >= PARALLEL_MIN_ENVS and grid.size >= PARALLEL_MIN_CELLS
+        return (parallel if big else serial)(*args)
 
     call.__doc__, call.__name__ = fn.__doc__, fn.__name__
     call.parallel, call.serial = parallel, serial
