@@ -27,7 +27,7 @@ and one ``collect_policy`` call on those 512 rows.
 
 ``--against COMMIT`` (issue 19's transform changes) times instead, in one process, one
 512-env step of today's transforms against those of ``COMMIT`` (``benchmarks/_baseline.py``
-imports that commit's ``components`` beside today's) over the same base env class, in turn,
+imports that commit's ``components`` beside today's: its ``CleaningEnv`` and transforms), in turn,
 for the default recipe and ``+experiment=paper_literal`` (the stack ``vs_peers`` times),
 with random actions; each line has both medians, their ratio and whether the two stacks
 gave equal outputs (``torch.equal`` on every key of ``next`` over the timed steps).
@@ -196,16 +196,26 @@ RECIPES = {"default": [], "paper_literal": ["+experiment=paper_literal"]}
 
 
 def _baseline_env(cfg, maps, base_pkg, seed: int = 0) -> TransformedEnv:
-    """``make_env``'s stack with the transforms (and ``make_transforms``) of ``base_pkg``."""
+    """``make_env``'s env with the ``CleaningEnv``, transforms and ``make_transforms`` of ``base_pkg``."""
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
+    from pipeline.envs import start_mode
+
     compose_mod = importlib.import_module(f"{base_pkg.__name__}.transforms.compose")
+    env_cls = importlib.import_module(f"{base_pkg.__name__}.env.env").CleaningEnv
     node = OmegaConf.to_container(cfg.variant.transforms, resolve=True)
     for t in node:
         t["_target_"] = t["_target_"].replace("components.", f"{base_pkg.__name__}.", 1)
-    base = make_base_env(cfg.env, maps, seed=seed, device=str(cfg.device),
-                         map_sampling="random" if len(maps) > 1 else "cycle")
+    grid_map = importlib.import_module(f"{base_pkg.__name__}.env.maps.grid_map").GridMap
+    maps = [grid_map(m.obstacles, None if m.auto_start else m.start, m.heading, m.name, m.block_corner_cutting)
+            for m in maps]  # its own GridMap class
+    e, r = cfg.env, cfg.env.rewards  # make_base_env's arguments
+    base = env_cls(maps, int(e.n_envs), max_steps=int(e.max_steps), start=start_mode(e),
+                   map_sampling="random" if len(maps) > 1 else "cycle",
+                   block_corner_cutting=bool(e.block_corner_cutting), reward_dirty=float(r.dirty),
+                   reward_clean=float(r.clean), reward_obstacle=float(r.obstacle),
+                   reward_per_turn=float(r.per_turn), device=str(cfg.device), seed=seed)
     return TransformedEnv(base, compose_mod.make_transforms(list(instantiate(node))))
 
 
