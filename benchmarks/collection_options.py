@@ -32,7 +32,12 @@ for the default recipe and ``+experiment=paper_literal`` (the stack ``vs_peers``
 with random actions; each line has both medians, their ratio and whether the two stacks
 gave equal outputs (``torch.equal`` on every key of ``next`` over the timed steps).
 
-Usage: ``python benchmarks/collection_options.py [--batches 40] [--check 40] [--against COMMIT]``.
+``--vs-numba`` times one 512-env step of the ``paper_literal`` stack through TorchRL
+(``step_and_maybe_reset``, transforms included) against the peers' numba env
+(``benchmarks/peer_env.py``, ``PeerCleaningEnv.step``, the same rules, observations and
+shaping, auto-resetting), in turn, random actions: issue 19's target is at most 4x.
+
+Usage: ``python benchmarks/collection_options.py [--batches 40] [--check 40] [--against COMMIT] [--vs-numba]``.
 """
 
 from __future__ import annotations
@@ -257,6 +262,36 @@ def step_against(commit: str, repeats: int = 30, block: int = 20) -> list[dict]:
     return rows
 
 
+def step_vs_numba(repeats: int = 30, block: int = 20) -> dict:
+    """Median us of one 512-env step: the TorchRL env + transforms against ``PeerCleaningEnv``."""
+    from benchmarks.vs_peers import peer_env
+
+    with initialize_config_dir(config_dir=str(CONF), version_base=None):
+        cfg = compose("config", overrides=RECIPES["paper_literal"])
+    maps = training_maps(cfg)
+    env, peer = make_env(cfg, maps, seed=0), peer_env(cfg, maps, seed=0)
+    n = env.batch_size[0]
+    actions = torch.randint(8, (block, n), generator=torch.Generator().manual_seed(0))
+    peer_actions = actions.numpy()
+    td = env.reset()
+    peer.reset()
+    times: dict[str, list[float]] = {"torchrl": [], "numba": []}
+    for r in range(repeats + 2):
+        start = time.perf_counter()
+        for i in range(block):
+            td["action"] = actions[i]
+            _, td = env.step_and_maybe_reset(td)
+        mid = time.perf_counter()
+        for i in range(block):
+            peer.step(peer_actions[i])
+        if r >= 2:
+            times["torchrl"].append((mid - start) / block * 1e6)
+            times["numba"].append((time.perf_counter() - mid) / block * 1e6)
+    ours, theirs = statistics.median(times["torchrl"]), statistics.median(times["numba"])
+    return {"bench": "collection_options", "case": "vs_numba", "recipe": "paper_literal", "n_envs": int(n),
+            "torchrl_us": round(ours, 1), "numba_us": round(theirs, 1), "ratio": round(ours / theirs, 2)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batches", type=int, default=40)
@@ -265,7 +300,12 @@ def main() -> None:
     parser.add_argument("--options", default="today,use_buffers,auto_reset,raw")
     parser.add_argument("--against", metavar="COMMIT",
                         help="time one step of today's transforms against COMMIT's instead (see above)")
+    parser.add_argument("--vs-numba", action="store_true",
+                        help="time one step against the peers' numba env instead (see above)")
     args = parser.parse_args()
+    if args.vs_numba:
+        print(json.dumps(step_vs_numba()), flush=True)
+        return
     if args.against:
         for row in step_against(args.against):
             print(json.dumps(row), flush=True)
