@@ -4,6 +4,9 @@
 # `variant=all` stays exactly the paper's method.
 name: cleaner
 elite: false
+# Reward per second of cleaning time (TimeCost, last below): 0 = off, as in the recipe's clone;
+# +experiment=cleaner_rl sets 3.0 for its RL stage.
+time_cost: 0.0
 transforms:
   # The 7x7 window of tile rewards and the heading one-hot (the scorer's per-move patches).
   - _target_: components.transforms.local_view.LocalTileRewards
@@ -23,6 +26,6 @@ transforms:
   # Seconds of cleaning time (metres at eval.speed_mps, turns at eval.turn_s) as a reward
   # term, for an RL stage that learns on what a robot pays; 0 = off (the recipe's clone).
   - _target_: components.transforms.time_cost.TimeCost
-    weight: 0.0
+    weight: ${variant.time_cost}
     speed_mps: ${eval.speed_mps}
     turn_s: ${eval.turn_s}
