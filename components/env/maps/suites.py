@@ -18,6 +18,10 @@ suite      rooms
 ``smoke``  4 small generated rooms (seeds 1_000_001_000..1_000_001_003, 6..10 tiles a
            side, at most 2 inner walls) and ``empty5x5``: for fast tests
 ``builtin`` every built-in room
+``styles`` 7 rooms of other styles than the generator's, in all three map formats
+           (:data:`STYLES_DIR`): two flats with rooms and 1-2 tile doors, an L-shaped
+           one, a pillar hall and a lab (text and ROS), a corridor maze and a studio
+           (MovingAI), a furnished flat (ROS): for judging how a policy generalises
 =========  ==========================================================================
 
 Training never sees a suite room: room ``i`` of a training bank (``env.map=generated``,
@@ -30,12 +34,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
 from components.env.maps.errors import MapError
 from components.env.maps.generator import generate_room
 from components.env.maps.grid_map import GridMap
+from components.env.maps.loader import load_map
 from components.env.maps.rooms import BUILTIN_ROOMS, load_room
 
 #: ``env.map`` values that name a suite start with this.
@@ -44,6 +50,8 @@ SUITE_PREFIX = "suite:"
 SUITE_SEED_FLOOR = 1_000_000_000
 #: Training room ``i`` of run seed ``s`` has seed ``s * TRAINING_SEED_STRIDE + i``.
 TRAINING_SEED_STRIDE = 100_000
+#: The map files of ``suite:styles``.
+STYLES_DIR = Path(__file__).resolve().parent / "styles"
 
 
 @dataclass(frozen=True)
@@ -57,6 +65,7 @@ class Suite:
         density: range of the furniture density (share of the free floor), drawn uniformly.
         walls: inclusive range of the number of inner walls (sub-rooms = walls + 1).
         builtin: built-in rooms that follow the generated ones.
+        files: map files in :data:`STYLES_DIR` that follow the built-in rooms.
     """
 
     name: str
@@ -66,6 +75,7 @@ class Suite:
     density: tuple[float, float] = (0.0, 0.2)
     walls: tuple[int, int] = (0, 5)
     builtin: tuple[str, ...] = ()
+    files: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if len(self.seeds) and min(self.seeds) < SUITE_SEED_FLOOR:
@@ -77,7 +87,7 @@ class Suite:
                              f"from {list(BUILTIN_ROOMS)}")
 
     def __len__(self) -> int:
-        return len(self.seeds) + len(self.builtin)
+        return len(self.seeds) + len(self.builtin) + len(self.files)
 
     def room(self, seed: int) -> GridMap:
         """The generated room of ``seed``: its size, density and walls drawn from that seed."""
@@ -91,7 +101,8 @@ class Suite:
 
     def rooms(self) -> tuple[GridMap, ...]:
         """Every room of the suite, generated ones first (built fresh; see :func:`suite_rooms`)."""
-        return tuple(self.room(s) for s in self.seeds) + tuple(load_room(n) for n in self.builtin)
+        return (tuple(self.room(s) for s in self.seeds) + tuple(load_room(n) for n in self.builtin)
+                + tuple(load_map(STYLES_DIR / f) for f in self.files))
 
 
 #: The suites ``env.map=suite:<name>`` may name.
@@ -101,6 +112,8 @@ SUITES: dict[str, Suite] = {
     "smoke": Suite("smoke", range(SUITE_SEED_FLOOR + 1000, SUITE_SEED_FLOOR + 1004), height=(6, 10),
                    width=(6, 10), walls=(0, 2), builtin=("empty5x5",)),
     "builtin": Suite("builtin", builtin=BUILTIN_ROOMS),
+    "styles": Suite("styles", files=("flat_two_bedroom.txt", "flat_l_shaped.txt", "pillar_hall.txt", "lab.yaml",
+                                     "corridor_maze.map", "studio.map", "flat.yaml")),
 }
 
 

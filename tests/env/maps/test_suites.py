@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -45,7 +46,7 @@ def test_suite__test_has_100_generated_rooms_in_range_then_the_builtin_rooms():
 
 
 def test_suite__unknown_names_say_which_exist():
-    with pytest.raises(MapError, match=r"unknown suite 'suite:nope'.*'builtin', 'dev', 'smoke', 'test'"):
+    with pytest.raises(MapError, match=r"unknown suite 'suite:nope'.*'builtin', 'dev', 'smoke', 'styles', 'test'"):
         get_suite("suite:nope")
 
 
@@ -70,3 +71,16 @@ def test_training_room_seeds__disjoint_per_run_seed_and_from_every_suite():
 def test_training_room_seeds__refuses_settings_that_reach_the_suites(seed, bank, message):
     with pytest.raises(ValueError, match=message):
         training_room_seeds(seed, bank)
+
+
+def test_suite__styles_holds_every_map_format_each_room_one_connected_floor():
+    from components.env.maps.suites import STYLES_DIR
+
+    rooms = suite_rooms("styles")
+    files = SUITES["styles"].files
+    assert len(rooms) == len(files) == 7
+    assert {Path(f).suffix for f in files} == {".txt", ".yaml", ".map"}  # text, ROS and MovingAI
+    assert all((STYLES_DIR / f).is_file() for f in files)
+    for room, name in zip(rooms, files):
+        assert room.name == Path(name).stem
+        assert room.reachable_tiles == int((~room.obstacles).sum())  # no floor the robot cannot reach
