@@ -14,10 +14,13 @@ optimises the cleaning time ``distance / speed + rotations * turn_s`` itself:
    turned into an asymmetric TSP by the Noon-Bean transformation and solved by LKH (exact
    by enumeration for a few lanes), as an open path from the robot's start pose;
 4. the lanes are followed in that order, skipping tiles already cleaned on the way, each
-   leg again the cheapest time-priced path.
+   leg again the cheapest time-priced path;
+5. the tile order of that path is improved by 2-opt and or-opt on the exact cleaning time
+   (:mod:`components.planners.turn_opt`).
 
-The order with rows first and the one with columns first are both followed, and the one of
-less cleaning time is kept.
+:class:`LaneTourPlanner` does this from each of its seed orders (rows first, columns first,
+and optionally the LKH tile tour or boustrophedon's sweep) and keeps the plan of least
+cleaning time. See ``docs/planners.md``.
 """
 
 from __future__ import annotations
@@ -31,13 +34,15 @@ from typing import Any
 import numpy as np
 
 from components.env.constants import CLEAN, DIRTY, N_HEADINGS
+from components.planners.boustrophedon import BoustrophedonPlanner
 from components.planners.base import GridPlanner, PlannerContext, RowState, State, next_state
 from components.planners.lanes import (AXIS_DIRECTION, INF, SINGLE, STEP_UNITS, Tile, arrival_add, cleaning_seconds,
-                                       cost_matrix_kernel, decompose_lanes, leg_kernel, turn_add, turn_cost_units)
+                                       cost_matrix_kernel, decompose_lanes, leg_kernel, leg_table_kernel, refollow,
+                                       turn_add, turn_cost_units)
 from components.planners.paths import GridGraph
 from components.planners.tour import replay
 from components.planners.tsp import LKHSettings, TourCache, default_cache_dir, solve_tour
-from components.planners.turn_opt import improve_order, leg_table_kernel
+from components.planners.turn_opt import improve_order
 
 #: Up to this many lanes the order is found by enumeration (exact).
 EXACT_MAX_LANES: int = 5
@@ -280,7 +285,7 @@ class LaneTourPlanner(GridPlanner):
     tour with rows first, one with columns first (see the module docstring) or the LKH tile
     tour (:func:`~components.planners.tsp.solve_tour`, row bias ``tour_row_bias``); improves
     each by 2-opt and or-opt on the exact cleaning time of the followed path
-    (:func:`~components.planners.turn_opt.improve_order`, unless ``improve_passes`` is 0),
+    (:func:`~components.planners.turn_opt.improve_order`, unless ``improve`` is False),
     and follows the one of least ``distance / speed_mps + rotations * turn_s``. Plans are
     kept in memory per ``(layout, start, heading)``; should the robot leave the plan, it
     finishes the room greedily from where it is.
@@ -290,8 +295,10 @@ class LaneTourPlanner(GridPlanner):
         seeds: the orders to start from: ``"rows"``, ``"columns"``, ``"tour"``.
         speed_mps, turn_s: the cleaning time's speed and seconds per 45-degree turn (the
             evaluation's ``eval.speed_mps`` and ``eval.turn_s``).
-        improve_passes: passes of 2-opt and or-opt at most (0: follow the seeds as they are).
+        improve: run the local search (False: follow the seed orders as they are).
+        max_run: the longest run of tiles or-opt moves (0: 2-opt only).
         n_near: candidate legs a tile of the local search (see ``improve_order``).
+        kicks: rounds of iterated local search after the first local optimum.
         runs, max_trials, initial_period, lkh_seed: LKH settings (see
             :class:`~components.planners.tsp.LKHSettings`) of the lane and tile tours.
         tour_row_bias: the tile tour's row bias (seed ``"tour"`` only).
@@ -300,25 +307,27 @@ class LaneTourPlanner(GridPlanner):
         ValueError: unknown or no ``seeds``, or a bad speed, turn time or LKH setting.
     """
 
-    SEEDS = ("rows", "columns", "tour")
+    SEEDS = ("rows", "columns", "tour", "boustrophedon")
 
     def __init__(self, block_corner_cutting: bool = False, seeds: Sequence[str] = ("rows", "columns"),
-                 speed_mps: float = 0.3, turn_s: float = 0.5, improve_passes: int = 50, n_near: int = 10,
+                 speed_mps: float = 0.3, turn_s: float = 0.5, improve: bool = True, max_run: int = 3, n_near: int = 10,
+                 kicks: int = 0,
                  runs: int = 1, max_trials: int = 100, initial_period: int = 100, lkh_seed: int = 1,
                  tour_row_bias: int = 2000) -> None:
         super().__init__(block_corner_cutting)
         self.seeds = list(seeds)
         if not self.seeds or any(s not in self.SEEDS for s in self.seeds):
             raise ValueError(f"seeds: expected a non-empty list of {list(self.SEEDS)}, got {self.seeds!r}")
-        for key, value in (("improve_passes", improve_passes), ("n_near", n_near)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < (key == "n_near"):
-                raise ValueError(f"{key}: expected an integer >= {int(key == 'n_near')}, got {value!r}")
+        for key, value, low in (("max_run", max_run, 0), ("n_near", n_near, 1), ("kicks", kicks, 0)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"{key}: expected an integer >= {low}, got {value!r}")
         self.turn_units = turn_cost_units(speed_mps, turn_s)
         self.speed_mps, self.turn_s = float(speed_mps), float(turn_s)
-        self.improve_passes, self.n_near = improve_passes, n_near
+        self.improve, self.max_run, self.n_near, self.kicks = bool(improve), max_run, n_near, kicks
         self.settings = LKHSettings(runs, max_trials, initial_period, lkh_seed, 0)
         self.tour_settings = LKHSettings(runs, max_trials, initial_period, lkh_seed, tour_row_bias)
         self.tour_cache = TourCache(default_cache_dir())
+        self.sweeper = BoustrophedonPlanner(block_corner_cutting)
         #: Plans by ``(layout key, start tile, heading)``.
         self.plans: dict[tuple[bytes, tuple[int, int], int], LanePlan] = {}
 
@@ -332,6 +341,8 @@ class LaneTourPlanner(GridPlanner):
         if seed == "tour":
             solved = solve_tour(graph, state[:2], self.tour_settings, self.tour_cache)
             return np.asarray([index[graph.flat(t)] for t in solved.order], dtype=np.int64)
+        if seed == "boustrophedon":
+            return first_visits(graph, state, list(self.sweeper.plan_coverage(graph, grid, state).actions), index)
         free = np.zeros(graph.shape, dtype=bool)
         free.reshape(-1)[list(index)] = True
         start_state = graph.flat(state[:2]) * N_HEADINGS + state[2]
@@ -351,11 +362,17 @@ class LaneTourPlanner(GridPlanner):
         best: tuple[float, str, list[int]] | None = None
         for seed in self.seeds:
             order = self._seed_order(graph, grid, state, seed, index)
-            _, actions = improve_order(graph, tiles, order, state[2], self.turn_units, self.improve_passes,
-                                       n_near=self.n_near, legs=legs)
-            seconds = cleaning_seconds(*replay(graph, state, actions), self.speed_mps, self.turn_s)
-            if best is None or seconds < best[0] - 1e-9:
-                best = (seconds, seed, actions)
+            if not self.improve:  # the seed order as it is, each leg fitted to its ends
+                actions = refollow(graph, grid, state, tiles, order, legs[1], self.turn_units)
+                seconds = cleaning_seconds(*replay(graph, state, actions), self.speed_mps, self.turn_s)
+                best = min(best or (np.inf, seed, []), (seconds, seed, actions), key=lambda b: b[0])
+                continue
+            order, actions = improve_order(graph, tiles, order, state[2], self.turn_units, self.max_run,
+                                           self.n_near, self.kicks, self.settings.seed, legs=legs)
+            for acts in (actions, refollow(graph, grid, state, tiles, order, legs[1], self.turn_units)):
+                seconds = cleaning_seconds(*replay(graph, state, acts), self.speed_mps, self.turn_s)
+                if best is None or seconds < best[0] - 1e-9:
+                    best = (seconds, seed, acts)
         seconds, seed, actions = best
         metres, turns = replay(graph, state, actions)
         plan = LanePlan(tuple(actions), seed, metres, turns, seconds, time.perf_counter() - t0)

@@ -12,6 +12,11 @@ module holds its two building blocks:
   least cleaning time ``distance / speed + rotations * turn_s`` (exactly, not as a
   tie-break as in :meth:`~components.planners.paths.GridGraph.plan`).
 
+- the leg table of the exact local search (:mod:`components.planners.turn_opt`): the
+  cheapest path between every two tiles leaving in any direction, each leg back the same
+  path reversed, and the actions that walk an order's legs (:func:`order_actions_kernel`,
+  :func:`refollow`).
+
 A *pose target* is a tile with a cost per arrival heading (``add[8]``): reaching a lane's
 first tile facing ``h`` and then moving along the lane in direction ``d`` costs the turn
 from ``h`` to ``d`` on top of the path, so the search picks the arrival that makes the
@@ -26,8 +31,8 @@ import heapq
 import numba
 import numpy as np
 
-from components.env.constants import N_HEADINGS
-from components.planners.paths import DIAGONAL_UNITS, METRES_PER_UNIT, STRAIGHT_UNITS
+from components.env.constants import CLEAN, DIRTY, N_HEADINGS
+from components.planners.paths import DIAGONAL_UNITS, METRES_PER_UNIT, STRAIGHT_UNITS, GridGraph
 
 #: Length units of each action's move (straight 10000, diagonal 14142: a tile is 10000).
 STEP_UNITS = np.array([DIAGONAL_UNITS if a % 2 else STRAIGHT_UNITS for a in range(N_HEADINGS)], dtype=np.int64)
@@ -195,3 +200,135 @@ def cleaning_seconds(distance_m: float, rotations: int, speed_mps: float, turn_s
     return distance_m / speed_mps + rotations * turn_s
 
 
+@numba.njit(cache=True)
+def _free_start_dijkstra(table, step_units, turn_units, src, dist, prev):  # pragma: no cover - numba
+    """Time-priced Dijkstra over (tile, heading) from tile ``src`` facing any way (the first move is free)."""
+    dist[:] = INF
+    prev[:] = -1
+    heap = []
+    for h in range(8):
+        dist[src * 8 + h] = 0
+        heap.append((np.int64(0), np.int64(src * 8 + h)))
+    heapq.heapify(heap)
+    while len(heap) > 0:
+        d, s = heapq.heappop(heap)
+        if d > dist[s]:
+            continue
+        u = s // 8
+        h = s % 8
+        for a in range(8):
+            v = table[u, a]
+            if v < 0:
+                continue
+            t = abs(a - h)
+            t = min(t, 8 - t)
+            nd = d + step_units[a] + turn_units * t
+            ns = v * 8 + a
+            if nd < dist[ns]:
+                dist[ns] = nd
+                prev[ns] = s
+                heapq.heappush(heap, (nd, np.int64(ns)))
+
+
+@numba.njit(cache=True)
+def _best_arrival(dist, tile):  # pragma: no cover - numba
+    best, found = INF, -1
+    for h in range(8):
+        if dist[tile * 8 + h] < best:
+            best, found = dist[tile * 8 + h], tile * 8 + h
+    return found
+
+
+@numba.njit(cache=True)
+def leg_table_kernel(table, step_units, turn_units, tiles):  # pragma: no cover - numba
+    """Cost ``[F, F]``, first move ``[F, F]`` and last move ``[F, F]`` of every leg (reverse-consistent)."""
+    f = tiles.shape[0]
+    n_states = table.shape[0] * 8
+    dist = np.empty(n_states, dtype=np.int64)
+    prev = np.empty(n_states, dtype=np.int64)
+    cost = np.zeros((f, f), dtype=np.int64)
+    first = np.zeros((f, f), dtype=np.int8)
+    last = np.zeros((f, f), dtype=np.int8)
+    for i in range(f):
+        _free_start_dijkstra(table, step_units, turn_units, tiles[i], dist, prev)
+        for j in range(i + 1, f):
+            s = _best_arrival(dist, tiles[j])
+            cost[i, j] = cost[j, i] = dist[s]
+            last[i, j] = s % 8
+            while prev[s] >= 0 and prev[s] // 8 != tiles[i]:
+                s = prev[s]
+            first[i, j] = s % 8
+            first[j, i] = (last[i, j] + 4) % 8
+            last[j, i] = (first[i, j] + 4) % 8
+    return cost, first, last
+
+
+@numba.njit(cache=True)
+def _leg_forward(table, step_units, turn_units, src, dst, dist, prev):  # pragma: no cover - numba
+    _free_start_dijkstra(table, step_units, turn_units, src, dist, prev)
+    s = _best_arrival(dist, dst)
+    count = 0
+    t = s
+    while prev[t] >= 0:
+        count += 1
+        t = prev[t]
+    out = np.empty(count, dtype=np.int64)
+    for k in range(count - 1, -1, -1):
+        out[k] = s % 8
+        s = prev[s]
+    return out
+
+
+@numba.njit(cache=True)
+def order_actions_kernel(table, step_units, turn_units, tiles, order):  # pragma: no cover - numba
+    """The actions that walk the legs of ``order`` (indices into ``tiles``), as the leg table has them."""
+    n_states = table.shape[0] * 8
+    dist = np.empty(n_states, dtype=np.int64)
+    prev = np.empty(n_states, dtype=np.int64)
+    out = []
+    for k in range(order.shape[0] - 1):
+        i, j = order[k], order[k + 1]
+        direct = -1
+        for a in range(8):
+            if table[tiles[i], a] == tiles[j]:
+                direct = a
+        if direct >= 0:
+            out.append(np.int64(direct))
+            continue
+        lo, hi = min(i, j), max(i, j)
+        leg = _leg_forward(table, step_units, turn_units, tiles[lo], tiles[hi], dist, prev)
+        if i < j:
+            for a in leg:
+                out.append(a)
+        else:
+            for q in range(leg.shape[0] - 1, -1, -1):
+                out.append((leg[q] + 4) % 8)
+    return np.array(out, dtype=np.int64)
+
+
+def refollow(graph: GridGraph, grid: np.ndarray, state: tuple[int, int, int], tiles: np.ndarray, order: np.ndarray,
+             first: np.ndarray, turn_units: int) -> list[int]:
+    """Actions that visit ``order``'s tiles, skipping those already clean, each leg fitted to its ends.
+
+    Where the leg table fixes one path a leg whatever the robot's heading, this plans every
+    leg that is not a single move from the robot's actual state, with the turn into the
+    next leg's first move priced at the arrival (:func:`~components.planners.lanes.leg_kernel`).
+    """
+    work = np.array(grid, copy=True)
+    work[state[0], state[1]] = CLEAN
+    s = graph.flat(state[:2]) * 8 + state[2]
+    todo = [int(k) for k in order[1:]]
+    actions: list[int] = []
+    for n, k in enumerate(todo):
+        if work.reshape(-1)[tiles[k]] != DIRTY:
+            continue
+        nxt = next((m for m in todo[n + 1:] if work.reshape(-1)[tiles[m]] == DIRTY and m != k), -1)
+        add = np.zeros(8, dtype=np.int64) if nxt < 0 else turn_add(int(first[k, nxt]), turn_units)
+        leg = [int(a) for a in leg_kernel(graph.table, STEP_UNITS, np.int64(turn_units), np.int64(s),
+                                          np.int64(tiles[k]), add)]
+        for a in leg:
+            t = graph.step(s // 8, a)
+            s = t * 8 + a
+            work.reshape(-1)[t] = CLEAN
+        actions.extend(leg)
+    return actions

@@ -22,76 +22,14 @@ run in numba.
 
 from __future__ import annotations
 
-import heapq
-
 import numba
 import numpy as np
 
-from components.planners.lanes import INF, STEP_UNITS
+from components.planners.lanes import INF, STEP_UNITS, leg_table_kernel, order_actions_kernel
 from components.planners.paths import GridGraph
 
-
-@numba.njit(cache=True)
-def _free_start_dijkstra(table, step_units, turn_units, src, dist, prev):  # pragma: no cover - numba
-    """Time-priced Dijkstra over (tile, heading) from tile ``src`` facing any way (the first move is free)."""
-    dist[:] = INF
-    prev[:] = -1
-    heap = []
-    for h in range(8):
-        dist[src * 8 + h] = 0
-        heap.append((np.int64(0), np.int64(src * 8 + h)))
-    heapq.heapify(heap)
-    while len(heap) > 0:
-        d, s = heapq.heappop(heap)
-        if d > dist[s]:
-            continue
-        u = s // 8
-        h = s % 8
-        for a in range(8):
-            v = table[u, a]
-            if v < 0:
-                continue
-            t = abs(a - h)
-            t = min(t, 8 - t)
-            nd = d + step_units[a] + turn_units * t
-            ns = v * 8 + a
-            if nd < dist[ns]:
-                dist[ns] = nd
-                prev[ns] = s
-                heapq.heappush(heap, (nd, np.int64(ns)))
-
-
-@numba.njit(cache=True)
-def _best_arrival(dist, tile):  # pragma: no cover - numba
-    best, found = INF, -1
-    for h in range(8):
-        if dist[tile * 8 + h] < best:
-            best, found = dist[tile * 8 + h], tile * 8 + h
-    return found
-
-
-@numba.njit(cache=True)
-def leg_table_kernel(table, step_units, turn_units, tiles):  # pragma: no cover - numba
-    """Cost ``[F, F]``, first move ``[F, F]`` and last move ``[F, F]`` of every leg (reverse-consistent)."""
-    f = tiles.shape[0]
-    n_states = table.shape[0] * 8
-    dist = np.empty(n_states, dtype=np.int64)
-    prev = np.empty(n_states, dtype=np.int64)
-    cost = np.zeros((f, f), dtype=np.int64)
-    first = np.zeros((f, f), dtype=np.int8)
-    last = np.zeros((f, f), dtype=np.int8)
-    for i in range(f):
-        _free_start_dijkstra(table, step_units, turn_units, tiles[i], dist, prev)
-        for j in range(i + 1, f):
-            s = _best_arrival(dist, tiles[j])
-            cost[i, j] = cost[j, i] = dist[s]
-            last[i, j] = s % 8
-            while prev[s] >= 0 and prev[s] // 8 != tiles[i]:
-                s = prev[s]
-            first[i, j] = s % 8
-            first[j, i] = (last[i, j] + 4) % 8
-            last[j, i] = (first[i, j] + 4) % 8
-    return cost, first, last
+#: Longest run a kick of the iterated local search moves.
+_KICK_RUN = 8
 
 
 @numba.njit(cache=True)
@@ -209,117 +147,132 @@ def _apply_or_opt(order, a, b, p, r):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
-def _reverse(order, pos, i, j):  # pragma: no cover - numba
-    order[i:j + 1] = order[i:j + 1][::-1].copy()
-    for k in range(i, j + 1):
-        pos[order[k]] = k
-
-
-@numba.njit(cache=True)
-def _try_two_opt(order, pos, x, y, cost, first, last, h0, tu, ps, pe, rev):  # pragma: no cover - numba
-    """Reversals that join ``order[x]`` to ``order[y]`` (x < y); applies the first that helps."""
+def _try_two_opt(order, pos, x, y, cost, first, last, h0, tu, ps, pe, rev, span):  # pragma: no cover - numba
+    """Reversals that join ``order[x]`` to ``order[y]`` (x < y); applies the first that helps, returns its gain."""
     for i, j in ((x + 1, y), (x, y - 1)):
-        if 1 <= i < j and _two_opt_delta(order, i, j, cost, first, last, h0, tu, ps, pe, rev) < 0:
-            _reverse(order, pos, i, j)
-            return True
-    return False
+        if 1 <= i < j:
+            delta = _two_opt_delta(order, i, j, cost, first, last, h0, tu, ps, pe, rev)
+            if delta < 0:
+                order[i:j + 1] = order[i:j + 1][::-1].copy()
+                for k in range(i, j + 1):
+                    pos[order[k]] = k
+                span[0], span[1], span[2] = i, j, i
+                return delta
+    return 0
 
 
 @numba.njit(cache=True)
-def _try_or_opt(order, pos, a, b, y, cost, first, last, h0, tu, ps, pe, rev):  # pragma: no cover - numba
+def _try_or_opt(order, pos, a, b, y, cost, first, last, h0, tu, ps, pe, rev, span):  # pragma: no cover - numba
     """Moves of ``order[a..b]`` next to position ``y`` (either side, either way); applies the first that helps."""
     for p in (y, y - 1):
         if p < 0 or a - 1 <= p <= b or p >= order.shape[0]:
             continue
         for r in range(2):
-            if _or_opt_delta(order, a, b, p, r, cost, first, last, h0, tu, ps, pe, rev) < 0:
+            delta = _or_opt_delta(order, a, b, p, r, cost, first, last, h0, tu, ps, pe, rev)
+            if delta < 0:
                 _apply_or_opt(order, a, b, p, r)
-                for k in range(min(a, p + 1), max(b, p) + 1):
+                lo, hi = min(a, p + 1), max(b, p)
+                for k in range(lo, hi + 1):
                     pos[order[k]] = k
-                return True
-    return False
+                span[0], span[1], span[2] = lo, hi, (p + 1 + b - a if p < a else p - (b - a))
+                return delta
+    return 0
 
 
 @numba.njit(cache=True)
-def improve_order_kernel(order, cost, first, last, near, h0, tu, max_passes, max_run):  # pragma: no cover
-    """2-opt and or-opt on ``order`` in place, trying only moves that make a leg to a ``near`` tile.
+def _improve_at(order, pos, x, cost, first, last, near, h0, tu, max_run, ps, pe, rev, span):  # pragma: no cover
+    """The first 2-opt or or-opt move around tile ``x`` that helps, applied; its gain (0: none)."""
+    f = order.shape[0]
+    px = pos[x]
+    for w in near[x]:
+        y = pos[w]
+        delta = _try_two_opt(order, pos, min(px, y), max(px, y), cost, first, last, h0, tu, ps, pe, rev, span)
+        if delta < 0:
+            return delta
+    for length in range(1, max_run + 1):
+        for a in (px, px - length + 1):
+            b = a + length - 1
+            if a < 1 or b > f - 1:
+                continue
+            for e in (a, b):
+                for w in near[order[e]]:
+                    delta = _try_or_opt(order, pos, a, b, pos[w], cost, first, last, h0, tu, ps, pe, rev, span)
+                    if delta < 0:
+                        return delta
+    return 0
 
-    ``near[t]`` lists the tiles with the cheapest legs from ``t``; a move is tried when one of
-    the legs it makes joins a tile to one of them. Returns the passes made.
+
+@numba.njit(cache=True)
+def _local_search(order, pos, cost, first, last, near, h0, tu, max_run, queue, inq, qn, ps, pe, rev, span):
+    """Moves around queued tiles until none helps (tiles near a change are queued again); the total gain."""
+    f = order.shape[0]
+    gain = 0
+    while qn > 0:  # pragma: no cover - numba
+        qn -= 1
+        x = queue[qn]
+        inq[x] = False
+        delta = _improve_at(order, pos, x, cost, first, last, near, h0, tu, max_run, ps, pe, rev, span)
+        if delta >= 0:
+            continue
+        gain += delta
+        for q in (span[0] - 1, span[0], span[2] - 1, span[2], span[1], span[1] + 1, pos[x]):
+            if 0 <= q < f and not inq[order[q]]:
+                inq[order[q]] = True
+                queue[qn] = order[q]
+                qn += 1
+    return gain
+
+
+@numba.njit(cache=True)
+def improve_order_kernel(order, cost, first, last, near, h0, tu, max_run, kicks, seed):  # pragma: no cover
+    """Local search on ``order`` in place, then ``kicks`` rounds of iterated local search; returns the gain.
+
+    A move is tried when one of the legs it makes joins a tile to one of its ``near`` tiles
+    (its cheapest legs). A kick swaps two short neighbouring runs of the order (the
+    double bridge of the TSP made local), searches around it and keeps the result only
+    when the whole order got cheaper.
     """
     f = order.shape[0]
     pos = np.empty(f, dtype=np.int64)
     for k in range(f):
         pos[order[k]] = k
-    ps = np.zeros(4, dtype=np.int64)
-    pe = np.zeros(4, dtype=np.int64)
-    rev = np.zeros(4, dtype=np.int64)
-    passes = 0
-    improved = True
-    while improved and passes < max_passes:
-        improved = False
-        passes += 1
-        for x in range(f):
-            for w in near[order[x]]:
-                y = pos[w]
-                if _try_two_opt(order, pos, min(x, y), max(x, y), cost, first, last, h0, tu, ps, pe, rev):
-                    improved = True
-        for length in range(1, max_run + 1):
-            for a in range(1, f - length + 1):
-                b = a + length - 1
-                for e in (a, b):
-                    for w in near[order[e]]:
-                        if _try_or_opt(order, pos, a, b, pos[w], cost, first, last, h0, tu, ps, pe, rev):
-                            improved = True
-                            break
-    return passes
-
-
-@numba.njit(cache=True)
-def _leg_forward(table, step_units, turn_units, src, dst, dist, prev):  # pragma: no cover - numba
-    _free_start_dijkstra(table, step_units, turn_units, src, dist, prev)
-    s = _best_arrival(dist, dst)
-    count = 0
-    t = s
-    while prev[t] >= 0:
-        count += 1
-        t = prev[t]
-    out = np.empty(count, dtype=np.int64)
-    for k in range(count - 1, -1, -1):
-        out[k] = s % 8
-        s = prev[s]
-    return out
-
-
-@numba.njit(cache=True)
-def order_actions_kernel(table, step_units, turn_units, tiles, order):  # pragma: no cover - numba
-    """The actions that walk the legs of ``order`` (indices into ``tiles``), as the leg table has them."""
-    n_states = table.shape[0] * 8
-    dist = np.empty(n_states, dtype=np.int64)
-    prev = np.empty(n_states, dtype=np.int64)
-    out = []
-    for k in range(order.shape[0] - 1):
-        i, j = order[k], order[k + 1]
-        direct = -1
-        for a in range(8):
-            if table[tiles[i], a] == tiles[j]:
-                direct = a
-        if direct >= 0:
-            out.append(np.int64(direct))
-            continue
-        lo, hi = min(i, j), max(i, j)
-        leg = _leg_forward(table, step_units, turn_units, tiles[lo], tiles[hi], dist, prev)
-        if i < j:
-            for a in leg:
-                out.append(a)
+    ps, pe, rev = np.zeros(4, dtype=np.int64), np.zeros(4, dtype=np.int64), np.zeros(4, dtype=np.int64)
+    span = np.zeros(3, dtype=np.int64)
+    queue = order[::-1].copy()
+    inq = np.ones(f, dtype=np.bool_)
+    total = _local_search(order, pos, cost, first, last, near, h0, tu, max_run, queue, inq, f, ps, pe, rev, span)
+    if f < 6 or kicks <= 0:
+        return total
+    np.random.seed(seed)
+    best = order.copy()
+    for _ in range(kicks):
+        a = np.random.randint(1, f - 2)
+        b = min(a + np.random.randint(1, _KICK_RUN + 1) - 1, f - 3)
+        c = min(b + np.random.randint(1, _KICK_RUN + 1), f - 1)
+        r = np.random.randint(0, 2)
+        gain = _or_opt_delta(order, b + 1, c, a - 1, r, cost, first, last, h0, tu, ps, pe, rev)
+        _apply_or_opt(order, b + 1, c, a - 1, r)
+        for k in range(a, c + 1):
+            pos[order[k]] = k
+        qn = 0
+        for q in (a - 1, a, a + c - b - 1, a + c - b, c, c + 1):
+            if 0 <= q < f and not inq[order[q]]:
+                inq[order[q]] = True
+                queue[qn] = order[q]
+                qn += 1
+        gain += _local_search(order, pos, cost, first, last, near, h0, tu, max_run, queue, inq, qn, ps, pe, rev, span)
+        if gain < 0:
+            best[:] = order
+            total += gain
         else:
-            for q in range(leg.shape[0] - 1, -1, -1):
-                out.append((leg[q] + 4) % 8)
-    return np.array(out, dtype=np.int64)
+            order[:] = best
+            for k in range(f):
+                pos[order[k]] = k
+    return total
 
 
 def improve_order(graph: GridGraph, tiles: np.ndarray, order: np.ndarray, heading: int, turn_units: int,
-                  max_passes: int = 50, max_run: int = 3, n_near: int = 10,
+                  max_run: int = 3, n_near: int = 10, kicks: int = 0, seed: int = 1,
                   legs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, list[int]]:
     """``order`` (indices into flat ``tiles``, the start first) improved, and the actions that follow it.
 
@@ -329,9 +282,10 @@ def improve_order(graph: GridGraph, tiles: np.ndarray, order: np.ndarray, headin
         order: a permutation of ``range(len(tiles))`` beginning with the start tile's index.
         heading: the robot's heading at the start.
         turn_units: length units a 45-degree turn costs.
-        max_passes: passes of 2-opt and or-opt at most.
-        max_run: longest run or-opt moves.
+        max_run: longest run or-opt moves (0: 2-opt only).
         n_near: how many cheapest legs of each tile a move may make (its candidate list).
+        kicks: rounds of iterated local search after the first local optimum (0: none).
+        seed: seed of the kicks.
         legs: the leg table of ``tiles`` (:func:`leg_table_kernel`), made when not given.
     """
     tiles = np.ascontiguousarray(tiles, dtype=np.int64)
@@ -342,6 +296,6 @@ def improve_order(graph: GridGraph, tiles: np.ndarray, order: np.ndarray, headin
         cost = legs[0] + np.diag(np.full(len(tiles), INF, dtype=np.int64))  # never a leg to itself
         k = min(n_near, len(tiles) - 1)
         near = np.ascontiguousarray(np.argsort(cost, axis=1, kind="stable")[:, :k], dtype=np.int64)
-        improve_order_kernel(work, *legs, near, np.int64(heading), np.int64(turn_units), max_passes, max_run)
+        improve_order_kernel(work, *legs, near, np.int64(heading), np.int64(turn_units), max_run, kicks, seed)
     actions = order_actions_kernel(graph.table, STEP_UNITS, np.int64(turn_units), tiles, work)
     return work, [int(a) for a in actions]

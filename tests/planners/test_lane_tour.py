@@ -18,11 +18,10 @@ from components.evaluation.runner import evaluate_planner
 from components.planners.base import PlannerContext
 from components.planners.boustrophedon import BoustrophedonPlanner
 from components.planners.lane_tour import LaneTourPlanner, plan_cost, solve_gtsp
-from components.planners.lanes import SINGLE, decompose_lanes, turn_cost_units
+from components.planners.lanes import SINGLE, STEP_UNITS, decompose_lanes, leg_table_kernel, turn_cost_units
 from components.planners.paths import GridGraph
 from components.planners.tour import replay
-from components.planners.turn_opt import improve_order, leg_table_kernel, order_cost
-from components.planners.lanes import STEP_UNITS
+from components.planners.turn_opt import improve_order, order_cost
 from conftest import draw
 
 E, NE, N, NW, W, SW, S, SE = range(8)
@@ -123,7 +122,7 @@ def test_improve_order__never_worse_and_its_cost_is_the_followed_paths_cleaning_
     first = int(np.flatnonzero(tiles == graph.flat(room.start))[0])
     rest = np.random.default_rng(seed).permutation([i for i in range(len(tiles)) if i != first])
     order = np.concatenate([[first], rest]).astype(np.int64)
-    new, actions = improve_order(graph, tiles, order, heading, TURN, legs=legs)
+    new, actions = improve_order(graph, tiles, order, heading, TURN, kicks=30, legs=legs)
     assert new[0] == first and sorted(new.tolist()) == list(range(len(tiles)))
     assert order_cost(new, *legs, heading, TURN) <= order_cost(order, *legs, heading, TURN)
     metres, turns = replay(graph, (*room.start, heading), actions)
@@ -159,19 +158,19 @@ def test_lane_tour__cleans_every_reachable_tile_without_collision_and_no_slower_
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_lane_tour__cleans_generated_rooms_and_its_plan_reports_the_episode(seed):
     room = generate_room(seed, height=(8, 14), width=(8, 14), partitions=(0, 2), furniture_density=0.15)
-    planner = LaneTourPlanner(seeds=["rows", "columns", "tour"], improve_passes=5)
+    planner = LaneTourPlanner(seeds=["rows", "columns", "tour", "boustrophedon"], kicks=20)
     ep = _run(planner, room)
     (plan,) = planner.plans.values()
     assert ep.cleaned_all and ep.collisions == 0
     assert plan.distance_m == pytest.approx(ep.distance_m) and plan.rotations == ep.rotations
-    assert plan.seconds == pytest.approx(_seconds(ep)) and plan.seed in ("rows", "columns", "tour")
+    assert plan.seconds == pytest.approx(_seconds(ep)) and plan.seed in LaneTourPlanner.SEEDS
 
 
 def test_lane_tour__settings_are_checked_and_it_is_built_from_a_context():
     with pytest.raises(ValueError, match="seeds: expected a non-empty list of"):
         LaneTourPlanner(seeds=["diagonal"])
-    with pytest.raises(ValueError, match="improve_passes: expected an integer >= 0, got -1"):
-        LaneTourPlanner(improve_passes=-1)
+    with pytest.raises(ValueError, match="kicks: expected an integer >= 0, got -1"):
+        LaneTourPlanner(kicks=-1)
     with pytest.raises(ValueError, match="n_near: expected an integer >= 1, got 0"):
         LaneTourPlanner(n_near=0)
     planner = LaneTourPlanner.from_context(PlannerContext(block_corner_cutting=True), seeds=["rows"])

@@ -50,14 +50,18 @@ lane_tour:
   # Lanes ordered by a time-priced LKH tour, then 2-opt/or-opt on the exact cleaning time
   # (components/planners/lane_tour.py, docs/planners.md): issue 18's turn-pricing teacher.
   _target_: components.planners.lane_tour.LaneTourPlanner.from_context
-  # Orders to start from: lane tours rows first / columns first, and/or "tour" (the LKH tile tour).
+  # Orders to start from: lane tours rows first / columns first, "tour" (the LKH tile tour),
+  # "boustrophedon" (its sweep).
   seeds: [rows, columns]
   # The cleaning time it minimises (keep equal to eval.speed_mps and eval.turn_s).
   speed_mps: 0.3
   turn_s: 0.5
-  # Local search: passes at most (0: the lane tour as solved) and candidate legs a tile.
-  improve_passes: 50
+  # Local search (false: the seed orders as solved): longest run or-opt moves, candidate legs
+  # a tile, rounds of iterated local search after the first local optimum.
+  improve: true
+  max_run: 3
   n_near: 10
+  kicks: 0
   # LKH settings of the lane tour (and of the tile tour with seed "tour", its row bias).
   runs: 1
   max_trials: 100
