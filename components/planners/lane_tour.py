@@ -311,7 +311,7 @@ class LaneTourPlanner(GridPlanner):
 
     def __init__(self, block_corner_cutting: bool = False, seeds: Sequence[str] = ("rows", "columns"),
                  speed_mps: float = 0.3, turn_s: float = 0.5, improve: bool = True, max_run: int = 3, n_near: int = 10,
-                 kicks: int = 0,
+                 kicks: int = 100,
                  runs: int = 1, max_trials: int = 100, initial_period: int = 100, lkh_seed: int = 1,
                  tour_row_bias: int = 2000) -> None:
         super().__init__(block_corner_cutting)

@@ -61,7 +61,7 @@ lane_tour:
   improve: true
   max_run: 3
   n_near: 10
-  kicks: 0
+  kicks: 100
   # LKH settings of the lane tour (and of the tile tour with seed "tour", its row bias).
   runs: 1
   max_trials: 100
