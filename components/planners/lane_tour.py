@@ -77,7 +77,9 @@ class LaneNodes:
 def lane_nodes(graph: GridGraph, lanes: list[tuple[int, tuple[Tile, ...]]], turn_units: int,
                start_state: int) -> LaneNodes:
     """The GTSP nodes of ``lanes``: two directions a lane, enterable headings a one-tile lane."""
-    cluster, direction, entry, add, exit_state = [], [], [], [], []
+    # One row a node: (lane, direction or arrival heading, entry tile, exit state); add[8] beside.
+    rows: list[tuple[int, int, int, int]] = []
+    adds: list[np.ndarray] = []
     entered = np.zeros((graph.table.shape[0], N_HEADINGS), dtype=bool)
     for h in range(N_HEADINGS):  # which tile can be entered facing which heading
         targets = graph.table[:, h]
@@ -85,17 +87,17 @@ def lane_nodes(graph: GridGraph, lanes: list[tuple[int, tuple[Tile, ...]]], turn
     for i, (axis, tiles) in enumerate(lanes):
         if axis == SINGLE:
             flat = graph.flat(tiles[0])
-            for h in range(N_HEADINGS):
+            for h in range(N_HEADINGS):  # the start pose counts as entered: the robot is there
                 if entered[flat, h] or start_state == flat * N_HEADINGS + h:
-                    cluster.append(i), direction.append(h), entry.append(flat)
-                    add.append(arrival_add(h)), exit_state.append(flat * N_HEADINGS + h)
+                    rows.append((i, h, flat, flat * N_HEADINGS + h))
+                    adds.append(arrival_add(h))
             continue
         for d, seq in ((AXIS_DIRECTION[axis], tiles), ((AXIS_DIRECTION[axis] + 4) % N_HEADINGS, tiles[::-1])):
-            cluster.append(i), direction.append(d), entry.append(graph.flat(seq[0]))
-            add.append(turn_add(d, turn_units)), exit_state.append(graph.flat(seq[-1]) * N_HEADINGS + d)
-    as64 = lambda x: np.asarray(x, dtype=np.int64)  # noqa: E731 - local shorthand
-    return LaneNodes(lanes, as64(cluster), as64(direction), as64(entry), as64(add).reshape(-1, N_HEADINGS),
-                     as64(exit_state))
+            rows.append((i, d, graph.flat(seq[0]), graph.flat(seq[-1]) * N_HEADINGS + d))
+            adds.append(turn_add(d, turn_units))
+    table = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+    return LaneNodes(lanes, *(np.ascontiguousarray(table[:, k]) for k in range(3)),
+                     np.asarray(adds, dtype=np.int64).reshape(-1, N_HEADINGS), np.ascontiguousarray(table[:, 3]))
 
 
 def _viterbi(start: np.ndarray, cost: np.ndarray, groups: list[np.ndarray]) -> tuple[int, list[int]]:
