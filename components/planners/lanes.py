@@ -108,12 +108,17 @@ def decompose_lanes(free: np.ndarray, first_axis: int) -> list[tuple[int, tuple[
 
 
 @numba.njit(cache=True)
-def _dijkstra(table, step_units, turn_units, src_state, dist, prev):  # pragma: no cover - numba
-    """Time-priced Dijkstra over (tile, heading) states from ``src_state``; fills ``dist``, ``prev``."""
+def _dijkstra_states(table, step_units, turn_units, starts, dist, prev):  # pragma: no cover - numba
+    """Time-priced Dijkstra over (tile, heading) states, every state of ``starts`` at cost 0;
+    fills ``dist`` and ``prev``."""
     dist[:] = INF
     prev[:] = -1
-    dist[src_state] = 0
-    heap = [(np.int64(0), np.int64(src_state))]
+    heap = [(np.int64(0), np.int64(starts[0]))]  # typed by its first entry
+    dist[starts[0]] = 0
+    for i in range(1, len(starts)):
+        dist[starts[i]] = 0
+        heap.append((np.int64(0), np.int64(starts[i])))
+    heapq.heapify(heap)
     while len(heap) > 0:
         d, s = heapq.heappop(heap)
         if d > dist[s]:
@@ -132,6 +137,12 @@ def _dijkstra(table, step_units, turn_units, src_state, dist, prev):  # pragma: 
                 dist[ns] = nd
                 prev[ns] = s
                 heapq.heappush(heap, (nd, np.int64(ns)))
+
+
+@numba.njit(cache=True)
+def _dijkstra(table, step_units, turn_units, src_state, dist, prev):  # pragma: no cover - numba
+    """Time-priced Dijkstra over (tile, heading) states from ``src_state``; fills ``dist``, ``prev``."""
+    _dijkstra_states(table, step_units, turn_units, np.array([src_state], dtype=np.int64), dist, prev)
 
 
 @numba.njit(cache=True)
@@ -203,31 +214,7 @@ def cleaning_seconds(distance_m: float, rotations: int, speed_mps: float, turn_s
 @numba.njit(cache=True)
 def _free_start_dijkstra(table, step_units, turn_units, src, dist, prev):  # pragma: no cover - numba
     """Time-priced Dijkstra over (tile, heading) from tile ``src`` facing any way (the first move is free)."""
-    dist[:] = INF
-    prev[:] = -1
-    heap = []
-    for h in range(8):
-        dist[src * 8 + h] = 0
-        heap.append((np.int64(0), np.int64(src * 8 + h)))
-    heapq.heapify(heap)
-    while len(heap) > 0:
-        d, s = heapq.heappop(heap)
-        if d > dist[s]:
-            continue
-        u = s // 8
-        h = s % 8
-        for a in range(8):
-            v = table[u, a]
-            if v < 0:
-                continue
-            t = abs(a - h)
-            t = min(t, 8 - t)
-            nd = d + step_units[a] + turn_units * t
-            ns = v * 8 + a
-            if nd < dist[ns]:
-                dist[ns] = nd
-                prev[ns] = s
-                heapq.heappush(heap, (nd, np.int64(ns)))
+    _dijkstra_states(table, step_units, turn_units, src * 8 + np.arange(8, dtype=np.int64), dist, prev)
 
 
 @numba.njit(cache=True)

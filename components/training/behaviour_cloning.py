@@ -45,14 +45,16 @@ class CloneConfig:
 
 
 def collect_demonstrations(env: EnvBase, planner: Policy, keys: tuple[str, ...] = ("observation", "action_mask"),
-                           max_steps: int | None = None) -> TensorDict:
-    """One episode of ``planner`` in every row of ``env``: the ``keys`` it saw and its ``"action"``.
+                           max_steps: int | None = None, driver: Policy | None = None) -> TensorDict:
+    """One episode in every row of ``env``: the ``keys`` seen at each state and ``planner``'s ``"action"``.
 
     Args:
         env: the training env with its observation transforms (no auto-reset is used).
-        planner: reads the env's tensordict, writes ``"action"``.
+        planner: reads the env's tensordict, writes ``"action"``: the label of each state.
         keys: the observation keys to keep (those absent from the env are skipped).
         max_steps: stop after this many steps (default: the env's episode cap).
+        driver: who acts, when not ``planner`` itself (DAgger: the learner drives, the
+            planner labels; :func:`~components.training.dagger.collect_on_policy`).
 
     Returns:
         A flat tensordict ``[S]`` of every alive row's step.
@@ -68,6 +70,8 @@ def collect_demonstrations(env: EnvBase, planner: Policy, keys: tuple[str, ...] 
             td = planner(td)
             rows = alive.nonzero().squeeze(-1)
             parts.append(td.select(*kept, "action")[rows].clone())
+            if driver is not None:
+                td = driver(td)
             td = env.step(td).get("next")
             alive &= ~td.get("done").reshape(-1)
             steps += 1

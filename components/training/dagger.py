@@ -9,12 +9,11 @@ never enter the observation.
 
 from __future__ import annotations
 
-import torch
 from tensordict import TensorDict
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from components.training.behaviour_cloning import Policy
+from components.training.behaviour_cloning import Policy, collect_demonstrations
 
 
 def collect_on_policy(env: EnvBase, learner: Policy, expert: Policy,
@@ -35,19 +34,5 @@ def collect_on_policy(env: EnvBase, learner: Policy, expert: Policy,
         A flat tensordict ``[S]`` of every alive row's step: the ``keys`` and the expert's
         ``"action"``.
     """
-    td = env.reset()
-    kept = [k for k in keys if k in td.keys()]
-    alive = torch.ones(td.batch_size[0], dtype=torch.bool)
-    parts: list[TensorDict] = []
-    steps = 0
-    limit = max_steps if max_steps is not None else getattr(env, "max_steps", None) or 10**9
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        while alive.any() and steps < limit:
-            label = expert(td).get("action").clone()
-            td = learner(td)
-            rows = alive.nonzero().squeeze(-1)
-            parts.append(td.select(*kept)[rows].clone().set("action", label[rows]))
-            td = env.step(td).get("next")
-            alive &= ~td.get("done").reshape(-1)
-            steps += 1
-    return torch.cat(parts) if parts else TensorDict({}, batch_size=[0])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        return collect_demonstrations(env, expert, keys, max_steps, driver=learner)

@@ -54,3 +54,21 @@ def test_warm_start__teacher_settings_change_the_teacher_only():
     teacher_cfg = _with_teacher_settings(cfg, "tour", cfg.train.warm_start.planner_settings)
     assert build_planners(teacher_cfg, ["tour"])["tour"].settings.row_bias == 777
     assert build_planners(cfg, ["tour"])["tour"].settings.row_bias == cfg.planners.tour.row_bias != 777
+
+
+def test_cleaner_rl__dagger_then_an_anchored_actor_through_the_cli(tmp_path):
+    args = [a if a != "+experiment=cleaner" else "+experiment=cleaner_rl" for a in tiny_recipe(tmp_path)]
+    args = [a for a in args if not a.startswith("train.frames=")] + [
+        "train.frames=4096", "algo.config.critic_warmup=1024", "+train.warm_start.dagger_rounds=1",
+        "+train.warm_start.dagger_epochs=1", "+train.warm_start.planner_settings.recover=order"]
+    proc = cli(args, tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    doc = json.loads((tmp_path / "run" / "results.json").read_text())
+    state = load_checkpoint(doc["train"]["checkpoint"])
+    anchor, actor = state["trainer"]["anchor"], state["trainer"]["actor"]
+    assert any(not (anchor[k] == actor[f"module.0.module.{k}"]).all() for k in anchor)  # the actor moved off it
+    assert state["config"]["variant"]["transforms"][6]["weight"] == 3.0  # TimeCost is on
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    run = client.get_run(doc["train"]["run_id"])
+    assert run.data.metrics["warm_start/dagger_rounds"] == 1.0
+    assert run.data.metrics["losses/anchor"] >= 0.0

@@ -209,3 +209,44 @@ def test_random__cleans_every_room_given_enough_steps(gmap):
     (ep,) = _run(RandomPlanner(seed=0, block_corner_cutting=gmap.block_corner_cutting), gmap,
                  cap_per_tile=200).episodes
     assert ep.cleaned_all, (gmap.name, ep.steps, ep.coverage)
+
+
+class _Fixed(torch.nn.Module):
+    """A driver that always takes one action."""
+
+    def __init__(self, action: int) -> None:
+        super().__init__()
+        self.action = action
+
+    def forward(self, td):
+        return td.set("action", torch.full(td.batch_size, self.action, dtype=torch.int64))
+
+
+def test_tour_recover_order__off_its_plan_it_heads_for_its_orders_first_dirty_tile(tmp_path):
+    from components.training.dagger import collect_on_policy
+
+    room = draw("......", "......", "......", start=(0, 0))
+    planner = TourPlanner(cache_dir=tmp_path, recover="order")
+    env = CleaningEnv(room, 1, max_steps=40, seed=0)
+    plan = planner.plan_episode(planner.graph_for(np.zeros(room.obstacles.shape, np.int8))[0],
+                                np.zeros(room.obstacles.shape, np.int8), (0, 0, 0))
+    order = plan.order
+    # Drive two steps south (off any tour of this room that starts east), then read the labels.
+    demos = collect_on_policy(env, _Fixed(S), planner, keys=("position",), max_steps=3)
+    positions = [tuple(p) for p in demos["position"].tolist()]
+    assert positions == [(0, 0), (1, 0), (2, 0)]  # the driver's states, not the planner's
+    first = demos["action"][0].item()
+    assert first == plan.actions[0]  # on its plan: the tour's own first move
+    # At (2, 0), after (1, 0) and (2, 0) were cleaned out of order: the first dirty tile of the order.
+    grid = np.zeros(room.obstacles.shape, dtype=bool)
+    for tile in [(0, 0), (1, 0), (2, 0)]:
+        grid[tile] = True
+    target = next(t for t in order if not grid[t])
+    label = demos["action"][2].item()
+    graph = planner.graph_for(np.zeros(room.obstacles.shape, np.int8))[0]
+    assert label == graph.plan_to(target, (2, 0), S)[0]
+
+
+def test_tour_recover__unknown_mode_names_the_options():
+    with pytest.raises(ValueError, match=r"recover: expected one of \['greedy', 'order'\]"):
+        TourPlanner(recover="nearest")
