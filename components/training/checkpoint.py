@@ -34,7 +34,15 @@ def previous_path(path: str | Path) -> Path:
 
 def _write_synced(state: dict[str, Any], tmp: Path) -> None:
     with open(tmp, "wb") as handle:
-        torch.save(state, handle)
+        try:
+            torch.save(state, handle)
+        except RuntimeError as err:
+            # A full disk fails torch's zip writer twice: the OSError of the write, then, while
+            # closing the archive, a RuntimeError ("unexpected pos"). The OSError is the cause.
+            cause = err.__context__
+            if isinstance(cause, OSError):
+                raise cause from None
+            raise
         handle.flush()
         os.fsync(handle.fileno())
 

@@ -152,3 +152,19 @@ def test_cli__a_server_that_does_not_answer_is_reported_within_30_s(tmp_path):
                             tmp_path)
     assert_one_line_error(code, err, "no answer from the server within 10 s")
     assert time.monotonic() - start < 30
+
+
+def test_save_checkpoint__a_full_disk_is_an_oserror_wherever_the_write_stops(small_disk):
+    import torch
+
+    from components.training.checkpoint import save_checkpoint
+
+    stopped = 0
+    for n in range(8_000, 24_000, 500):  # 32-96 kB of weights against 64 KiB of disk
+        try:
+            save_checkpoint(small_disk / "last.pt", {"w": torch.zeros(n)})
+        except OSError:  # never torch's RuntimeError from closing the half-written archive
+            stopped += 1
+        for f in small_disk.iterdir():
+            f.unlink()
+    assert stopped > 0
