@@ -34,9 +34,10 @@ from typing import Any
 import numpy as np
 
 from components.env.constants import CLEAN, DIRTY, N_HEADINGS
+from components.evaluation.metrics import CleaningTime
 from components.planners.boustrophedon import BoustrophedonPlanner
 from components.planners.base import GridPlanner, PlannerContext, RowState, State, next_state
-from components.planners.lanes import (AXIS_DIRECTION, INF, SINGLE, STEP_UNITS, Tile, arrival_add, cleaning_seconds,
+from components.planners.lanes import (AXIS_DIRECTION, INF, SINGLE, STEP_UNITS, Tile, arrival_add,
                                        cost_matrix_kernel, decompose_lanes, leg_kernel, leg_table_kernel, refollow,
                                        turn_add, turn_cost_units)
 from components.planners.paths import GridGraph
@@ -324,7 +325,7 @@ class LaneTourPlanner(GridPlanner):
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"{key}: expected an integer >= {low}, got {value!r}")
         self.turn_units = turn_cost_units(speed_mps, turn_s)
-        self.speed_mps, self.turn_s = float(speed_mps), float(turn_s)
+        self.cleaning_time = CleaningTime(float(speed_mps), float(turn_s))
         self.improve, self.max_run, self.n_near, self.kicks = bool(improve), max_run, n_near, kicks
         self.settings = LKHSettings(runs, max_trials, initial_period, lkh_seed, 0)
         self.tour_settings = LKHSettings(runs, max_trials, initial_period, lkh_seed, tour_row_bias)
@@ -361,22 +362,23 @@ class LaneTourPlanner(GridPlanner):
         tiles = graph.reachable_from(state[:2])
         index = {int(t): k for k, t in enumerate(tiles)}
         legs = leg_table_kernel(graph.table, STEP_UNITS, np.int64(self.turn_units), tiles)
-        best: tuple[float, str, list[int]] | None = None
+        best: tuple[float, str, list[int], float, int] | None = None
         for seed in self.seeds:
             order = self._seed_order(graph, grid, state, seed, index)
             if not self.improve:  # the seed order as it is, each leg fitted to its ends
                 actions = refollow(graph, grid, state, tiles, order, legs[1], self.turn_units)
-                seconds = cleaning_seconds(*replay(graph, state, actions), self.speed_mps, self.turn_s)
-                best = min(best or (np.inf, seed, []), (seconds, seed, actions), key=lambda b: b[0])
+                metres, turns = replay(graph, state, actions)
+                best = min(best or (np.inf, seed, [], 0.0, 0), (self.cleaning_time.seconds(metres, turns), seed, actions,
+                                                                metres, turns), key=lambda b: b[0])
                 continue
             order, actions = improve_order(graph, tiles, order, state[2], self.turn_units, self.max_run,
                                            self.n_near, self.kicks, self.settings.seed, legs=legs)
             for acts in (actions, refollow(graph, grid, state, tiles, order, legs[1], self.turn_units)):
-                seconds = cleaning_seconds(*replay(graph, state, acts), self.speed_mps, self.turn_s)
+                metres, turns = replay(graph, state, acts)
+                seconds = self.cleaning_time.seconds(metres, turns)
                 if best is None or seconds < best[0] - 1e-9:
-                    best = (seconds, seed, acts)
-        seconds, seed, actions = best
-        metres, turns = replay(graph, state, actions)
+                    best = (seconds, seed, acts, metres, turns)
+        seconds, seed, actions, metres, turns = best
         plan = LanePlan(tuple(actions), seed, metres, turns, seconds, time.perf_counter() - t0)
         self.plans[cache_key] = plan
         return plan

@@ -206,11 +206,6 @@ def arrival_add(heading: int) -> np.ndarray:
     return add
 
 
-def cleaning_seconds(distance_m: float, rotations: int, speed_mps: float, turn_s: float) -> float:
-    """The report's cleaning time: ``distance / speed + rotations * turn_s``."""
-    return distance_m / speed_mps + rotations * turn_s
-
-
 @numba.njit(cache=True)
 def _free_start_dijkstra(table, step_units, turn_units, src, dist, prev):  # pragma: no cover - numba
     """Time-priced Dijkstra over (tile, heading) from tile ``src`` facing any way (the first move is free)."""
