@@ -81,15 +81,25 @@ def _classical(names: list[str]) -> dict[str, object]:
     return {n: instantiate(registry[n], _partial_=True)(PlannerContext()) for n in names if n in registry}
 
 
-def _vs_boustrophedon(doc: dict, name: str, key: str = "distance_m") -> float | None:
-    """Median over the rooms boustrophedon cleaned of ``name``'s ``key`` over boustrophedon's."""
+def _median_ratio(doc: dict, name: str, ref: str, key: str, *, both_cleaned: bool = False) -> float | None:
+    """Median over the rooms ``ref`` cleaned (and ``name`` too, with ``both_cleaned``) of
+    ``name``'s ``key`` over ``ref``'s on the same room; rooms where ``ref``'s value is 0 are
+    left out (a return is negative: its ratio is taken where ``ref``'s is below 0)."""
     ratios = []
     for room in doc["rooms"]:
         entries = {p["planner"]: p for p in room["planners"]}
-        ref = entries.get("boustrophedon")
-        if ref and ref["cleaned_all"] == 1 and ref.get(key, 0) > 0:
-            ratios.append(entries[name][key] / ref[key])
+        mine, theirs = entries[name], entries.get(ref)
+        if not theirs or theirs["cleaned_all"] != 1 or (both_cleaned and mine["cleaned_all"] != 1):
+            continue
+        value = theirs.get(key, 0)
+        if (value < 0) if key == "paper_return" else (value > 0):
+            ratios.append(mine[key] / value)
     return statistics.median(ratios) if ratios else None
+
+
+def _vs_boustrophedon(doc: dict, name: str, key: str = "distance_m") -> float | None:
+    """Median over the rooms boustrophedon cleaned of ``name``'s ``key`` over boustrophedon's."""
+    return _median_ratio(doc, name, "boustrophedon", key)
 
 
 def _living20(doc: dict, name: str) -> float | None:
@@ -102,19 +112,10 @@ def _living20(doc: dict, name: str) -> float | None:
 
 def _paired(doc: dict, name: str, ref: str) -> dict[str, float | None]:
     """Medians over the rooms both cleaned of ``name``'s figures over ``ref``'s on the same room."""
-    keys = {"distance": "distance_m", "rotations": "rotations", "cleaning_time": "cleaning_time_s"}
-    ratios: dict[str, list[float]] = {k: [] for k in [*keys, "paper_cost"]}
-    for room in doc["rooms"]:
-        entries = {p["planner"]: p for p in room["planners"]}
-        mine, theirs = entries[name], entries[ref]
-        if not (mine["cleaned_all"] == 1 and theirs["cleaned_all"] == 1):
-            continue
-        for label, key in keys.items():
-            if theirs[key] > 0:
-                ratios[label].append(mine[key] / theirs[key])
-        if theirs["paper_return"] < 0:  # a perfect episode's return is 0
-            ratios["paper_cost"].append(mine["paper_return"] / theirs["paper_return"])
-    return {f"{k}_vs_clone_median": statistics.median(v) if v else None for k, v in ratios.items()}
+    keys = {"distance": "distance_m", "rotations": "rotations", "cleaning_time": "cleaning_time_s",
+            "paper_cost": "paper_return"}  # a perfect episode's return is 0
+    return {f"{label}_vs_clone_median": _median_ratio(doc, name, ref, key, both_cleaned=True)
+            for label, key in keys.items()}
 
 
 def rl_stage_lines(doc: dict, pairs: list[tuple[str, str]], suite: str) -> list[dict]:
