@@ -7,6 +7,8 @@ from collections.abc import Sequence
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
+from components.evaluation.metrics import CleaningTime
+
 
 class TimeCost(Transform):
     """Adds ``-weight * (distance / speed_mps + turns * turn_s)`` to the reward.
@@ -34,13 +36,11 @@ class TimeCost(Transform):
         out_keys = list(out_keys) if out_keys is not None else ["reward"]
         if len(in_keys) != 3 or len(out_keys) != 1:
             raise ValueError(f"expected in_keys (reward, distance, turns) and one out_key, got {in_keys}, {out_keys}")
-        for name, value, low_ok in (("weight", weight, True), ("speed_mps", speed_mps, False),
-                                    ("turn_s", turn_s, True)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    value >= 0 if low_ok else value > 0):
-                raise ValueError(f"{name}: expected a number {'>=' if low_ok else '>'} 0, got {value!r}")
+        if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
+            raise ValueError(f"weight: expected a number >= 0, got {weight!r}")
+        time = CleaningTime(speed_mps, turn_s)  # the reports' prices, checked as they check them
         super().__init__(in_keys=in_keys, out_keys=out_keys)
-        self.weight, self.speed_mps, self.turn_s = float(weight), float(speed_mps), float(turn_s)
+        self.weight, self.speed_mps, self.turn_s = float(weight), float(time.speed_mps), float(time.turn_s)
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         if not self.weight:  # off: a recipe may list the term without using it
