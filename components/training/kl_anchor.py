@@ -49,8 +49,8 @@ class KLAnchor:
 
     def load_state_dict(self, state: dict) -> None:
         """Restore a saved anchor (a resumed run keeps the anchor it started from)."""
-        if self.coeff > 0:
-            self.network = copy.deepcopy(self._sampler.net.module).requires_grad_(False)
+        self.take()  # a frozen network of the right shape, then the saved weights in it
+        if self.network is not None:
             self.network.load_state_dict(state)
 
     def loss(self, batch: TensorDictBase) -> torch.Tensor:

@@ -181,12 +181,13 @@ class PPOTrainer:
         for _ in range(self.config.epochs):
             perm = torch.randperm(size, device=flat.device)
             for start in range(0, size - mb + 1, mb):
-                out = self.loss(flat[perm[start:start + mb]])
+                minibatch = flat[perm[start:start + mb]]
+                out = self.loss(minibatch)
                 total = out["loss_critic"]
                 if self._actor_learns:
                     total = total + out["loss_objective"] + out["loss_entropy"]
                     if self.anchor.active:
-                        out["loss_anchor"] = self.anchor.loss(flat[perm[start:start + mb]])
+                        out["loss_anchor"] = self.anchor.loss(minibatch)
                         total = total + out["loss_anchor"]
                 self.optim.zero_grad(set_to_none=True)
                 total.backward()
