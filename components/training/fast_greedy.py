@@ -25,7 +25,7 @@ The fast path applies (``GreedyCheck.fast``) when
   Dueling DQN: argmax Q, masked as ``QValueModule`` masks).
 
 Anywhere else (another transform, a nested ``TransformedEnv``, another kind of policy, e.g.
-``benchmarks/vs_peers.py``'s SB3 wrapper) each call runs ``greedy_episodes``. The fast path
+``benchmarks/training/vs_peers.py``'s SB3 wrapper) each call runs ``greedy_episodes``. The fast path
 leaves the base env as the rollout does (reset, then stepped), but not the transforms'
 state (the RS streak, the ES episode counters of the eval env): the next check resets the
 streak anyway, and nothing reads the eval env's counters.

@@ -1,4 +1,4 @@
-"""``benchmarks/peer_env.py``: the peers' own numba env equals ``CleaningEnv`` under ``variant=all``.
+"""``benchmarks/peers/env.py``: the peers' own numba env equals ``CleaningEnv`` under ``variant=all``.
 
 The reference is the env the pipeline builds (``pipeline.builders.make_env``: the variant's
 transforms over a ``CleaningEnv``), seen through TorchRL's ``step_and_maybe_reset`` with
@@ -20,7 +20,7 @@ from hydra import compose, initialize_config_dir
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.peer_env import DELTAS, PeerCleaningEnv  # noqa: E402
+from benchmarks.peers.env import DELTAS, PeerCleaningEnv  # noqa: E402
 from components.peers.numpy_batched import NumpyBatchedEnv  # noqa: E402
 from pipeline.builders import make_env, training_maps  # noqa: E402
 

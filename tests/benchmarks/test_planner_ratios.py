@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.planner_ratios import ratios
+from benchmarks.planners.planner_ratios import ratios
 
 
 def _row(room: str, planner: str, metres: float, turns: float, seconds: float) -> dict[str, str]:

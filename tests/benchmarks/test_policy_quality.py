@@ -1,4 +1,4 @@
-"""benchmarks/policy_quality.py: the RL stage's paired comparison with its clone, and a real run."""
+"""benchmarks/planners/policy_quality.py: the RL stage's paired comparison with its clone, and a real run."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("policy_quality", ROOT / "benchmarks" / "policy_quality.py")
+    spec = importlib.util.spec_from_file_location("policy_quality", ROOT / "benchmarks" / "planners" / "policy_quality.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -40,7 +40,7 @@ def test_policy_quality__rl_stage_pairs_each_room_with_its_clone():
 
 
 def test_policy_quality__clones_must_match_the_checkpoints():
-    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "policy_quality.py"), "--shipped", "",
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "planners" / "policy_quality.py"), "--shipped", "",
                           "--checkpoints", "a.pt", "b.pt", "--clones", "c.pt"], capture_output=True, text=True,
                          cwd=ROOT)
     assert out.returncode == 2 and "one clone per checkpoint" in out.stderr
@@ -48,7 +48,7 @@ def test_policy_quality__clones_must_match_the_checkpoints():
 
 def test_policy_quality__shipped_cleaner_against_itself_on_the_smoke_suite():
     shipped = ROOT / "components" / "policies" / "cleaner.pt"
-    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "policy_quality.py"), "--shipped", "",
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "planners" / "policy_quality.py"), "--shipped", "",
                           "--suite", "smoke", "--max-rooms", "2", "--checkpoints", str(shipped), "--clones", str(shipped)],
                          capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]

@@ -1,4 +1,4 @@
-"""``benchmarks/vs_peers.py``: tiny runs through its command line (slow; need the extra ``peers``), its summary."""
+"""``benchmarks/training/vs_peers.py``: tiny runs through its command line (slow; need the extra ``peers``), its summary."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _vs_peers():
-    spec = importlib.util.spec_from_file_location("vs_peers", ROOT / "benchmarks" / "vs_peers.py")
+    spec = importlib.util.spec_from_file_location("vs_peers", ROOT / "benchmarks" / "training" / "vs_peers.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules["vs_peers"] = module  # its dataclasses look their module up there
     spec.loader.exec_module(module)
@@ -24,7 +24,7 @@ def _vs_peers():
 
 def _tiny_run(tmp_path: Path, task: str) -> list[dict]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "vs_peers.py"), "--tiny", "--seeds", "0",
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "training" / "vs_peers.py"), "--tiny", "--seeds", "0",
                            "--tasks", task], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]

@@ -1,7 +1,7 @@
 """Issue 19, point 3: faster collection must not change what is learned.
 
 A short training run of the default recipe (and of the paper's literal reading, the recipe
-``benchmarks/vs_peers.py`` times) on a fixed seed goes through the same parts as
+``benchmarks/training/vs_peers.py`` times) on a fixed seed goes through the same parts as
 ``pipeline.train.train`` (``make_env``, ``make_trainer``, ``elite_marker``, ``train_loop``
 with greedy checks), MLflow aside. Every batch the update receives and the final weights are
 hashed; the digests were recorded on the code before the collection changes of issue 19

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from benchmarks.peer_env import PeerCleaningEnv, greedy_check
+from benchmarks.peers.env import PeerCleaningEnv, greedy_check
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ episodes, then plays each policy
 
 Episodes are capped at 50 steps a reachable tile (the evaluation's default). It prints one
 JSON line per seed and budget, then the medians over seeds with the issue's targets.
-Usage: ``python benchmarks/paper_table1.py [--seeds 0 1 2] [--rooms test|dev]
+Usage: ``python benchmarks/paper/paper_table1.py [--seeds 0 1 2] [--rooms test|dev]
 [--checkpoints A.pt ...] [--keep DIR] [key=value ...]`` (given checkpoints are scored as they
 are, budget ``null``; ``--keep`` copies the trained ones to DIR; overrides change the training).
 A full run (3 seeds, both budgets) takes about 15-20 minutes on 2 cores.
@@ -26,7 +26,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import numpy as np  # noqa: E402
@@ -41,7 +41,7 @@ from components.planners.policy import PolicyPlanner  # noqa: E402
 from components.planners.zigzag import ZigzagPlanner  # noqa: E402
 from pipeline.train import train  # noqa: E402
 
-CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
+CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 PAPER_ROOM = "living20"
 BUDGETS = (10_000, 50_000)
 PER_TILE = 50

@@ -6,7 +6,7 @@ line per seed, then the medians.
 of 400k frames without greedy checks, so start-up does not dominate it.
 
 Solved = a greedy evaluation (checked every iteration) cleans the map within 26 steps on
-average (the optimum is 24). Usage: ``python benchmarks/train_speed.py [--seeds 0 1 2]``.
+average (the optimum is 24). Usage: ``python benchmarks/training/train_speed.py [--seeds 0 1 2]``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import torch  # noqa: E402
@@ -29,7 +29,7 @@ from components.planners.policy import PolicyPlanner  # noqa: E402
 from pipeline.evaluate import evaluate_map  # noqa: E402
 from pipeline.train import train  # noqa: E402
 
-CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
+CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 
 
 def _train(seed: int, tmp: Path, overrides: list[str]) -> tuple[dict, object]:

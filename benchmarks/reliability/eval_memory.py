@@ -11,7 +11,7 @@ as one JSON line:
 - ``imports``: the same command stopped by a bad key right after start-up: the floor every
   case shares (the evaluate task's imports: torch, torchrl, numba).
 
-Usage: ``python benchmarks/eval_memory.py [--cases NAME ...] [--quick]`` (``--quick``: 100x100
+Usage: ``python benchmarks/reliability/eval_memory.py [--cases NAME ...] [--quick]`` (``--quick``: 100x100
 and 32x32 x512, for a smoke run).
 """
 
@@ -26,7 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TARGET_300_MIB = 1024
 
 

@@ -10,7 +10,7 @@
     on a store holding one run of ``--keys`` metrics x ``--steps`` steps, plus the rewrite of
     the run's latest values.
 
-Prints one JSON line per measurement. Usage: ``python benchmarks/resume_cost.py``.
+Prints one JSON line per measurement. Usage: ``python benchmarks/reliability/resume_cost.py``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 from hydra import compose, initialize_config_dir  # noqa: E402
@@ -33,7 +33,7 @@ from components.training.checkpoint import rng_state, save_checkpoint  # noqa: E
 from components.training.loop import LoopState, loop_checkpoint  # noqa: E402
 from pipeline.builders import make_env, make_trainer, plain, training_maps  # noqa: E402
 
-CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
+CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 
 
 def checkpoint_write_ms(overrides: list[str], tmp: Path, repeats: int) -> dict:

@@ -1,6 +1,6 @@
 """A peer's own batched env of the ``empty5x5`` task: what an SB3 or CleanRL user would write.
 
-``benchmarks/vs_peers.py`` holds its peers to the best they could do, and a skilled user of
+``benchmarks/training/vs_peers.py`` holds its peers to the best they could do, and a skilled user of
 stable-baselines3 or CleanRL would not step this project's TorchRL env: they would write a
 batched numba env of their own. ``PeerCleaningEnv`` is that env, and it takes nothing from
 ``components/`` (the caller hands it a map's reachable tiles and start, e.g. from a loaded
@@ -32,7 +32,7 @@ holds it equal, step for step):
   ``CleaningEnv`` does (a float64 uniform scaled to the tile count, then a heading), so one
   seed gives both envs the same starts.
 
-The elite set (ES) is the learner's business (``benchmarks/peer_cleanrl.py``); it changes
+The elite set (ES) is the learner's business (``benchmarks/peers/cleanrl.py``); it changes
 nothing in the env.
 """
 

@@ -9,7 +9,7 @@ before a solve are. Old and new calls alternate, ``--repeats`` of each; one JSON
 case with the median milliseconds (wall and CPU: the machine is shared), their ratio, and
 whether the results were equal every time.
 
-Usage: ``python benchmarks/greedy_check.py [--repeats 40]``.
+Usage: ``python benchmarks/training/greedy_check.py [--repeats 40]``.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import torch  # noqa: E402
@@ -33,7 +33,7 @@ from pipeline.builders import make_env, make_trainer, training_maps  # noqa: E40
 from pipeline.envs import start_mode  # noqa: E402
 from pipeline.train import greedy_cap  # noqa: E402
 
-CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
+CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 CASES = {"empty5x5": ["+experiment=paper_literal"], "generated": []}
 
 

@@ -1,6 +1,6 @@
 """Where a ``vs_peers`` run of this project's trainer spends its time (issue 19, point 4).
 
-The ``empty5x5`` task of ``benchmarks/vs_peers.py`` (``+experiment=paper_literal``, a greedy
+The ``empty5x5`` task of ``benchmarks/training/vs_peers.py`` (``+experiment=paper_literal``, a greedy
 check after every update, MLflow logging), run until solved through the main job's ``train``,
 with the wall time of each part summed by wrapping its entry point: the env step
 (``step_and_maybe_reset``: the env, its transforms and TorchRL's partial resets), the
@@ -11,7 +11,7 @@ metrics, checkpoints); the shares are of the loop's wall time (``loop_s``; ``sec
 whole ``train`` call, with its run set-up and final logging). One JSON line per seed;
 ``--mode steady`` times the fixed 400k-frame run without checks.
 
-Usage: ``python benchmarks/time_shares.py [--seeds 0 1 2] [--mode solve|steady]``.
+Usage: ``python benchmarks/training/time_shares.py [--seeds 0 1 2] [--mode solve|steady]``.
 """
 
 from __future__ import annotations
@@ -25,12 +25,12 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 from torchrl.envs import EnvBase  # noqa: E402
 
-from benchmarks.vs_peers import TASKS, _config, plan, warm_up  # noqa: E402
+from benchmarks.training.vs_peers import TASKS, _config, plan, warm_up  # noqa: E402
 from components.training.elite_hold import EliteHold  # noqa: E402
 from components.training.fast_greedy import GreedyCheck  # noqa: E402
 from components.training.fast_policy import CategoricalSampler  # noqa: E402

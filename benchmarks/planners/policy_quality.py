@@ -19,10 +19,10 @@ Zigzag, greedy, the LKH tour and boustrophedon decomposition (those registered):
 
 Usage::
 
-    python benchmarks/policy_quality.py                       # the shipped policy
-    python benchmarks/policy_quality.py --checkpoints a.pt b.pt c.pt --max-rooms 20
-    python benchmarks/policy_quality.py --inference-only      # the speed line alone
-    python benchmarks/policy_quality.py --shipped '' --checkpoints rl0.pt rl1.pt --clones bc0.pt bc1.pt
+    python benchmarks/planners/policy_quality.py                       # the shipped policy
+    python benchmarks/planners/policy_quality.py --checkpoints a.pt b.pt c.pt --max-rooms 20
+    python benchmarks/planners/policy_quality.py --inference-only      # the speed line alone
+    python benchmarks/planners/policy_quality.py --shipped '' --checkpoints rl0.pt rl1.pt --clones bc0.pt bc1.pt
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import torch  # noqa: E402
@@ -74,7 +74,7 @@ def _classical(names: list[str]) -> dict[str, object]:
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate
 
-    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "pipeline" / "conf"),
+    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[2] / "pipeline" / "conf"),
                                version_base=None):
         cfg = compose("config")
     registry = cfg.planners

@@ -6,12 +6,12 @@ The peers (``STACKS``; a task runs those of its ``Task.stacks``):
   under the variant's TorchRL transforms, MLflow logging included).
 - ``sb3``: SB3 on that same env, reached through ``components.peers.CleaningVecEnv`` (one
   batched call a step): the peer pays for our env's per-step cost. Row ``sb3/transforms``.
-- ``sb3-numba``: SB3 on the peers' own batched numba env (``benchmarks/peer_env.py``, an SB3
-  ``VecEnv`` in ``benchmarks/peer_sb3.py``), which takes nothing from ``components/`` but the
+- ``sb3-numba``: SB3 on the peers' own batched numba env (``benchmarks/peers/env.py``, an SB3
+  ``VecEnv`` in ``benchmarks/peers/sb3.py``), which takes nothing from ``components/`` but the
   loaded map and equals ``CleaningEnv`` under ``variant=all`` step for step
   (``tests/benchmarks/test_peer_env.py``). Row ``sb3/numba``.
 - ``cleanrl``: a CleanRL-style single-file PPO in plain torch on that env
-  (``benchmarks/peer_cleanrl.py``), its greedy check on plain tensors. Row ``cleanrl/numba``.
+  (``benchmarks/peers/cleanrl.py``), its greedy check on plain tensors. Row ``cleanrl/numba``.
 - ``cleanrl-es``: the same with the paper's elite set (it learns only from finished
   episodes). Row ``cleanrl-es/numba``.
 
@@ -58,7 +58,7 @@ seeds on 2 cores (500k frames a run at about 20k frames/s either side, plus a wa
 building 256 rooms a run). ``--tiny`` makes every run a few batches (``cleaner``: 64 envs,
 1024 frames a batch), a smoke test that gives no figures.
 
-Usage: ``python benchmarks/vs_peers.py [--tasks empty5x5 cleaner] [--seeds 0 1 2] [--tiny]``.
+Usage: ``python benchmarks/training/vs_peers.py [--tasks empty5x5 cleaner] [--seeds 0 1 2] [--tiny]``.
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import torch  # noqa: E402
@@ -87,7 +87,7 @@ from components.training.greedy_eval import greedy_episodes  # noqa: E402
 from pipeline.builders import make_env, training_maps  # noqa: E402
 from pipeline.train import greedy_cap, train  # noqa: E402
 
-CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
+CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 #: Both trainers give up solving after this long (the main job's own train.max_seconds cap).
 MAX_SECONDS = 120.0
 
@@ -134,7 +134,7 @@ TASKS: dict[str, Task] = {
 }
 #: How SB3 reaches the env (config overrides): ``transforms``, the variant's TorchRL transform
 #: stack that this project's trainer steps too (through ``components.peers``); ``numba``, the
-#: peers' own env (``benchmarks/peer_env.py``).
+#: peers' own env (``benchmarks/peers/env.py``).
 SB3_ENVS = {"transforms": [], "numba": []}
 #: Every stack a task may run: ``(trainer, env)``, the row's names (its group in the summary).
 STACKS = {"this": ("this", "default"), "sb3": ("sb3", "transforms"), "sb3-numba": ("sb3", "numba"),
@@ -194,9 +194,9 @@ def _row(out: dict) -> dict:
 
 
 def peer_env(cfg: DictConfig, maps: list, *, n_envs: int | None = None, seed: int = 0):
-    """The peers' own numba env (``benchmarks/peer_env.py``) with the task's settings: one map,
+    """The peers' own numba env (``benchmarks/peers/env.py``) with the task's settings: one map,
     ``variant=all``, the config's rewards, cap, start, shaping base and DNUT encoding."""
-    from benchmarks.peer_env import PeerCleaningEnv
+    from benchmarks.peers.env import PeerCleaningEnv
 
     if cfg.variant.name != "all" or len(maps) != 1 or str(cfg.dnut.metric) != "path":
         raise ValueError(f"peer env: expected variant=all on one map with dnut.metric=path, got "
@@ -238,7 +238,7 @@ def _sb3_model(cfg: DictConfig, seed: int, masked: bool, env_kind: str = "transf
         policy_kwargs = {"net_arch": list(p.hidden), "activation_fn": torch.nn.ReLU}
         mask_key = None
     if env_kind == "numba":
-        from benchmarks.peer_sb3 import PeerVecEnv
+        from benchmarks.peers.sb3 import PeerVecEnv
 
         venv = PeerVecEnv(peer_env(cfg, maps, seed=seed))
     else:
@@ -263,7 +263,7 @@ def _greedy_callback(cfg: DictConfig, maps: list, model, target: float, start: l
 
     cap = greedy_cap(cfg, maps)
     if env_kind == "numba":
-        from benchmarks.peer_env import greedy_check
+        from benchmarks.peers.env import greedy_check
 
         one = peer_env(cfg, maps, n_envs=1, seed=int(cfg.seed) + 1)
 
@@ -315,8 +315,8 @@ def run_sb3(tmp: Path, seed: int, p: Plan, env_kind: str) -> dict:
 
 
 def run_cleanrl(tmp: Path, seed: int, p: Plan, elite: bool) -> dict:
-    """The CleanRL-style PPO (``benchmarks/peer_cleanrl.py``) on the peers' env; ``elite``: with ES."""
-    from benchmarks.peer_cleanrl import PPOSettings, train as train_cleanrl
+    """The CleanRL-style PPO (``benchmarks/peers/cleanrl.py``) on the peers' env; ``elite``: with ES."""
+    from benchmarks.peers.cleanrl import PPOSettings, train as train_cleanrl
 
     out = {}
     for mode in p.modes:

@@ -34,10 +34,10 @@ gave equal outputs (``torch.equal`` on every key of ``next`` over the timed step
 
 ``--vs-numba`` times one 512-env step of the ``paper_literal`` stack through TorchRL
 (``step_and_maybe_reset``, transforms included) against the peers' numba env
-(``benchmarks/peer_env.py``, ``PeerCleaningEnv.step``, the same rules, observations and
+(``benchmarks/peers/env.py``, ``PeerCleaningEnv.step``, the same rules, observations and
 shaping, auto-resetting), in turn, random actions: issue 19's target is at most 4x.
 
-Usage: ``python benchmarks/collection_options.py [--batches 40] [--check 40] [--against COMMIT] [--vs-numba]``.
+Usage: ``python benchmarks/env/collection_options.py [--batches 40] [--check 40] [--against COMMIT] [--vs-numba]``.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import torch  # noqa: E402
@@ -66,7 +66,7 @@ from components.transforms.compose import make_transforms  # noqa: E402
 from pipeline.builders import _instantiate, make_env, make_trainer, training_maps  # noqa: E402
 from pipeline.envs import make_base_env  # noqa: E402
 
-CONF = Path(__file__).resolve().parents[1] / "pipeline" / "conf"
+CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 STEPS = 16  # frames_per_batch / n_envs
 _OBS_STATE = ("grid", "position", "heading", "map_id", "step_count", "dirty_left")
 
@@ -264,7 +264,7 @@ def step_against(commit: str, repeats: int = 30, block: int = 20) -> list[dict]:
 
 def step_vs_numba(repeats: int = 30, block: int = 20) -> dict:
     """Median us of one 512-env step: the TorchRL env + transforms against ``PeerCleaningEnv``."""
-    from benchmarks.vs_peers import peer_env
+    from benchmarks.training.vs_peers import peer_env
 
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose("config", overrides=RECIPES["paper_literal"])

@@ -1,6 +1,6 @@
 """Env throughput: steps per second through the EnvBase API, one JSON line per case.
 
-Usage: ``python benchmarks/env_throughput.py [--quick]``. Random actions, a
+Usage: ``python benchmarks/env/env_throughput.py [--quick]``. Random actions, a
 ``step_and_maybe_reset`` loop, median of five repeats; every case in one run so the
 ratios compare like with like on a shared, noisy machine.
 """
@@ -15,12 +15,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import torch  # noqa: E402
 
-from benchmarks.reference_env import ReferenceCleaningEnv  # noqa: E402
+from benchmarks.peers.reference_env import ReferenceCleaningEnv  # noqa: E402
 from components.env.env import CleaningEnv  # noqa: E402
 from components.env.maps.loader import load_map  # noqa: E402
 

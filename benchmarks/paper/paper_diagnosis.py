@@ -11,7 +11,7 @@ Three subcommands, each printing JSON lines:
   mean shaped return (RS, R = 1.5), the paper's return (tile + turn rewards), steps,
   revisits and rotations.
 
-Usage: ``python benchmarks/paper_diagnosis.py traps|patterns|returns [CKPT ...]``.
+Usage: ``python benchmarks/paper/paper_diagnosis.py traps|patterns|returns [CKPT ...]``.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import numpy as np  # noqa: E402

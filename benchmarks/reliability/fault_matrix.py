@@ -9,7 +9,7 @@ the running episode count never down, one Fig. 9 point per iteration that finish
 episodes). The last line sums up: the target is every case correct, zero tracebacks.
 
 Mounting a tmpfs (full disk, read-only folders) needs root; those cases are reported as
-skipped elsewhere. Usage: ``python benchmarks/fault_matrix.py [--only NAME ...]``
+skipped elsewhere. Usage: ``python benchmarks/reliability/fault_matrix.py [--only NAME ...]``
 (about 6 minutes on a quiet 2-core machine).
 """
 
@@ -29,7 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from mlflow.tracking import MlflowClient  # noqa: E402

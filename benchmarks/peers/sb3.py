@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvStepReturn
 
-from benchmarks.peer_env import PeerCleaningEnv
+from benchmarks.peers.env import PeerCleaningEnv
 
 
 class PeerVecEnv(VecEnv):

@@ -4,7 +4,7 @@ Reads the ``rooms.csv`` a suite evaluation writes (``task=evaluate env.map=suite
 and prints, for each reference planner, the median over the rooms of every planner's
 ratio to it (rooms where the reference's value is zero are left out of that ratio).
 
-Usage: ``python benchmarks/planner_ratios.py DIR/rooms.csv [--against boustrophedon tour]``.
+Usage: ``python benchmarks/planners/planner_ratios.py DIR/rooms.csv [--against boustrophedon tour]``.
 """
 
 from __future__ import annotations

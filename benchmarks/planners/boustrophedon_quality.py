@@ -7,7 +7,7 @@ rooms of 8-32 tiles a side, furniture density 0-0.2, 0-5 inner walls, i.e. 1-6 s
 with the median, 90th percentile and mean of distance/Zigzag, rotations/Zigzag and
 distance/lower bound, and how many rooms were cleaned with zero collisions.
 
-Usage: ``python benchmarks/boustrophedon_quality.py [--rooms 50] [--seed0 70000]``.
+Usage: ``python benchmarks/planners/boustrophedon_quality.py [--rooms 50] [--seed0 70000]``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import numpy as np  # noqa: E402

@@ -1,0 +1,1 @@
+"""Planner and learned-policy quality on the suites."""

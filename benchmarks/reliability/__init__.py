@@ -1,0 +1,1 @@
+"""Faults, memory and resume costs."""

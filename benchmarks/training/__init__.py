@@ -1,0 +1,1 @@
+"""Training speed and the peers side by side."""
