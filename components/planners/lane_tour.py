@@ -280,6 +280,12 @@ class LanePlan:
     seconds: float
     solve_s: float
 
+    @property
+    def note(self) -> str:
+        """One line for the evaluation's report."""
+        return (f"lane tour from the {self.seed!r} order, planned in {self.solve_s:.2f} s: {self.distance_m:.1f} m, "
+                f"{self.rotations} rotations, {self.seconds:.1f} s of cleaning time")
+
 
 class LaneTourPlanner(GridPlanner):
     """Sweep the room in straight lanes, then improve the order on the exact cleaning time.

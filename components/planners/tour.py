@@ -45,6 +45,14 @@ class TourPlan:
         """How far ``distance_m`` is above the lower bound, as a fraction of it (0 = optimal)."""
         return (self.distance_m - self.lower_bound_m) / self.lower_bound_m if self.lower_bound_m else 0.0
 
+    @property
+    def note(self) -> str:
+        """One line for the evaluation's report."""
+        how = "from the cache" if self.cached else f"solved in {self.solve_s:.2f} s"
+        over = 100 * (self.tour_distance_m - self.lower_bound_m) / max(self.lower_bound_m, 1e-9)
+        return (f"LKH tour {how}: {self.tour_distance_m:.1f} m, {over:+.1f}% over the lower bound "
+                f"{self.lower_bound_m:.1f} m; greedy {self.greedy_distance_m:.1f} m; followed: {self.source}")
+
 
 def replay(graph: GridGraph, state: State, actions: list[int] | tuple[int, ...]) -> tuple[float, int]:
     """Distance (m) and rotations (45-degree units) of ``actions`` from ``state``."""
