@@ -16,87 +16,36 @@ import logging
 import sys
 from pathlib import Path
 
-from omegaconf import DictConfig
-
 from components.env.maps.frame import MapFrame, grid_frame
-from components.env.maps.loader import READERS
 from components.env.maps.rooms import BUILTIN_ROOMS
 from components.env.maps.rosmap import ros_frame
 from components.evaluation.metrics import summarize
 from components.evaluation.poses import path_poses, write_path_csv, write_path_yaml
 from components.evaluation.runner import evaluate_planner
-from pipeline.envs import make_base_env
-from pipeline.errors import ConfigError
-from pipeline.evaluate import build_planners, cleaning_time, eval_map, eval_max_steps, check_checkpoint_variant
-from pipeline.outputs import output_dir
+from pipeline.build import base_env
+from pipeline.runs.outputs import output_dir
+from pipeline.settings.evaluate import episode_cap
+from pipeline.settings.load import Settings
 
 log = logging.getLogger(__name__)
 #: Map files whose frame is the ROS map's own (origin and resolution); others' is the top-left corner.
 ROS_SUFFIXES = (".yaml", ".yml")
 
 
-def plan_planner(cfg: DictConfig) -> str:
-    """``plan.planner``, checked against the planner registry.
-
-    Raises:
-        ConfigError: not a name of the registry.
-    """
-    name, allowed = (cfg.get("plan") or {}).get("planner"), sorted(cfg.get("planners") or {})
-    if not isinstance(name, str) or name not in allowed:
-        raise ConfigError(f"plan.planner: expected one of {allowed}, got {name!r}")
-    return name
-
-
-def plan_map_spec(cfg: DictConfig) -> str:
-    """``env.map`` if it names one map (a built-in room or a map file).
-
-    Raises:
-        ConfigError: ``generated``, a suite or anything but a string.
-    """
-    spec = cfg.env.map
-    if not isinstance(spec, str) or not spec or spec == "generated" or spec.startswith("suite:"):
-        raise ConfigError(f"env.map: task=plan expected a built-in room or a map file "
-                          f"({', '.join(READERS)}), got {spec!r}")
-    return spec
-
-
-def map_frame(spec: str) -> MapFrame:
-    """The frame of ``env.map``'s poses: a ROS map's own, else the top-left corner (0.5 m tiles)."""
-    if spec not in BUILTIN_ROOMS and Path(spec).suffix.lower() in ROS_SUFFIXES:
-        return ros_frame(spec)
-    return grid_frame()
-
-
-def describe_frame(frame: MapFrame, spec: str) -> str:
-    """One line: where the frame's origin is and which way its axes point."""
-    if spec not in BUILTIN_ROOMS and Path(spec).suffix.lower() in ROS_SUFFIXES:
-        return (f"frame {frame.frame_id}: the ROS map's origin ({frame.origin_x:g}, {frame.origin_y:g}, yaw "
-                f"{frame.yaw:g}) at the image's bottom-left corner, x along its columns, y up its rows; "
-                f"tile centres of {frame.tile_size_m:g} m tiles; theta counter-clockwise from x")
-    return (f"frame {frame.frame_id}: origin at the map's top-left corner, x east (columns), y north (towards "
-            f"row 0, so y < 0); tile centres of {frame.tile_size_m:g} m tiles; theta counter-clockwise from x")
-
-
-def plan_task(cfg: DictConfig) -> dict[str, object]:
+def plan_task(settings: Settings) -> dict[str, object]:
     """The ``task=plan`` entry point (``pipeline/conf/task/plan.yaml``): writes the poses, returns a summary."""
-    name = plan_planner(cfg)
-    time_model = cleaning_time(cfg)
-    spec = plan_map_spec(cfg)
-    gmap = eval_map(cfg)
+    name, spec = settings.plan.planner, settings.env.map
+    gmap = settings.env.room()
     frame = map_frame(spec)
-    max_steps = eval_max_steps(cfg, gmap)
-    if name == "policy":
-        check_checkpoint_variant(cfg)
-    planner = build_planners(cfg, [name])[name]
+    max_steps = episode_cap(settings.eval, settings.env, gmap)
+    planner = settings.planners.build([name])[name]
     log.info("plan %s on %s: cap %d steps", name, spec, max_steps)
-    make_env = lambda n: make_base_env(cfg.env, gmap, n_envs=n, max_steps=max_steps,  # noqa: E731
-                                       seed=int(cfg.seed), device=str(cfg.device))
+    make_env = lambda n: base_env(settings.env, gmap, n_envs=n, max_steps=max_steps, seed=settings.seed)  # noqa: E731
     result = evaluate_planner(planner, make_env, 1, name=name)
-    summary = summarize(name, result.episodes, result.path, time_model)
+    summary = summarize(name, result.episodes, result.path, settings.eval.time)
     poses = path_poses(summary["path"], frame)  # type: ignore[arg-type]
     out = output_dir()
-    files = [write_path_csv(poses, out),
-             write_path_yaml(poses, out, frame, {"map": spec, "planner": name})]
+    files = [write_path_csv(poses, out), write_path_yaml(poses, out, frame, {"map": spec, "planner": name})]
     coverage = 100 * float(summary["coverage"])  # type: ignore[arg-type]
     print(f"plan: {name} on {spec}: {len(poses)} poses ({summary['steps']:.0f} steps), "
           f"{summary['distance_m']:.1f} m, {summary['rotations']:.0f} rotations, cleaning time "
@@ -111,4 +60,23 @@ def plan_task(cfg: DictConfig) -> dict[str, object]:
             "files": [str(f) for f in files]}
 
 
-__all__ = ["describe_frame", "map_frame", "plan_map_spec", "plan_planner", "plan_task"]
+def is_ros_map(spec: str) -> bool:
+    return spec not in BUILTIN_ROOMS and Path(spec).suffix.lower() in ROS_SUFFIXES
+
+
+def map_frame(spec: str) -> MapFrame:
+    """The frame of ``env.map``'s poses: a ROS map's own, else the top-left corner (0.5 m tiles)."""
+    return ros_frame(spec) if is_ros_map(spec) else grid_frame()
+
+
+def describe_frame(frame: MapFrame, spec: str) -> str:
+    """One line: where the frame's origin is and which way its axes point."""
+    if is_ros_map(spec):
+        return (f"frame {frame.frame_id}: the ROS map's origin ({frame.origin_x:g}, {frame.origin_y:g}, yaw "
+                f"{frame.yaw:g}) at the image's bottom-left corner, x along its columns, y up its rows; "
+                f"tile centres of {frame.tile_size_m:g} m tiles; theta counter-clockwise from x")
+    return (f"frame {frame.frame_id}: origin at the map's top-left corner, x east (columns), y north (towards "
+            f"row 0, so y < 0); tile centres of {frame.tile_size_m:g} m tiles; theta counter-clockwise from x")
+
+
+__all__ = ["describe_frame", "map_frame", "plan_task"]

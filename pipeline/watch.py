@@ -14,48 +14,30 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from omegaconf import DictConfig
-
-from components.env.viewer_tk import DisplayUnavailable, WatchWindow, open_root
-from pipeline.errors import ConfigError, positive_int
+from components.evaluation.live import LiveEpisode
+from components.evaluation.watch_window import DisplayUnavailable, WatchWindow, open_root
+from pipeline.build import base_env
+from pipeline.settings.errors import ConfigError
+from pipeline.settings.evaluate import episode_cap
+from pipeline.settings.load import Settings
 
 log = logging.getLogger(__name__)
 
 
-def _optional_int(value: Any, key: str) -> int | None:
-    return None if value is None else positive_int(value, key)
-
-
-def watch_planner(cfg: DictConfig) -> str:
-    """``watch.planner``, checked against the planner registry."""
-    name, allowed = cfg.watch.planner, sorted(cfg.get("planners") or {})
-    if not isinstance(name, str) or name not in allowed:
-        raise ConfigError(f"watch.planner: expected one of {allowed}, got {name!r}")
-    return name
-
-
-def watch_task(cfg: DictConfig) -> dict[str, Any]:
+def watch_task(settings: Settings) -> dict[str, Any]:
     """The ``task=watch`` entry point (``pipeline/conf/task/watch.yaml``): the last frame's counters."""
-    w = cfg.watch
-    name = watch_planner(cfg)
-    fps, cell = positive_int(w.fps, "watch.fps"), _optional_int(w.cell, "watch.cell")
-    stop_after = _optional_int(w.stop_after, "watch.stop_after")
+    w, name = settings.watch, settings.watch.planner
     try:
-        root = open_root()  # before loading torch and the planners: without a display, say so at once
+        root = open_root()
     except DisplayUnavailable as err:
         raise ConfigError(str(err)) from err
-    from components.evaluation.live import LiveEpisode
-    from pipeline.envs import make_base_env
-    from pipeline.evaluate import build_planners, eval_map, eval_max_steps
-
     try:
-        gmap = eval_map(cfg)
-        planner = build_planners(cfg, [name])[name]
-        max_steps = eval_max_steps(cfg, gmap)
-        env = make_base_env(cfg.env, gmap, n_envs=1, max_steps=max_steps, seed=int(cfg.seed), device=str(cfg.device))
-        live = LiveEpisode(planner, env)
-        window = WatchWindow(live, root, fps=fps, cell=cell, max_steps=max_steps, stop_after=stop_after,
-                             screenshot=w.screenshot, paused=bool(w.paused))
+        gmap = settings.env.room()
+        planner = settings.planners.build([name])[name]
+        max_steps = episode_cap(settings.eval, settings.env, gmap)
+        env = base_env(settings.env, gmap, n_envs=1, max_steps=max_steps, seed=settings.seed)
+        window = WatchWindow(LiveEpisode(planner, env), root, fps=w.fps, cell=w.cell, max_steps=max_steps,
+                             stop_after=w.stop_after, screenshot=w.screenshot, paused=w.paused)
     except BaseException:
         root.destroy()
         raise

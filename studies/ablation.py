@@ -24,11 +24,12 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.loader import load_map
-from pipeline.builders import training_maps
 from components.tracking.schema import FRAMES_SHARE
-from pipeline.cli_checks import CONF_DIR
+from pipeline.settings.command_line import CONF_DIR
+from pipeline.settings.env import load_env, training_maps
 
-from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed
+from pipeline.settings.errors import listed
 from studies.figures import bars_figure, curves_figure, markdown_table, render_paths
 from studies.runs import frames_share, mean, result_row, train_seed, without_paths
 
@@ -43,7 +44,8 @@ def transfers(cfg: DictConfig, variant: str, target: str) -> bool:
     node = OmegaConf.load(CONF_DIR / "variant" / f"{variant}.yaml")
     if not any(str(t.get("_target_", "")).endswith("FullGridObservation") for t in node.transforms):
         return True
-    shapes = {m.obstacles.shape for m in training_maps(cfg)}  # a room, a file or the generated bank
+    rooms = training_maps(load_env(cfg.env, str(cfg.device)), int(cfg.seed))  # a room, a file or the generated bank
+    shapes = {m.obstacles.shape for m in rooms}
     return shapes == {load_map(target).obstacles.shape}
 
 

@@ -20,7 +20,8 @@ from typing import Any
 import optuna
 from omegaconf import DictConfig
 
-from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed
+from pipeline.settings.errors import listed
 from studies.figures import curves_figure, markdown_table
 from components.tracking.schema import FRAMES_SHARE
 from studies.runs import first_solve, frames_share, mean, result_row, train_seed

@@ -13,11 +13,11 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from pipeline.cli_checks import CONF_DIR, group_options
-from pipeline.errors import ConfigError
-from pipeline.evaluate_policy import evaluate_trained
+from pipeline.settings.command_line import CONF_DIR, group_options
+from pipeline.settings.errors import ConfigError
+from pipeline.evaluate.zero_shot import evaluate_trained
 from pipeline.train import train
-from studies.base import TrialContext
+from pipeline.study.definition import TrialContext
 
 #: The greedy check's steps, as the training loop logs them (the pruner's signal), and whether it cleaned.
 GREEDY_STEPS, GREEDY_CLEANED = "greedy/steps", "greedy/cleaned_all"
@@ -84,7 +84,7 @@ def train_seed(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, *, ze
     result = train(cfg, parent_run_id=ctx.parent_run_id, on_metrics=hook)
     summary, tracker = result["summary"], result["tracker"]
     try:
-        docs = evaluate_trained(cfg, Path(summary["checkpoint"]), ctx.out_dir / f"s{seed}", tracker,
+        docs = evaluate_trained(result["settings"], Path(summary["checkpoint"]), ctx.out_dir / f"s{seed}", tracker,
                                 obs_dim=result["trainer"].obs_dim, frames=summary["frames"]).documents if zero_shot else []
         tracker.finish()
     except BaseException:

@@ -34,9 +34,10 @@ from omegaconf import DictConfig, ListConfig  # noqa: E402
 from components.env.maps.errors import MapError  # noqa: E402
 from components.env.maps.suites import is_suite, suite_rooms  # noqa: E402
 from components.env.maps.text_format import write_text  # noqa: E402
-from pipeline.errors import ConfigError  # noqa: E402
+from pipeline.settings.errors import ConfigError  # noqa: E402
 from components.tracking.schema import FRAMES_SHARE, SOLVED_SEEDS  # noqa: E402
-from studies.base import StudyDefinition, TrialContext, TrialResult, best_trials, completed, listed  # noqa: E402
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, best_trials, completed  # noqa: E402
+from pipeline.settings.errors import listed  # noqa: E402
 from studies.runs import (GREEDY_CLEANED, GREEDY_STEPS, frames_share, mean, result_row,  # noqa: E402
                           train_seed, without_paths)
 

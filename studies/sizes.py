@@ -22,8 +22,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
-from pipeline.errors import ConfigError  # noqa: E402
-from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed  # noqa: E402
+from pipeline.settings.errors import ConfigError  # noqa: E402
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed  # noqa: E402
+from pipeline.settings.errors import listed  # noqa: E402
 from studies.figures import COLOURS, markdown_table  # noqa: E402
 from components.tracking.schema import FRAMES_SHARE  # noqa: E402
 from studies.runs import frames_share, result_row, train_seed  # noqa: E402

@@ -21,10 +21,12 @@ from omegaconf import DictConfig, OmegaConf
 from components.env.maps.loader import load_map
 from components.evaluation.report import PAPER_MAP, PAPER_TABLE_I
 from components.tracking.schema import planner_metrics
-from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map
-from pipeline.evaluate_policy import eval_env_config
-from pipeline.train import run_name, train
-from studies.base import StudyDefinition, TrialContext, TrialResult, completed, listed
+from pipeline.evaluate import evaluate_map
+from pipeline.settings.evaluate import episode_cap
+from pipeline.settings.load import load_settings
+from pipeline.train import train
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed
+from pipeline.settings.errors import listed
 from studies.figures import bars_figure, markdown_table
 
 KEPT = ("cleaned_all", "coverage", "steps", "distance_m", "rotations", "collisions", "revisits", "capped")
@@ -41,7 +43,7 @@ def policy_checkpoint(ctx: TrialContext) -> Path:
     cfg = OmegaConf.merge(ctx.cfg, {"seed": 0, "tracking": {"experiment": str(s.experiment),
                                                             "run_suffix": "-table1-policy"},
                                     "train": {"resume": False, "progress": False}})
-    marker = Path(str(cfg.train.checkpoint_dir)) / f"{run_name(cfg)}.path"  # where the study's policy lies
+    marker = Path(str(cfg.train.checkpoint_dir)) / f"{load_settings(cfg, study=False).run_key}.path"  # the policy
     if marker.is_file() and Path(marker.read_text().strip()).is_file():
         return Path(marker.read_text().strip())
     result = train(cfg, parent_run_id=ctx.parent_run_id)
@@ -66,10 +68,13 @@ class Table1Study(StudyDefinition):
     def run_trial(self, ctx: TrialContext) -> TrialResult:
         s, name = ctx.cfg.study, str(ctx.params["map"])
         gmap = load_map(name)
-        planners = build_planners(ctx.cfg, ["policy", *s.planners], checkpoint=policy_checkpoint(ctx))
-        doc = evaluate_map(gmap, planners, env_cfg=eval_env_config(ctx.cfg), episodes=int(s.episodes),
-                           max_steps=eval_max_steps(ctx.cfg, gmap, env_override=False), seed=int(ctx.cfg.seed),
-                           out_dir=ctx.out_dir, label=name, device=str(ctx.cfg.device), echo=None)
+        settings = load_settings(ctx.cfg, study=False)
+        checkpoint = str(policy_checkpoint(ctx))
+        planners = settings.planners.build(["policy", *s.planners], checkpoint=checkpoint)
+        doc = evaluate_map(gmap, planners, env=settings.env.with_start(settings.train.eval_start),
+                           episodes=int(s.episodes), max_steps=episode_cap(settings.eval, settings.env, gmap,
+                                                                           env_override=False),
+                           seed=settings.seed, out_dir=ctx.out_dir, label=name, echo=None)
         rows = {p["planner"]: {k: float(p[k]) for k in KEPT} for p in doc["planners"]}
         info = {k: doc[k] for k in ("height", "width", "reachable_tiles", "lower_bound_m")}
         # One schema: the policy's numbers as eval/* (the planners' are in results.json and the table).

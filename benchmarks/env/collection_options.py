@@ -63,8 +63,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: E4
 
 from components.env.env import CleaningEnv  # noqa: E402
 from components.transforms.compose import make_transforms  # noqa: E402
-from pipeline.builders import _instantiate, make_env, make_trainer, training_maps  # noqa: E402
-from pipeline.envs import make_base_env  # noqa: E402
+from pipeline import build  # noqa: E402
+from pipeline.settings.load import load_settings  # noqa: E402
 
 CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 STEPS = 16  # frames_per_batch / n_envs
@@ -99,14 +99,34 @@ def _config():
         return compose("config")
 
 
+_SETTINGS: dict[int, object] = {}
+
+
+def _settings(cfg):
+    """The pipeline's settings of ``cfg``, loaded once (they generate the training bank)."""
+    if id(cfg) not in _SETTINGS:
+        _SETTINGS[id(cfg)] = load_settings(cfg)
+    return _SETTINGS[id(cfg)]
+
+
+def training_maps(cfg):
+    return _settings(cfg).maps
+
+
+def make_env(cfg, maps, **kwargs):
+    return build.make_env(_settings(cfg), maps, **kwargs)
+
+
+def make_trainer(cfg, env):
+    return build.make_trainer(_settings(cfg), env)
+
+
 def _auto_reset_env(cfg, maps, seed: int) -> TransformedEnv:
     """``make_env``'s stack over ``AutoResetEnv(_AutoResettingCleaningEnv)``."""
-    base = make_base_env(cfg.env, maps, seed=seed, device=str(cfg.device),
-                         map_sampling="random" if len(maps) > 1 else "cycle")
+    base = build.base_env(_settings(cfg).env, maps, seed=seed, map_sampling="random" if len(maps) > 1 else "cycle")
     base.__class__ = _AutoResettingCleaningEnv  # same state and specs, the auto-resetting step
     inner = AutoResetEnv(base, AutoResetTransform(replace=False))
-    transforms = _instantiate(cfg.variant.transforms, f"variant={cfg.variant.name}")
-    return TransformedEnv(inner, make_transforms(list(transforms)))
+    return TransformedEnv(inner, make_transforms(_settings(cfg).variant.make_transforms()))
 
 
 class _Raw:
@@ -205,8 +225,6 @@ def _baseline_env(cfg, maps, base_pkg, seed: int = 0) -> TransformedEnv:
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    from pipeline.envs import start_mode
-
     compose_mod = importlib.import_module(f"{base_pkg.__name__}.transforms.compose")
     env_cls = importlib.import_module(f"{base_pkg.__name__}.env.env").CleaningEnv
     node = OmegaConf.to_container(cfg.variant.transforms, resolve=True)
@@ -216,7 +234,7 @@ def _baseline_env(cfg, maps, base_pkg, seed: int = 0) -> TransformedEnv:
     maps = [grid_map(m.obstacles, None if m.auto_start else m.start, m.heading, m.name, m.block_corner_cutting)
             for m in maps]  # its own GridMap class
     e, r = cfg.env, cfg.env.rewards  # make_base_env's arguments
-    base = env_cls(maps, int(e.n_envs), max_steps=int(e.max_steps), start=start_mode(e),
+    base = env_cls(maps, int(e.n_envs), max_steps=int(e.max_steps), start=_settings(cfg).env.start,
                    map_sampling="random" if len(maps) > 1 else "cycle",
                    block_corner_cutting=bool(e.block_corner_cutting), reward_dirty=float(r.dirty),
                    reward_clean=float(r.clean), reward_obstacle=float(r.obstacle),

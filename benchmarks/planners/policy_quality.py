@@ -44,7 +44,7 @@ from components.env.env import CleaningEnv  # noqa: E402
 from components.env.maps.suites import suite_rooms  # noqa: E402
 from components.planners.base import PlannerContext  # noqa: E402
 from components.planners.policy import PolicyPlanner  # noqa: E402
-from pipeline.evaluate_suite import evaluate_suite  # noqa: E402
+from pipeline.evaluate import evaluate_suite  # noqa: E402
 
 CLASSICAL = ("zigzag", "greedy", "tour", "boustrophedon")
 #: The issue's targets on the suite aggregates (argmax actions).

@@ -31,7 +31,8 @@ from hydra import compose, initialize_config_dir  # noqa: E402
 from components.tracking.mlflow_run import FLUSH_EVERY_S  # noqa: E402
 from components.training.checkpoint import rng_state, save_checkpoint  # noqa: E402
 from components.training.loop import LoopState, loop_checkpoint  # noqa: E402
-from pipeline.builders import make_env, make_trainer, plain, training_maps  # noqa: E402
+from pipeline.build import make_env, make_trainer  # noqa: E402
+from pipeline.settings.load import load_settings  # noqa: E402
 
 CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 
@@ -39,10 +40,10 @@ CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 def checkpoint_write_ms(overrides: list[str], tmp: Path, repeats: int) -> dict:
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose("config", overrides=overrides)
-    maps = training_maps(cfg)
-    env = make_env(cfg, maps, seed=0)
-    trainer = make_trainer(cfg, env)
-    part = {**loop_checkpoint(trainer, LoopState()), "rng": rng_state(env.base_env._rng), "config": plain(cfg),
+    settings = load_settings(cfg)
+    env = make_env(settings, settings.maps, seed=0)
+    trainer = make_trainer(settings, env)
+    part = {**loop_checkpoint(trainer, LoopState()), "rng": rng_state(env.base_env._rng), "config": dict(settings.resolved),
             "outbox": [("perf/frames_per_s", 1.0, 0, i, i) for i in range(900)]}
     times = []
     for _ in range(repeats):

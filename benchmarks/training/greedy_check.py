@@ -29,9 +29,9 @@ from hydra import compose, initialize_config_dir  # noqa: E402
 
 from components.training.fast_greedy import GreedyCheck  # noqa: E402
 from components.training.greedy_eval import greedy_episodes  # noqa: E402
-from pipeline.builders import make_env, make_trainer, training_maps  # noqa: E402
-from pipeline.envs import start_mode  # noqa: E402
-from pipeline.train import greedy_cap  # noqa: E402
+from pipeline.build import make_env, make_trainer  # noqa: E402
+from pipeline.settings.load import load_settings  # noqa: E402
+from pipeline.train.session import greedy_cap  # noqa: E402
 
 CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 CASES = {"empty5x5": ["+experiment=paper_literal"], "generated": []}
@@ -48,11 +48,12 @@ def run_case(name: str, overrides: list[str], repeats: int) -> dict:
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose("config", overrides=["task=train", *overrides])
     torch.manual_seed(0)
-    maps = training_maps(cfg)
-    rows = 1 if start_mode(cfg.env) == "fixed" and len(maps) == 1 else 32  # as pipeline/train.py
-    old_env, new_env = (make_env(cfg, maps, n_envs=rows, seed=1) for _ in range(2))
-    policy = make_trainer(cfg, old_env).policy
-    cap = greedy_cap(cfg, maps)
+    settings = load_settings(cfg)
+    maps = settings.maps
+    rows = 1 if settings.env.start == "fixed" and len(maps) == 1 else 32  # as pipeline/train/session.py
+    old_env, new_env = (make_env(settings, maps, n_envs=rows, seed=1) for _ in range(2))
+    policy = make_trainer(settings, old_env).policy
+    cap = greedy_cap(settings)
     check = GreedyCheck(new_env, policy)
     times: dict[str, list[float]] = {"old_ms": [], "new_ms": [], "old_cpu_ms": [], "new_cpu_ms": []}
     equal = True

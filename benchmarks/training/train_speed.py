@@ -27,6 +27,7 @@ from hydra import compose, initialize_config_dir  # noqa: E402
 from components.env.maps.loader import load_map  # noqa: E402
 from components.planners.policy import PolicyPlanner  # noqa: E402
 from pipeline.evaluate import evaluate_map  # noqa: E402
+from pipeline.settings.load import load_settings  # noqa: E402
 from pipeline.train import train  # noqa: E402
 
 CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
@@ -53,7 +54,7 @@ def run_seed(seed: int, tmp: Path, extra: list[str]) -> dict:
     for mode in ("sample", "greedy"):
         torch.manual_seed(seed)
         doc = evaluate_map(gmap, {"policy": PolicyPlanner.from_checkpoint(s["checkpoint"], mode=mode)},
-                           env_cfg=cfg.env, episodes=3, max_steps=50 * gmap.reachable_tiles, echo=None)
+                           env=load_settings(cfg).env.with_start("fixed"), episodes=3, max_steps=50 * gmap.reachable_tiles, echo=None)
         zero_shot[mode] = doc["planners"][0]
     policy = zero_shot["sample"]
     return {"bench": "train_speed", "seed": seed, "solved": s["solved_at_s"] is not None,

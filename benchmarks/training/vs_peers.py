@@ -84,8 +84,10 @@ from omegaconf import DictConfig  # noqa: E402
 from tensordict.nn import TensorDictModule  # noqa: E402
 
 from components.training.greedy_eval import greedy_episodes  # noqa: E402
-from pipeline.builders import make_env, training_maps  # noqa: E402
-from pipeline.train import greedy_cap, train  # noqa: E402
+from pipeline.build import make_env  # noqa: E402
+from pipeline.settings.load import load_settings  # noqa: E402
+from pipeline.train import train  # noqa: E402
+from pipeline.train.session import greedy_cap  # noqa: E402
 
 CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 #: Both trainers give up solving after this long (the main job's own train.max_seconds cap).
@@ -218,7 +220,7 @@ def _sb3_model(cfg: DictConfig, seed: int, masked: bool, env_kind: str = "transf
     from components.peers.sb3_vec_env import CleaningVecEnv
 
     torch.manual_seed(seed)
-    maps = training_maps(cfg)
+    maps = load_settings(cfg).maps
     p = cfg.algo.config
     if masked:
         from sb3_contrib import MaskablePPO
@@ -242,7 +244,7 @@ def _sb3_model(cfg: DictConfig, seed: int, masked: bool, env_kind: str = "transf
 
         venv = PeerVecEnv(peer_env(cfg, maps, seed=seed))
     else:
-        venv = CleaningVecEnv(NumpyBatchedEnv(make_env(cfg, maps, seed=seed), mask_key=mask_key))
+        venv = CleaningVecEnv(NumpyBatchedEnv(make_env(load_settings(cfg), maps, seed=seed), mask_key=mask_key))
     n_envs = int(cfg.env.n_envs)
     if int(p.frames_per_batch) % n_envs:
         raise ValueError(f"algo.config.frames_per_batch: expected a multiple of env.n_envs={n_envs} "
@@ -261,7 +263,7 @@ def _greedy_callback(cfg: DictConfig, maps: list, model, target: float, start: l
     On the peers' env (``env_kind="numba"``) it plays a one-row peer env with plain tensors."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    cap = greedy_cap(cfg, maps)
+    cap = greedy_cap(load_settings(cfg))
     if env_kind == "numba":
         from benchmarks.peers.env import greedy_check
 

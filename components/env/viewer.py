@@ -8,8 +8,8 @@ sequence of ``(row, col, heading)`` states, the start state first and one entry 
 - :func:`grid_after_path`: the int8 tile grid after following a path (``viewer_text``).
 - :func:`render_path_png`: one picture of the room after a path (``viewer_image``).
 - :func:`render_episode_gif`: an animated GIF of an episode (``viewer_image``).
-- :class:`~components.env.viewer_tk.WatchWindow`: a live Tk window (``task=watch``; imported
-  from ``viewer_tk`` itself, as it needs a display).
+- :class:`~components.evaluation.watch_window.WatchWindow`: a live Tk window (``task=watch``;
+  it plays a planner step by step, so it lives with the evaluation, and needs a display).
 
 Example:
     >>> from components.env.viewer import grid_after_path, render_text

@@ -111,8 +111,8 @@ class TrackingError(ValueError):
 
 def store_error(uri: str, err: Exception) -> TrackingError:
     """The one-line error for a tracking store MLflow cannot open (``err`` its reason)."""
-    return TrackingError(f"tracking.uri: expected an MLflow store such as {DEFAULT_URI!r}, a folder or an "
-                         f"http(s):// server, got {uri!r} ({_gist(err)})")
+    return TrackingError(f"tracking.uri: expected an MLflow store such as {DEFAULT_URI!r} (a SQLite file) "
+                         f"or an http(s):// server, got {uri!r} ({_gist(err)})")
 
 
 def _gist(err: Exception) -> str:

@@ -87,7 +87,7 @@ train:
   eval_start: fixed
   # Episodes per planner in that evaluation (a sampling policy differs from episode to episode).
   eval_episodes: 3
-  # Behaviour cloning on a planner's paths before PPO (null: none; see pipeline/warm_start.py
+  # Behaviour cloning on a planner's paths before PPO (null: none; see pipeline/train/warm_start.py
   # and +experiment=cleaner): {planner: tour, rooms: 48, epochs: 30, batch_size: 1024, lr: 0.003},
   # optionally dagger_rounds (rounds of DAgger after cloning: the clone drives, the planner
   # labels; with planner_settings.recover=order for the tour) and dagger_epochs.

@@ -1,6 +1,6 @@
 """``benchmarks/peers/env.py``: the peers' own numba env equals ``CleaningEnv`` under ``variant=all``.
 
-The reference is the env the pipeline builds (``pipeline.builders.make_env``: the variant's
+The reference is the env the pipeline builds (``pipeline.build.make_env``: the variant's
 transforms over a ``CleaningEnv``), seen through TorchRL's ``step_and_maybe_reset`` with
 auto-reset (``components.peers.NumpyBatchedEnv``). Both envs take the same actions, mostly
 towards the nearest dirty tile (so episodes both finish and hit the cap), and every step's
@@ -22,7 +22,8 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.peers.env import DELTAS, PeerCleaningEnv  # noqa: E402
 from components.peers.numpy_batched import NumpyBatchedEnv  # noqa: E402
-from pipeline.builders import make_env, training_maps  # noqa: E402
+from pipeline.build import make_env  # noqa: E402
+from pipeline.settings.load import load_settings  # noqa: E402
 
 #: The heading of each move (d_row + 1, d_col + 1); the centre (no move) goes east.
 _HEADING_OF = np.zeros((3, 3), dtype=np.int64)
@@ -44,8 +45,9 @@ def _actions(obs: np.ndarray, rng: np.random.Generator, greedy: float) -> np.nda
 
 def _compare(overrides: list[str], n_envs: int, steps: int, seed: int, greedy: float = 0.8) -> dict:
     cfg = _config([f"env.n_envs={n_envs}", *overrides])
-    maps = training_maps(cfg)
-    ref = NumpyBatchedEnv(make_env(cfg, maps, seed=seed))
+    settings = load_settings(cfg)
+    maps = settings.maps
+    ref = NumpyBatchedEnv(make_env(settings, maps, seed=seed))
     r = cfg.env.rewards
     peer = PeerCleaningEnv.from_map(maps[0], n_envs, max_steps=int(cfg.env.max_steps), start_mode=str(cfg.env.start),
                                     rewards=(r.dirty, r.clean, r.obstacle, r.per_turn),

@@ -7,7 +7,7 @@ import pytest
 from components.env.env import CleaningEnv
 from components.env.maps.rooms import load_room
 from components.env.viewer_image import COLORS
-from components.env.viewer_tk import SPEEDS, DisplayUnavailable, WatchWindow, open_root, status_lines, tk_layout
+from components.evaluation.watch_window import SPEEDS, DisplayUnavailable, WatchWindow, open_root, status_lines, tk_layout
 from components.evaluation.live import LiveEpisode
 from components.planners.zigzag import ZigzagPlanner
 from conftest import draw

@@ -46,14 +46,16 @@ def test_cleaner_recipe__tiny_run_warm_starts_trains_and_evaluates(tmp_path):
 def test_warm_start__teacher_settings_change_the_teacher_only():
     from hydra import compose, initialize_config_dir
 
-    from pipeline.evaluate import build_planners
-    from pipeline.warm_start import _with_teacher_settings
+    from pipeline.settings.load import load_settings
 
     with initialize_config_dir(config_dir=str(ROOT / "pipeline" / "conf"), version_base=None):
-        cfg = compose("config", overrides=["+experiment=cleaner", "++train.warm_start.planner_settings.row_bias=777"])
-    teacher_cfg = _with_teacher_settings(cfg, "tour", cfg.train.warm_start.planner_settings)
-    assert build_planners(teacher_cfg, ["tour"])["tour"].settings.row_bias == 777
-    assert build_planners(cfg, ["tour"])["tour"].settings.row_bias == cfg.planners.tour.row_bias != 777
+        cfg = compose("config", overrides=["+experiment=cleaner", "++train.warm_start.planner_settings.row_bias=777",
+                                           "env.generator_bank=2"])
+    settings = load_settings(cfg)
+    ws = settings.train.warm_start
+    teacher = settings.planners.with_settings(ws.planner, ws.planner_settings)
+    assert teacher.build(["tour"])["tour"].settings.row_bias == 777
+    assert settings.planners.build(["tour"])["tour"].settings.row_bias == cfg.planners.tour.row_bias != 777
 
 
 def test_cleaner_rl__dagger_then_an_anchored_actor_through_the_cli(tmp_path):

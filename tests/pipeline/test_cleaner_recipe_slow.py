@@ -14,7 +14,7 @@ from components.planners.base import PlannerContext
 from components.planners.boustrophedon import BoustrophedonPlanner
 from components.planners.policy import PolicyPlanner
 from components.planners.zigzag import ZigzagPlanner
-from pipeline.evaluate_suite import evaluate_suite
+from pipeline.evaluate import evaluate_suite
 
 ROOT = Path(__file__).resolve().parents[2]
 

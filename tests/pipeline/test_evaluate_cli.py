@@ -15,8 +15,11 @@ from components.env.maps.rooms import load_room
 from components.planners.boustrophedon import BoustrophedonPlanner
 from components.planners.greedy import GreedyPlanner
 from components.planners.tour import TourPlanner
-from pipeline.errors import ConfigError
-from pipeline.evaluate import build_planners, eval_max_steps, evaluate_map, planner_names
+from pipeline.settings.errors import ConfigError
+from pipeline.build import build_planners
+from pipeline.evaluate import evaluate_map
+from pipeline.settings.evaluate import episode_cap
+from pipeline.settings.load import load_settings
 
 ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "pipeline" / "conf"
@@ -33,6 +36,18 @@ def _cli(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess:
 def _cfg(*overrides: str):
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         return compose(config_name="config", overrides=["task=evaluate", *overrides])
+
+
+def _settings(*overrides: str):
+    return load_settings(_cfg(*overrides))
+
+
+def planner_names(settings) -> list[str]:
+    return list(settings.eval.planners)
+
+
+def eval_max_steps(settings, room) -> int:
+    return episode_cap(settings.eval, settings.env, room)
 
 
 def test_cli__writes_results_json_pictures_and_a_table(tmp_path):
@@ -80,53 +95,52 @@ def test_cli__user_errors_are_one_line_and_exit_non_zero(tmp_path, overrides, me
     (["env.map=kitchen12x8", "eval.episodes=0"], "eval.episodes: expected a positive integer"),
 ], ids=["missing-map", "policy-without-checkpoint", "missing-checkpoint", "bad-episodes"])
 def test_evaluate_task__other_user_errors_are_the_kinds_run_reports_in_one_line(overrides, message):
-    from pipeline.evaluate import evaluate_task
-    from pipeline.run import USER_ERRORS
+    from pipeline.run import USER_ERRORS, run_task
 
     with pytest.raises(USER_ERRORS, match=message):
-        evaluate_task(_cfg(*overrides))
+        run_task(_cfg(*overrides))
 
 
 def test_planner_names__checked_against_the_registry():
-    assert planner_names(_cfg()) == ["random", "zigzag", "greedy", "tour", "boustrophedon", "cleaner"]
-    assert planner_names(_cfg("eval.planners=greedy")) == ["greedy"]
+    assert planner_names(_settings()) == ["random", "zigzag", "greedy", "tour", "boustrophedon", "cleaner"]
+    assert planner_names(_settings("eval.planners=greedy")) == ["greedy"]
     with pytest.raises(ConfigError, match=r"expected names from \['boustrophedon', 'cleaner', 'greedy', 'lane_tour', 'policy', 'policy_sample', "
                                          r"'random', 'tour', 'zigzag'\]"):
-        planner_names(_cfg("eval.planners=[greedy,nope]"))
+        planner_names(_settings("eval.planners=[greedy,nope]"))
     with pytest.raises(ConfigError, match="expected each planner once"):
-        planner_names(_cfg("eval.planners=[greedy,greedy]"))
+        planner_names(_settings("eval.planners=[greedy,greedy]"))
     with pytest.raises(ConfigError, match="expected a list of planner names"):
-        planner_names(_cfg("eval.planners=[]"))
+        planner_names(_settings("eval.planners=[]"))
 
 
 def test_build_planners__from_the_registry_with_the_run_settings(tmp_path):
-    cfg = _cfg("env.block_corner_cutting=true", "seed=9", f"planners.tour.cache_dir={tmp_path}")
+    cfg = _settings("env.block_corner_cutting=true", "seed=9", f"planners.tour.cache_dir={tmp_path}")
     planners = build_planners(cfg, ["random", "greedy", "tour"])
     assert planners["random"].seed == 9 and planners["greedy"].block_corner_cutting
     assert isinstance(planners["tour"], TourPlanner) and planners["tour"].cache.directory == tmp_path
     with pytest.raises(ConfigError, match="planner 'tour': LKH max_trials"):
-        build_planners(_cfg("planners.tour.max_trials=0"), ["tour"])
+        build_planners(_settings("planners.tour.max_trials=0"), ["tour"])
     bcd = build_planners(cfg, ["boustrophedon"])["boustrophedon"]
     assert isinstance(bcd, BoustrophedonPlanner) and bcd.block_corner_cutting and bcd.axes == (1, 0)
     with pytest.raises(ConfigError, match=r"planner 'boustrophedon': axes: expected a non-empty list"):
-        build_planners(_cfg("planners.boustrophedon.axes=[diagonal]"), ["boustrophedon"])
+        build_planners(_settings("planners.boustrophedon.axes=[diagonal]"), ["boustrophedon"])
     with pytest.raises(FileNotFoundError, match="no such file"):
-        build_planners(_cfg(f"eval.checkpoint={tmp_path / 'missing.pt'}"), ["policy"])
+        build_planners(_settings(f"eval.checkpoint={tmp_path / 'missing.pt'}"), ["policy"])
 
 
 def test_eval_max_steps__auto_grows_with_the_room_unless_set():
     room = load_room("living20")
-    assert eval_max_steps(_cfg(), room) == 50 * room.reachable_tiles
-    assert eval_max_steps(_cfg("eval.max_steps_per_tile=1"), room) == 500  # at least env.max_steps
-    assert eval_max_steps(_cfg("eval.max_steps=123"), room) == 123
+    assert eval_max_steps(_settings(), room) == 50 * room.reachable_tiles
+    assert eval_max_steps(_settings("eval.max_steps_per_tile=1"), room) == 500  # at least env.max_steps
+    assert eval_max_steps(_settings("eval.max_steps=123"), room) == 123
     with pytest.raises(ConfigError, match="eval.max_steps: expected a positive integer"):
-        eval_max_steps(_cfg("eval.max_steps=0"), room)
+        eval_max_steps(_settings("eval.max_steps=0"), room)
 
 
 def test_evaluate_map__importable_without_hydra(tmp_path):
     room = load_room("corridor4x30")
     lines = []
-    doc = evaluate_map(room, {"greedy": GreedyPlanner()}, env_cfg=_cfg().env, episodes=1, max_steps=1000,
+    doc = evaluate_map(room, {"greedy": GreedyPlanner()}, env=_settings().env, episodes=1, max_steps=1000,
                        out_dir=tmp_path, pictures=False, echo=lines.append)
     assert doc["planners"][0]["cleaned_all"] == 1.0
     assert (tmp_path / "results.json").is_file() and not list(tmp_path.glob("*.png"))

@@ -16,7 +16,7 @@ from mlflow.tracking import MlflowClient
 from components.env.maps.suites import suite_rooms
 from components.evaluation.aggregate import AGGREGATE_FIELDS
 from components.planners.greedy import GreedyPlanner
-from pipeline.evaluate_suite import evaluate_suite
+from pipeline.evaluate import evaluate_suite
 
 ROOT = Path(__file__).resolve().parents[2]
 PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
@@ -81,14 +81,14 @@ def test_evaluate_suite__without_hydra_first_rooms_with_a_fixed_cap_notes_missin
     (["env.map=suite:smoke", "eval.planners=[astar]"], "unknown planner 'astar'"),
 ], ids=["unknown-suite", "bad-max-rooms", "bad-planner"])
 def test_evaluate_task__suite_user_errors_are_the_kinds_run_reports_in_one_line(tmp_path, overrides, message):
-    from pipeline.evaluate import evaluate_task
+    from pipeline.run import run_task
     from pipeline.run import USER_ERRORS
 
     with initialize_config_dir(config_dir=str(ROOT / "pipeline" / "conf"), version_base=None):
         cfg = compose(config_name="config", overrides=["task=evaluate", f"tracking.uri=sqlite:///{tmp_path}/m.db",
                                                        *overrides])
     with pytest.raises(USER_ERRORS, match=message):
-        evaluate_task(cfg)
+        run_task(cfg)
     assert not (tmp_path / "m.db").exists()
 
 

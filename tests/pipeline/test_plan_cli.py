@@ -15,7 +15,7 @@ import yaml
 
 from cli_inprocess import assert_one_line_error, run_cli
 from components.env.maps.rosmap import read_rosmap
-from pipeline.cli_checks import check_group_choices, check_overrides
+from pipeline.settings.command_line import check_group_choices, check_overrides
 
 ROOT = Path(__file__).resolve().parents[2]
 FREE, OCCUPIED, UNKNOWN = 254, 0, 205

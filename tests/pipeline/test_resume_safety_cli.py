@@ -21,7 +21,7 @@ def test_cli__resume_is_exclusive_and_refuses_changed_settings_or_rooms(tmp_path
     for folder, room in (("A", ROOM_A), ("B", ROOM_B)):
         (tmp_path / folder).mkdir()
         (tmp_path / folder / "room.txt").write_text(room)
-    # 2048 frames learn nothing (pipeline/train.py says so); registered anyway to test the registry.
+    # 2048 frames learn nothing (pipeline/train/session.py says so); registered anyway to test the registry.
     args = tiny(tmp_path, **{"env.map": str(tmp_path / "A" / "room.txt"), "tracking.register_untrained": "true"})
     code, err = run_cli(args, tmp_path)
     assert code == 0, err[-2000:]

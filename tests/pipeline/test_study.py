@@ -12,7 +12,7 @@ import optuna
 import pytest
 from mlflow.tracking import MlflowClient
 
-from pipeline.study_storage import open_storage
+from pipeline.study.storage import open_storage
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -116,7 +116,7 @@ def test_study__a_dead_workers_trial_is_failed_and_retried_with_its_parameters(r
     from omegaconf import OmegaConf
 
     from components.tracking.study_runs import StudyRuns
-    from pipeline.study import PARENT_ATTR
+    from pipeline.study.task import PARENT_ATTR
     settings = OmegaConf.create({"storage": f"sqlite:///{tmp_path}/optuna.db", "heartbeat_s": 1, "grace_s": 2,
                                  "max_retry": 2})
     storage = open_storage(settings)
@@ -132,7 +132,7 @@ def test_study__a_dead_workers_trial_is_failed_and_retried_with_its_parameters(r
                                     tags={"mlflow.parentRunId": parent, "trial": str(dead.number),
                                           "study_role": "train", "study": "shaping"}).info.run_id
     time.sleep(3)
-    with caplog.at_level("WARNING", logger="pipeline.study_stale"):
+    with caplog.at_level("WARNING", logger="pipeline.study.stale"):
         doc, _ = run_study("shaping", **{"study.n_trials": "1", "study.seeds": "[0]", "study.zero_shot_map": "null",
                                          "study.heartbeat_s": "1", "study.grace_s": "2"})
     study = optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db")
@@ -141,7 +141,7 @@ def test_study__a_dead_workers_trial_is_failed_and_retried_with_its_parameters(r
     assert retry.params == first.params and retry.system_attrs["failed_trial"] == first.number
     ended = runs.client.get_run(orphan)
     assert ended.info.status == "FAILED" and ended.data.tags["retried_as"] == f"trial {retry.number}"
-    [line] = [r.getMessage() for r in caplog.records if r.name == "pipeline.study_stale"]
+    [line] = [r.getMessage() for r in caplog.records if r.name == "pipeline.study.stale"]
     assert "trial 0" in line and "no heartbeat" in line and "1 MLflow run(s) ended FAILED" in line
     assert f"retried as trial {retry.number}" in line
     assert doc["failed"] == 1 and doc["complete"] == 1 and doc["running"] == 0
@@ -150,7 +150,7 @@ def test_study__a_dead_workers_trial_is_failed_and_retried_with_its_parameters(r
 
 
 def test_study_alias__task_study_is_study_shaping_unless_a_study_is_named():
-    from pipeline.cli_checks import study_alias
+    from pipeline.settings.command_line import study_alias
     assert study_alias(["task=study", "seed=1"]) == ["seed=1", "study=shaping"]
     assert study_alias(["task=study", "study=ablation"]) == ["study=ablation"]
     assert study_alias(["task=train"]) == ["task=train"]

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import optuna
 
-from pipeline.study_note import study_note
-from pipeline.study_summary import counts
+from pipeline.study.note import study_note
+from pipeline.study.summary import counts
 from studies.ablation import AblationStudy
-from studies.base import best_trials
+from pipeline.study.definition import best_trials
 from studies.shaping import ShapingStudy
 
 FLOAT = optuna.distributions.FloatDistribution(1.0, 3.0)

@@ -197,8 +197,8 @@ def test_tracked_run__nests_under_an_active_parent_and_names_repeat_with_a_suffi
 def test_tracking__extra_tags_take_a_mapping_and_refuse_anything_else():
     from omegaconf import OmegaConf
 
-    from pipeline.errors import ConfigError
-    from pipeline.tracking import extra_tags
+    from pipeline.settings.errors import ConfigError
+    from pipeline.settings.tracking import extra_tags
     assert extra_tags(OmegaConf.create({"study": "ablation", "trial": 3})) == {"study": "ablation", "trial": "3"}
     assert extra_tags(None) == {}
     with pytest.raises(ConfigError, match=r"tracking.tags: expected a mapping such as \{team: robots\}, got 'foo'"):

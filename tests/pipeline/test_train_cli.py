@@ -20,7 +20,7 @@ from mlflow.tracking import MlflowClient
 
 from components.env.maps.generator import RoomGenerator
 from components.training.checkpoint import load_checkpoint
-from pipeline.errors import ConfigError
+from pipeline.settings.errors import ConfigError
 from pipeline.run import run_task
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -151,13 +151,14 @@ def _steps(tmp: Path, run_id: str) -> list[int]:
 
 
 def test_train_compose__generated_rooms_draw_a_room_per_reset(tmp_path, monkeypatch):
-    from pipeline.builders import make_env, training_maps
+    from pipeline.build import make_env
+    from pipeline.settings.load import load_settings
 
     overrides = tiny(tmp_path, **{"env.map": "generated", "env.generator_bank": "6",  # rooms of several sizes
                                   "env.generator.height": "[5,12]", "env.generator.width": "[5,12]"})
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        cfg = compose("config", overrides=overrides)
-    maps = training_maps(cfg)
+        cfg = load_settings(compose("config", overrides=overrides))
+    maps = cfg.maps
     assert len(maps) == 6 and len({m.shape for m in maps}) > 1
     assert all(m.reachable_tiles == m.free_tiles for m in maps)  # generated rooms are connected
     env = make_env(cfg, maps, seed=0)
@@ -181,17 +182,20 @@ def test_train_compose__init_from_starts_from_another_runs_weights(tmp_path, mon
         source = result["summary"]["checkpoint"]
         weights = load_checkpoint(source)["trainer"]["actor"]
         second = compose("config", overrides=tiny(tmp_path, **{
-            "env.map": "kitchen12x8", "train.init_from": source, "train.frames": "1"}))
-    from pipeline.builders import make_env, make_trainer, training_maps
-    from pipeline.train import init_weights
+            "env.map": "kitchen12x8", "train.init_from": source, "train.frames": "1024"}))
+    from pipeline.build import make_env, make_trainer
+    from pipeline.settings.load import load_settings
+    from pipeline.train.session import init_weights
 
-    trainer = make_trainer(second, make_env(second, training_maps(second)))
+    second, other = load_settings(second), None
+    trainer = make_trainer(second, make_env(second, second.maps))
     init_weights(second, trainer)
     for key, value in trainer.actor.state_dict().items():
         assert torch.equal(value, weights[key]), key
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        other = compose("config", overrides=tiny(tmp_path, **{"algo": "dqn", "train.init_from": source}))
-    dqn = make_trainer(other, make_env(other, training_maps(other)))
+        other = load_settings(compose("config", overrides=tiny(tmp_path, **{"algo": "dqn",
+                                                                             "train.init_from": source})))
+    dqn = make_trainer(other, make_env(other, other.maps))
     with pytest.raises(ConfigError, match="expected a 'dqn' checkpoint, got 'ppo'"):
         init_weights(other, dqn)
 
@@ -199,7 +203,7 @@ def test_train_compose__init_from_starts_from_another_runs_weights(tmp_path, mon
 @pytest.mark.parametrize("experiment", [None, *sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))])
 def test_training_maps__generated_rooms_never_use_a_suite_seed(tmp_path, experiment):
     from components.env.maps.suites import SUITES, training_room_seeds
-    from pipeline.builders import training_maps
+    from pipeline.settings.load import load_settings
 
     overrides = ["env.map=generated"] if experiment is None else [f"+experiment={experiment}"]
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
@@ -210,7 +214,7 @@ def test_training_maps__generated_rooms_never_use_a_suite_seed(tmp_path, experim
     assert all(set(seeds).isdisjoint(suite.seeds) for suite in SUITES.values())
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         small = compose("config", overrides=[*overrides, "env.generator_bank=4", "seed=7"])
-    maps = training_maps(small)
+    maps = load_settings(small).maps
     generator = RoomGenerator(**{k: v for k, v in small.env.generator.items() if k != "_target_"})
     assert maps[3] == generator(np.random.default_rng(7 * 100_000 + 3))  # room i from its own seed
 
@@ -220,9 +224,9 @@ def test_training_maps__generated_rooms_never_use_a_suite_seed(tmp_path, experim
     (["env.map=suite:smoke"], "'suite:smoke' is an evaluation suite"),
 ])
 def test_training_maps__settings_that_touch_the_suites_are_refused(overrides, message):
-    from pipeline.builders import training_maps
+    from pipeline.settings.load import load_settings
 
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose("config", overrides=overrides)
     with pytest.raises(ConfigError, match=message):
-        training_maps(cfg)
+        load_settings(cfg)

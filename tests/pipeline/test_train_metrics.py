@@ -6,7 +6,7 @@ from __future__ import annotations
 from mlflow.tracking import MlflowClient
 
 from components.tracking.mlflow_run import TrackedRun
-from pipeline.train_metrics import CheckpointedMetrics, stored_episodes
+from pipeline.train.metrics_queue import CheckpointedMetrics, stored_episodes
 
 
 def test_metric_queue__a_checkpoint_outbox_is_sent_once_whatever_already_arrived(tmp_path):

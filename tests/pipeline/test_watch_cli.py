@@ -16,11 +16,11 @@ from PIL import Image
 from components.env.env import CleaningEnv
 from components.env.maps.loader import load_map
 from components.env.viewer_image import COLORS
-from components.env.viewer_tk import tk_layout
+from components.evaluation.watch_window import tk_layout
 from components.evaluation.runner import run_episodes
 from components.planners.zigzag import ZigzagPlanner
-from pipeline.errors import ConfigError
-from pipeline.watch import watch_task
+from pipeline.settings.errors import ConfigError
+from pipeline.run import run_task
 
 ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "pipeline" / "conf"
@@ -86,4 +86,4 @@ def test_watch__bad_settings_name_the_key(override, message):
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose(config_name="config", overrides=["task=watch", override])
     with pytest.raises(ConfigError, match=message):
-        watch_task(cfg)
+        run_task(cfg)

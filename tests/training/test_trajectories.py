@@ -19,7 +19,8 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from components.training.loop import LoopConfig, train_loop
-from pipeline.builders import elite_marker, make_env, make_trainer, training_maps
+from pipeline.build import elite_marker, make_env, make_trainer
+from pipeline.settings.load import load_settings
 
 CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 #: What each hashed batch holds: the update's inputs (the ES hold's input and output).
@@ -71,12 +72,13 @@ def fingerprint(recipe: str) -> dict:
     the updates received (its output) and of the final weights."""
     with initialize_config_dir(config_dir=str(CONF), version_base=None):
         cfg = compose("config", overrides=[*COMMON, *RECIPES[recipe]])
+    settings = load_settings(cfg)
     torch.manual_seed(int(cfg.seed))
-    maps = training_maps(cfg)
-    env = make_env(cfg, maps, seed=int(cfg.seed))
-    eval_env = make_env(cfg, maps, n_envs=1 if len(maps) == 1 else 32, seed=int(cfg.seed) + 1)
-    trainer = _Tap(make_trainer(cfg, env), "update")
-    elite = _Tap(elite_marker(cfg, env), "__call__")
+    maps = settings.maps
+    env = make_env(settings, maps, seed=int(cfg.seed))
+    eval_env = make_env(settings, maps, n_envs=1 if len(maps) == 1 else 32, seed=int(cfg.seed) + 1)
+    trainer = _Tap(make_trainer(settings, env), "update")
+    elite = _Tap(elite_marker(settings, env), "__call__")
     frames = ITERATIONS * int(trainer.frames_per_batch)
     state = train_loop(env, trainer, LoopConfig(frames=frames, eval_every=2, progress=False),
                        eval_env=eval_env, elite=elite)

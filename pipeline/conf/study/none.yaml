@@ -1,4 +1,4 @@
-# No study: `task` runs once. `study=<name>` runs a study instead (pipeline/study.py, studies/).
+# No study: `task` runs once. `study=<name>` runs a study instead (pipeline/study/, studies/).
 # The shared keys stay (study.storage, ...), so tools may set them whatever the study.
 defaults:
   - _common

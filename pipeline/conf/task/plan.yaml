@@ -3,6 +3,7 @@
 # path as poses in the map's frame (metres, radians) to path.csv and path.yaml in the run
 # folder (hydra.run.dir). See pipeline/plan.py and docs/maps.md ("Paths for a robot").
 task:
+  name: plan
   _target_: pipeline.plan.plan_task
 env:
   start: fixed

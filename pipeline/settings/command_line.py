@@ -1,11 +1,16 @@
-"""Command-line checks Hydra would report in a page of text: one clear line instead."""
+"""Command-line checks made before Hydra composes the config, which it would report in a page of text.
+
+``python -m pipeline.run`` calls :func:`argv_problem` first: an unknown group option
+(``variant=nope``), an override Hydra cannot parse or apply, or a ``hydra.run.dir`` that
+cannot be written is refused in one line (exit status 2).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
 
-CONF_DIR = Path(__file__).parent / "conf"
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
 
 def group_options(group: str, conf_dir: Path = CONF_DIR) -> list[str]:
@@ -138,3 +143,25 @@ def study_alias(argv: Sequence[str]) -> list[str]:
         return list(argv)
     rest = [a for a in argv if a != "task=study"]
     return rest if any(a.startswith("study=") for a in rest) else [*rest, "study=shaping"]
+
+
+def output_problem(argv: Sequence[str]) -> str | None:
+    """The error line for a ``hydra.run.dir`` that cannot be written (Hydra makes it before any of
+    this project's code runs, and reports a failure as a traceback), or None."""
+    from pipeline.settings.errors import ConfigError
+    from pipeline.settings.train import writable_folder
+
+    given = [a.split("=", 1)[1] for a in argv if a.startswith("hydra.run.dir=")]
+    if not given or "${" in given[-1]:
+        return None
+    try:
+        writable_folder(given[-1], "hydra.run.dir")
+    except ConfigError as err:
+        return str(err)
+    return None
+
+
+def argv_problem(argv: Sequence[str]) -> str | None:
+    """The first problem of the command line, or None: group options, overrides, the output folder."""
+    return check_group_choices(argv) or (check_overrides(argv) if "--help" not in argv else None) \
+        or output_problem(argv)

@@ -15,7 +15,7 @@ from typing import Any
 
 import optuna
 
-from studies.base import StudyDefinition, best_trials
+from pipeline.study.definition import StudyDefinition, best_trials
 
 COLUMNS = (("objective", "objective"), ("frames_to_solve", "frames to solve"), ("solved", "solved seeds"),
            ("zeroshot_coverage", "zero-shot coverage"), ("zeroshot_distance_m", "zero-shot distance m"))

@@ -2,58 +2,35 @@
 
 from __future__ import annotations
 
-import importlib.util
 import time
 import warnings
-from typing import Any
 
 import optuna
-from omegaconf import DictConfig
 from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 
-from pipeline.errors import ConfigError
+from pipeline.settings.errors import ConfigError
+from pipeline.settings.study import StudySettings
 
-SCHEMES = ("sqlite", "postgresql")
 #: Tries to open a storage whose tables another worker may be creating at the same moment.
 SCHEMA_ATTEMPTS = 4
 
 
-def _check_url(url: str) -> str:
-    scheme = url.split(":", 1)[0].split("+", 1)[0]
-    if scheme not in SCHEMES or "://" not in url:
-        raise ConfigError(f"study.storage: expected sqlite:///FILE or postgresql://user:pass@host:port/db, got {url!r}")
-    driver = url.split("://", 1)[0].partition("+")[2] or "psycopg"  # SQLAlchemy 2.1's default: psycopg 3
-    if scheme == "postgresql" and importlib.util.find_spec(driver) is None:
-        raise ConfigError(f"study.storage: a postgresql:// storage needs the {driver} package; install it with "
-                          "pip install -e '.[postgres]'")
-    return scheme
-
-
-def _positive(value: Any, key: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ConfigError(f"{key}: expected a positive integer (seconds), got {value!r}")
-    return value
-
-
-def open_storage(s: DictConfig) -> RDBStorage:
+def open_storage(s: StudySettings) -> RDBStorage:
     """``study.storage`` as an ``RDBStorage`` that notices dead workers and retries their trials.
 
     A worker beats every ``study.heartbeat_s`` seconds while a trial runs; a RUNNING trial
     whose last beat is older than ``study.grace_s`` is failed by the next worker that
     starts a trial, and enqueued again with its parameters (at most ``study.max_retry``).
     """
-    url = str(s.storage)
-    scheme = _check_url(url)
-    heartbeat, grace = _positive(s.heartbeat_s, "study.heartbeat_s"), _positive(s.grace_s, "study.grace_s")
-    if grace <= heartbeat:
-        raise ConfigError(f"study.grace_s: expected more than study.heartbeat_s ({heartbeat}), got {grace}")
+    url, heartbeat, grace = s.storage, s.heartbeat_s, s.grace_s
+    scheme = url.split(":", 1)[0].split("+", 1)[0]
     # SQLite: wait for the file lock instead of failing when another process writes.
     engine = {"connect_args": {"timeout": 60}} if scheme == "sqlite" else {"pool_pre_ping": True}
     for attempt in range(SCHEMA_ATTEMPTS):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # heartbeats: stable since 2.8
-                retry = RetryHeartbeatStaleTrialCallback(max_retry=int(s.max_retry))
+                retry = RetryHeartbeatStaleTrialCallback(max_retry=s.max_retry)
                 return RDBStorage(url, engine_kwargs=engine, heartbeat_interval=heartbeat, grace_period=grace,
                                   heartbeat_stale_trial_callback=retry)
         except Exception as err:  # sqlalchemy's errors: a bad host, password or path

@@ -3,7 +3,7 @@
 Everything is written to the run folder and logged to the study's parent MLflow run
 (``optuna/`` for Optuna's plots, ``figures/`` for the study's own, ``trials.csv`` and
 ``study.json`` at the top), and the parent's description holds the results table
-(:mod:`pipeline.study_note`), so the MLflow UI answers a study on one page.
+(:mod:`pipeline.study.note`), so the MLflow UI answers a study on one page.
 """
 
 from __future__ import annotations
@@ -18,12 +18,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
-from omegaconf import DictConfig  # noqa: E402
 
 from components.tracking.links import compare_url  # noqa: E402
 from components.tracking.study_runs import COMPARE_TAG, NOTE_TAG, ROLE_TAG, StudyRuns  # noqa: E402
-from pipeline.study_note import study_note  # noqa: E402
-from studies.base import StudyDefinition, best_trials, completed  # noqa: E402
+from pipeline.settings.study import StudySettings  # noqa: E402
+from pipeline.study.definition import StudyDefinition, best_trials, completed  # noqa: E402
+from pipeline.study.note import study_note  # noqa: E402
 
 log = logging.getLogger(__name__)
 #: Optuna's matplotlib plots written for every study with finished trials.
@@ -61,7 +61,7 @@ def counts(study: optuna.Study) -> dict[str, int]:
             "failed": states.count(S.FAIL), "running": states.count(S.RUNNING), "waiting": states.count(S.WAITING)}
 
 
-def summarize(study: optuna.Study, definition: StudyDefinition, cfg: DictConfig, runs: StudyRuns, parent: str,
+def summarize(study: optuna.Study, definition: StudyDefinition, s: StudySettings, runs: StudyRuns, parent: str,
               out_dir: Path) -> dict[str, Any]:
     """Figures, plots, table, the best trial and the parent's description; the summary document.
 
@@ -71,7 +71,7 @@ def summarize(study: optuna.Study, definition: StudyDefinition, cfg: DictConfig,
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     tally = counts(study)
-    doc: dict[str, Any] = {"study": str(cfg.study.name), "storage": str(cfg.study.storage),
+    doc: dict[str, Any] = {"study": s.name, "storage": s.storage,
                            "parent_run_id": parent, **tally, "best_params": {}, "best_value": float("nan")}
     tags: dict[str, Any] = {f"trials.{k}": v for k, v in tally.items()}
     best = best_trials(study)
@@ -86,18 +86,17 @@ def summarize(study: optuna.Study, definition: StudyDefinition, cfg: DictConfig,
     study.trials_dataframe(attrs=("number", "value", "params", "state", "duration")).to_csv(table, index=False)
     runs.log_artifact(parent, table)
     figures = []
-    if bool(cfg.study.figures):
+    if s.figures:
         for path in optuna_plots(study, out_dir / "optuna"):
             runs.log_artifact(parent, path, "optuna")
-        for path in definition.summarize(study, cfg, out_dir):
+        for path in definition.summarize(study, s.config, out_dir):
             runs.log_artifact(parent, path, "figures")
             figures.append(f"figures/{path.name}")
     runs.log_json(parent, doc, "study.json")
     compare = compare_link(runs, parent)
     if compare is not None:
         tags[COMPARE_TAG] = compare[0]
-    zero = cfg.study.get("zero_shot_map")
-    tags[NOTE_TAG] = study_note(study, definition, str(zero) if zero else None, tally, compare, figures)
+    tags[NOTE_TAG] = study_note(study, definition, s.zero_shot_map, tally, compare, figures)
     runs.set_tags(parent, tags)
     return doc
 

@@ -2,7 +2,7 @@
 
 ``python -m pipeline.run task=evaluate env.map=suite:test eval.planners=[zigzag,greedy,tour]``
 runs each planner on each room (one log line a room, each room with its own auto cap
-:func:`~pipeline.evaluate.eval_max_steps`), writes ``results.json`` (one row per room and
+:func:`~pipeline.settings.evaluate.episode_cap`), writes ``results.json`` (one row per room and
 planner, plus per-planner aggregates; see :mod:`components.evaluation.suite_report`) and
 ``rooms.csv`` to the run folder after every room, prints the aggregate table, draws
 ``suite.png`` and logs one MLflow run with the metrics ``suite/<planner>/<aggregate field>``
@@ -14,7 +14,7 @@ The ``*_vs_zigzag`` ratios need ``zigzag`` among the planners; without it they a
 
 :func:`evaluate_suite` is the same evaluation without Hydra, e.g. for benchmarks::
 
-    from pipeline.evaluate_suite import evaluate_suite
+    from pipeline.evaluate import evaluate_suite
     doc = evaluate_suite("test", {"zigzag": ZigzagPlanner(), "mine": my_policy_planner})
 """
 
@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import OmegaConf
 
 from components.env.maps.grid_map import GridMap
 from components.env.maps.suites import get_suite, suite_rooms
@@ -34,26 +34,25 @@ from components.evaluation.aggregate import CLASSICAL, REFERENCE, aggregate
 from components.evaluation.batched_rooms import run_rooms
 from components.evaluation.caps import auto_max_steps
 from components.evaluation.metrics import CleaningTime, summarize
+from components.evaluation.report import map_info, time_info
 from components.evaluation.runner import Policy
-from components.evaluation.report import RESULTS_FILE, map_info, time_info
-from components.evaluation.suite_report import ROOMS_CSV, format_suite_table, slim_room, write_suite_results
-from pipeline.envs import make_base_env
-from pipeline.errors import ConfigError, positive_int
-from pipeline.evaluate import build_planners, cleaning_time, eval_max_steps, evaluate_map, planner_names
-from pipeline.outputs import output_dir
-from pipeline.store_checks import check_store
+from components.evaluation.suite_report import slim_room, write_suite_results
+from pipeline.build import base_env
+from pipeline.evaluate.room import evaluate_map
+from pipeline.settings.env import EnvSettings, load_env
 
 log = logging.getLogger(__name__)
-_CONFIG = Path(__file__).resolve().parent / "conf" / "config.yaml"
+_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "config.yaml"
 #: Loggers with a line per planner and room (timings, tour solves).
-_CHATTY = ("pipeline.evaluate", "components.planners.tsp")
+_CHATTY = ("pipeline.evaluate.room", "components.planners.tsp")
 
 
-def default_env_cfg() -> DictConfig:
-    """The ``env`` section of ``task=evaluate``'s default config (``pipeline/conf/config.yaml`` with
+def default_env() -> EnvSettings:
+    """The env settings of ``task=evaluate``'s default config (``pipeline/conf/config.yaml`` with
     ``task/evaluate.yaml``'s start: each room's own), without Hydra."""
     task = OmegaConf.load(_CONFIG.parent / "task" / "evaluate.yaml")
-    return OmegaConf.merge(OmegaConf.load(_CONFIG).env, task.env)  # type: ignore[return-value]
+    section = OmegaConf.merge(OmegaConf.load(_CONFIG).env, task.env)
+    return load_env(section, "cpu")  # type: ignore[arg-type]
 
 
 @contextmanager
@@ -98,28 +97,29 @@ def _cap_rule(max_steps: int | Callable[[GridMap], int] | None, env_cap: int) ->
         return max_steps
     if max_steps is None:
         return lambda gmap: auto_max_steps(gmap, env_cap)
-    fixed = positive_int(max_steps, "max_steps")
-    return lambda gmap: fixed
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+        raise ValueError(f"max_steps: expected a positive integer, a function of the room or None, got {max_steps!r}")
+    return lambda gmap: max_steps
 
 
 def _suite_maps(suite: str, max_rooms: int | None, block_corner_cutting: bool) -> list[GridMap]:
     rooms = suite_rooms(suite)
     if max_rooms is not None:
-        rooms = rooms[:positive_int(max_rooms, "eval.max_rooms")]
+        rooms = rooms[:max_rooms]
     return [g if g.block_corner_cutting == block_corner_cutting else
             GridMap(g.obstacles, g.start, g.heading, g.name, block_corner_cutting) for g in rooms]
 
 
-def _batched_rows(rooms: list[GridMap], caps: list[int], planners: Mapping[str, Policy], env_cfg: DictConfig,
-                  episodes: int, seed: int, device: str, progress: Callable[[str], None] | None,
+def _batched_rows(rooms: list[GridMap], caps: list[int], planners: Mapping[str, Policy], env: EnvSettings,
+                  episodes: int, seed: int, progress: Callable[[str], None] | None,
                   time_model: CleaningTime | None = None) -> list[dict[str, object]]:
     """Every room at once, one batched env per planner (:mod:`components.evaluation.batched_rooms`)."""
     results = {}
     for name, planner in planners.items():
         t0 = time.perf_counter()
-        env = make_base_env(env_cfg, rooms, n_envs=len(rooms) * episodes, max_steps=max(caps), seed=seed,
-                            device=device, map_sampling="cycle")
-        results[name] = run_rooms(planner, env, caps)
+        batch = base_env(env, rooms, n_envs=len(rooms) * episodes, max_steps=max(caps), seed=seed,
+                         map_sampling="cycle")
+        results[name] = run_rooms(planner, batch, caps)
         if progress is not None:
             progress(f"{name}: {len(rooms)} rooms x {episodes} episode(s) in one batch [{time.perf_counter() - t0:.1f} s]")
     return [slim_room({**map_info(g), **time_info(time_model),
@@ -127,9 +127,9 @@ def _batched_rows(rooms: list[GridMap], caps: list[int], planners: Mapping[str, 
             for r, g in enumerate(rooms)]
 
 
-def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictConfig | None = None,
+def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env: EnvSettings | None = None,
                    episodes: int = 1, max_steps: int | Callable[[GridMap], int] | None = None,
-                   max_rooms: int | None = None, seed: int = 0, device: str = "cpu",
+                   max_rooms: int | None = None, seed: int = 0,
                    out_dir: str | Path | None = None, batched: bool = False,
                    progress: Callable[[str], None] | None = log.info,
                    time_model: CleaningTime | None = None) -> dict[str, object]:
@@ -137,15 +137,14 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
 
     Args:
         suite: a suite name (``test``, ``smoke``, ``builtin``; ``suite:`` prefix optional).
-        planners: name -> planner or policy (as :func:`~pipeline.evaluate.evaluate_map` takes).
-        env_cfg: the ``env`` config section (rules, rewards; its ``block_corner_cutting``
-            applies to every room); default: :func:`default_env_cfg`.
+        planners: name -> planner or policy (as :func:`~pipeline.evaluate.room.evaluate_map` takes).
+        env: the env settings (rules, rewards, device; its ``block_corner_cutting`` applies to
+            every room); default: :func:`default_env`.
         episodes: episodes per room and planner.
         max_steps: the episode cap: a number, a function of the room, or ``None`` for
-            :func:`~components.evaluation.caps.auto_max_steps` with ``env_cfg.max_steps``.
+            :func:`~components.evaluation.caps.auto_max_steps` with ``env.max_steps``.
         max_rooms: evaluate only the suite's first ``max_rooms`` rooms.
         seed: the env's seed (random starts, sampling planners).
-        device: torch device of the env.
         out_dir: write ``results.json`` and ``rooms.csv`` there (after every room, unless batched).
         batched: play all rooms at once, one batched env per planner (each room still has
             its own cap; the same numbers for deterministic planners, and much faster for a
@@ -156,13 +155,16 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
     Raises:
         MapError: an unknown suite. ValueError: bad ``episodes`` or ``max_rooms``.
     """
-    env_cfg = default_env_cfg() if env_cfg is None else env_cfg
-    episodes = positive_int(episodes, "eval.episodes")
-    rooms = _suite_maps(suite, max_rooms, bool(env_cfg.block_corner_cutting))
-    rule = _cap_rule(max_steps, positive_int(env_cfg.max_steps, "env.max_steps"))
+    env = default_env() if env is None else env
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes: expected a positive integer, got {episodes!r}")
+    if max_rooms is not None and (isinstance(max_rooms, bool) or not isinstance(max_rooms, int) or max_rooms < 1):
+        raise ValueError(f"max_rooms: expected a positive integer or None, got {max_rooms!r}")
+    rooms = _suite_maps(suite, max_rooms, env.block_corner_cutting)
+    rule = _cap_rule(max_steps, env.max_steps)
     caps, names, name = [rule(g) for g in rooms], list(planners), get_suite(suite).name
     if batched:
-        rows = _batched_rows(rooms, caps, planners, env_cfg, episodes, seed, device, progress, time_model)
+        rows = _batched_rows(rooms, caps, planners, env, episodes, seed, progress, time_model)
         doc = _document(name, names, episodes, rows, complete=True, time_model=time_model)
         if out_dir is not None:
             write_suite_results(doc, out_dir)
@@ -172,8 +174,8 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
     for i, (gmap, cap) in enumerate(zip(rooms, caps), 1):
         t0 = time.perf_counter()
         with _quiet(_CHATTY):
-            room = evaluate_map(gmap, planners, env_cfg=env_cfg, episodes=episodes, max_steps=cap,
-                                seed=seed, pictures=False, device=device, echo=None, time_model=time_model)
+            room = evaluate_map(gmap, planners, env=env, episodes=episodes, max_steps=cap,
+                                seed=seed, pictures=False, echo=None, time_model=time_model)
         rows.append(slim_room(room, cap))
         if progress is not None:
             progress(_room_line(i, len(rooms), rows[-1], time.perf_counter() - t0))
@@ -183,44 +185,4 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env_cfg: DictC
     return doc
 
 
-def evaluate_suite_task(cfg: DictConfig) -> dict[str, object]:
-    """``task=evaluate`` when ``env.map`` is ``suite:<name>``."""
-    from components.tracking.mlflow_run import default_uri
-    from components.tracking.suite_run import log_suite
-
-    names = planner_names(cfg)
-    time_model = cleaning_time(cfg)
-    suite = get_suite(str(cfg.env.map)).name
-    max_rooms = cfg.eval.get("max_rooms")
-    if max_rooms is not None:
-        positive_int(max_rooms, "eval.max_rooms")
-    planners = build_planners(cfg, names)
-    check_store(cfg)  # before the evaluation: a store that cannot take its result is said at once
-    out = output_dir()
-    log.info("evaluate %s on suite:%s (%d rooms), %s episode(s) a room", names, suite,
-             len(get_suite(suite)) if max_rooms is None else min(int(max_rooms), len(get_suite(suite))),
-             cfg.eval.episodes)
-    doc = evaluate_suite(suite, planners, env_cfg=cfg.env, episodes=cfg.eval.episodes,
-                         max_steps=lambda g: eval_max_steps(cfg, g), max_rooms=max_rooms, seed=int(cfg.seed),
-                         device=str(cfg.device), out_dir=out, batched=bool(cfg.eval.get("batched", False)),
-                         time_model=time_model)
-    print(format_suite_table(doc))
-    files = [out / RESULTS_FILE, out / ROOMS_CSV]
-    if bool(cfg.eval.get("pictures", True)):
-        from components.evaluation.suite_figure import SUITE_PNG, render_suite_png
-
-        files.append(render_suite_png(doc, out / SUITE_PNG))
-    log.info("wrote %s", ", ".join(str(f) for f in files))
-    try:
-        experiment = str(cfg.tracking.get("eval_experiment") or cfg.tracking.experiment)
-        run_id = log_suite(doc, uri=default_uri(cfg.tracking.get("uri")), experiment=experiment,
-                           run_name=f"evaluate-suite-{suite}-s{int(cfg.seed)}{cfg.tracking.get('run_suffix') or ''}",
-                           params={"seed": int(cfg.seed), "max_rooms": max_rooms}, files=files,
-                           artifacts=cfg.tracking.get("artifacts") or None)
-    except ValueError as err:
-        raise ConfigError(f"tracking.uri: {err}") from err
-    log.info("logged the aggregates to MLflow experiment %s, run %s (a child run per planner)", experiment, run_id)
-    return doc
-
-
-__all__ = ["default_env_cfg", "evaluate_suite", "evaluate_suite_task"]
+__all__ = ["default_env", "evaluate_suite"]

@@ -1,9 +1,11 @@
-"""The tracking store is opened, and found writable, before any work.
+"""The tracking store is opened, and found writable, before any work; and locked where two processes meet.
 
 MLflow reports a store it cannot use only when the first run is written: a read-only store
 after about 100 s of retries, an unreachable server after minutes, a corrupt SQLite file or a
 folder after a whole evaluation, each as a long traceback. :func:`check_store` asks first and
-says what is wrong in one line (a :class:`~pipeline.errors.ConfigError`, exit status 2).
+says what is wrong in one line (a :class:`~components.tracking.store.TrackingError`; the
+command line reports it with exit status 2). An in-memory SQLite store is refused: what it
+holds is gone when the process ends.
 
 :func:`store_lock` serialises what two processes on one local store must not do at once:
 create the SQLite schema (two first runs on a new file raced to ``duplicate column name``),
@@ -23,11 +25,8 @@ from pathlib import Path
 from urllib.parse import urlparse
 
 from mlflow.tracking import MlflowClient
-from omegaconf import DictConfig
 
-from components.tracking.mlflow_run import default_uri, store_error
-from components.tracking.store import local_store_dir
-from pipeline.errors import ConfigError
+from components.tracking.store import TrackingError, default_uri, local_store_dir, store_error
 
 #: Seconds a tracking server has to answer its health check (the issue's limit is 30).
 SERVER_TIMEOUT_S = 10.0
@@ -67,8 +66,8 @@ def _quiet(*names: str) -> Iterator[None]:
             lg.setLevel(level)
 
 
-def _fail(uri: str, reason: str) -> ConfigError:
-    return ConfigError(str(store_error(uri, RuntimeError(reason))))
+def _fail(uri: str, reason: str) -> TrackingError:
+    return store_error(uri, RuntimeError(reason))
 
 
 def _sqlite_path(uri: str) -> Path | None:
@@ -80,7 +79,8 @@ def _check_sqlite(uri: str) -> None:
     """The SQLite file is a database this process may write, or can be created."""
     path = _sqlite_path(uri)
     if path is None:
-        return
+        raise _fail(uri, "an in-memory SQLite store loses every run when the process ends; name a file, "
+                         "e.g. sqlite:///mlflow.db")
     folder = path.parent if path.parent != Path("") else Path(".")
     if path.is_dir():
         raise _fail(uri, f"{str(path)!r} is a folder, not a SQLite file")
@@ -111,14 +111,14 @@ def _check_server(uri: str) -> None:
         raise _fail(uri, f"no answer from the server within {SERVER_TIMEOUT_S:.0f} s: {reason}") from err
 
 
-def check_store(cfg: DictConfig) -> str:
-    """Open ``tracking.uri`` (creating a new SQLite store's tables under :func:`store_lock`); its URI.
+def check_store(given: str | None) -> str:
+    """Open the store ``given`` names (creating a new SQLite store's tables under :func:`store_lock`); its URI.
 
     Raises:
-        ConfigError: an unknown scheme, a folder, a corrupt or read-only SQLite file, a
-            server that does not answer.
+        TrackingError: an unknown scheme, a folder, an in-memory, corrupt or read-only SQLite
+            file, a server that does not answer.
     """
-    uri = default_uri(cfg.tracking.get("uri"))
+    uri = default_uri(given)
     scheme = urlparse(uri).scheme
     if scheme == "sqlite":
         _check_sqlite(uri)
@@ -128,5 +128,5 @@ def check_store(cfg: DictConfig) -> str:
         try:
             MlflowClient(tracking_uri=uri).search_experiments(max_results=1)
         except Exception as err:  # noqa: BLE001 - whatever the store raises, the user gets one line
-            raise ConfigError(str(store_error(uri, err))) from err
+            raise store_error(uri, err) from err
     return uri

@@ -1,9 +1,10 @@
-"""What a study module gives the runner (``pipeline/study.py``), and what a trial gets back.
+"""What a study gives the runner (:mod:`pipeline.study.task`), and what a trial gets back.
 
 A study is a ``StudyDefinition`` named by ``study.definition._target_``: its sampler and
 pruner, its search space or grid (``suggest``), how one trial runs (``run_trial``) and the
-study's own figures (``summarize``). Studies sit beside ``pipeline/``: like it they read the
-Hydra config and call the pipeline's tasks (``pipeline.train.train``) with trial overrides.
+study's own figures (``summarize``). The studies themselves live in ``studies/``, above
+``pipeline/``: they derive each trial's config from the composed one and call the pipeline's
+tasks (``pipeline.train.train``) with it; the runner never imports them (Hydra builds them).
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import optuna
 from omegaconf import DictConfig
 
 from components.tracking.study_runs import ROLE_TAG
-from pipeline.errors import ConfigError
 
 
 @dataclass
@@ -65,7 +65,7 @@ class TrialResult:
 
     ``attrs`` land in the Optuna storage (JSON: curves, paths, per-seed numbers), where
     ``summarize`` finds them whichever worker ran the trial. ``row`` is the trial's line of
-    the study's results table (:func:`studies.runs.result_row`); ``tags`` go on its runs.
+    the study's results table (e.g. ``studies.runs.result_row``); ``tags`` go on its runs.
     """
 
     value: float
@@ -125,14 +125,6 @@ class StudyDefinition:
 
 def _short(value: Any) -> str:
     return f"{value:.3g}" if isinstance(value, float) else str(value)
-
-
-def listed(value: Any, key: str, kind: type | tuple[type, ...] = (int, str)) -> list[Any]:
-    """``value`` as a non-empty list of ``kind``; else ConfigError naming ``key``."""
-    items = list(value) if value is not None and not isinstance(value, (str, int, float)) else None
-    if not items or any(isinstance(v, bool) or not isinstance(v, kind) for v in items):
-        raise ConfigError(f"{key}: expected a non-empty list, e.g. [0, 1, 2], got {value!r}")
-    return items
 
 
 def completed(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:

@@ -15,7 +15,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from components.env.maps.grid_map import GridMap
-from pipeline.errors import ConfigError
 
 #: Sections whose every value changes what a run learns.
 LEARNING_SECTIONS = ("seed", "env", "variant", "algo", "shaping", "dnut")
@@ -25,6 +24,10 @@ TRAIN_OPERATIONAL = {"resume", "resume_override", "progress", "checkpoint_dir", 
                      "eval_maps", "eval_planners", "eval_episodes", "eval_policies", "eval_start", "init_from",
                      "warm_start"}
 OVERRIDE_KEY = "train.resume_override"
+
+
+class ResumeRefused(ValueError):
+    """A resume that would change what the run learns (its settings or its maps)."""
 
 
 def maps_fingerprint(maps: Sequence[GridMap]) -> str:
@@ -90,11 +93,11 @@ def check_resume(state: Mapping[str, Any], config: Mapping[str, Any], maps: Sequ
     """The changes a resume makes (empty: none); refused unless ``override``.
 
     Raises:
-        ConfigError: the resume changes settings that change the learning, or the map.
+        ResumeRefused: the resume changes settings that change the learning, or the map.
     """
     changes = resume_changes(state, config, maps)
     if changes and not override:
         shown = "; ".join(changes[:5]) + (f"; and {len(changes) - 5} more" if len(changes) > 5 else "")
-        raise ConfigError(f"train.resume: the checkpoint was trained with other settings (expected the run's own, "
-                          f"or {OVERRIDE_KEY}=true to resume with these anyway): {shown}")
+        raise ResumeRefused(f"the checkpoint was trained with other settings (expected the run's own, "
+                            f"or {OVERRIDE_KEY}=true to resume with these anyway): {shown}")
     return changes

@@ -1,4 +1,4 @@
-"""The params a tracked run shows: the user-facing resolved config, with readable names.
+"""The params a tracked run shows: the user-facing resolved config, with readable names (built once, here).
 
 Left out: Hydra's own nodes (``_target_``, ``_partial_``), other tasks' sections,
 operational keys (``tracking.*``, ``train.resume``, ``train.progress``, checkpoint
@@ -100,22 +100,21 @@ def train_params(cfg: DictConfig) -> dict[str, Any]:
     return out
 
 
-def evaluate_params(cfg: DictConfig, max_steps: int) -> dict[str, Any]:
-    """Params of a ``task=evaluate`` room run (``max_steps``: the cap actually used)."""
-    out: dict[str, Any] = {"task": "evaluate", "seed": cfg.seed, "device": cfg.device, "env.map": cfg.env.map,
-                           "env.start": cfg.env.start, "env.block_corner_cutting": cfg.env.block_corner_cutting}
-    out.update({"eval.episodes": cfg.eval.episodes, "eval.max_steps": max_steps,
-                "eval.planners": list(cfg.eval.planners) if not isinstance(cfg.eval.planners, str)
-                else [cfg.eval.planners]})
-    if cfg.eval.get("checkpoint") is not None:
-        out["eval.checkpoint"] = cfg.eval.checkpoint
-    for key in ("speed_mps", "turn_s"):  # what prices cleaning_time_s
-        if cfg.eval.get(key) is not None:
-            out[f"eval.{key}"] = cfg.eval[key]
+def evaluate_params(settings: Any, max_steps: int) -> dict[str, Any]:
+    """Params of a ``task=evaluate`` room run (``settings``: the run's :class:`Settings`; ``max_steps``:
+    the cap actually used)."""
+    env, ev = settings.env, settings.eval
+    start = env.start if env.start_tile is None else list(env.start_tile)
+    out: dict[str, Any] = {"task": "evaluate", "seed": settings.seed, "device": settings.device, "env.map": env.map,
+                           "env.start": start, "env.block_corner_cutting": env.block_corner_cutting}
+    out.update({"eval.episodes": ev.episodes, "eval.max_steps": max_steps, "eval.planners": list(ev.planners)})
+    if ev.checkpoint is not None:
+        out["eval.checkpoint"] = ev.checkpoint
+    out["eval.speed_mps"], out["eval.turn_s"] = ev.time.speed_mps, ev.time.turn_s  # what prices cleaning_time_s
     return out
 
 
-def planner_params(cfg: DictConfig, name: str) -> dict[str, Any]:
-    """A planner's own settings from the ``planners`` registry (``planner.<key>``)."""
-    entry = cfg.planners.get(name) if cfg.get("planners") else None
+def planner_params(registry: Any, name: str) -> dict[str, Any]:
+    """A planner's own settings from the registry (``planner.<key>``)."""
+    entry = registry.settings(name)
     return {} if entry is None else {"planner.name": name, **_section(entry, "planner.")}

@@ -2,18 +2,20 @@
 
 Anything that stops a run after it exists (a full disk, a store that stops answering, a
 crash) ends it FAILED with the one-line reason as its ``error`` tag; an interrupt (Ctrl-C,
-SIGINT) or a pruned study trial ends it KILLED. Without this MLflow's exit hook would mark
+SIGINT, SIGTERM) or a pruned study trial ends it KILLED. Without this MLflow's exit hook would mark
 a crashed run FINISHED, or leave it RUNNING.
 """
 
 from __future__ import annotations
 
 import logging
+import signal
 
 import optuna
 
 from components.tracking.mlflow_run import TrackedRun
-from pipeline.cli_checks import one_line
+from pipeline.runs.interrupts import signal_of
+from pipeline.settings.command_line import one_line
 
 log = logging.getLogger(__name__)
 #: Run tag holding the one-line reason a run failed or was stopped.
@@ -23,7 +25,7 @@ ERROR_TAG = "error"
 def reason(err: BaseException) -> str:
     """``err`` in one line: its type and message (an interrupt is just "interrupted")."""
     if isinstance(err, KeyboardInterrupt):
-        return "interrupted (SIGINT)"
+        return f"interrupted ({signal.Signals(signal_of(err)).name})"
     text = one_line(err) or "no message"
     return f"{type(err).__name__}: {text}"
 

@@ -1,0 +1,56 @@
+"""Ctrl-C and SIGTERM that are never lost, and end a run in its true state.
+
+Python raises ``KeyboardInterrupt`` wherever the main thread happens to be when SIGINT
+arrives. If that is inside a finalizer or a weak-reference callback (SQLAlchemy runs some
+during garbage collection), Python prints "Exception ignored in ..." and drops it, and the
+training went on as if nothing had been pressed. :func:`install` keeps a note of the
+signal as well, and :func:`check` (called after every training iteration and before a run
+is marked finished) raises it again when the first one was swallowed.
+
+SIGTERM (what ``timeout``, ``docker stop`` and job schedulers send) is handled the same way:
+it raises :class:`Terminated`, a ``KeyboardInterrupt``, so the run ends KILLED, a study's
+trial FAIL, and the command exits with status 143.
+"""
+
+from __future__ import annotations
+
+import signal
+from types import FrameType
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: stop as for Ctrl-C."""
+
+    signum = signal.SIGTERM
+
+
+_pending: int | None = None
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
+    global _pending
+    _pending = signum
+    raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def install() -> None:
+    """Take over SIGINT and SIGTERM, unless ignored (a background job's SIGINT stays ignored)."""
+    global _pending
+    _pending = None
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _handler)
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _handler)
+
+
+def check() -> None:
+    """Raise the interrupt again if a signal came since :func:`install` (once is enough)."""
+    global _pending
+    if _pending is not None:
+        signum, _pending = _pending, None
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def signal_of(err: BaseException) -> int:
+    """The signal an interrupt stands for: SIGTERM for :class:`Terminated`, else SIGINT."""
+    return int(getattr(err, "signum", signal.SIGINT))

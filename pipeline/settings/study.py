@@ -1,0 +1,97 @@
+"""The ``study`` group: which study, on which Optuna storage, how many trials, how workers stay alive."""
+
+from __future__ import annotations
+
+import importlib.util
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from pipeline.settings.env import instantiate_node
+from pipeline.settings.errors import ConfigError, boolean, optional_positive_int, positive_int
+
+#: Optuna storages a study may use.
+STORAGE_SCHEMES = ("sqlite", "postgresql")
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """The ``study`` group (``pipeline/conf/study/<name>.yaml``).
+
+    Attributes:
+        name: the study's name (also the Optuna study's).
+        storage: the Optuna storage URL.
+        n_trials: trials this command adds (None: a grid's remaining points).
+        max_trials: stop once the study holds this many finished trials (None: no cap).
+        heartbeat_s, grace_s, max_retry: worker liveness (see ``_common.yaml``).
+        experiment: the MLflow experiment of the parent run and its trials.
+        figures: write the study's figures and Optuna's plots.
+        zero_shot_map: the map the trials' policies play zero-shot (None: none).
+        section: the whole ``study`` section, resolved (the parent run's settings).
+        definition: the study's definition (``study.definition._target_``): its space, trials, figures.
+        config: the composed config the definition derives each trial's config from.
+    """
+
+    name: str
+    storage: str
+    n_trials: int | None
+    max_trials: int | None
+    heartbeat_s: int
+    grace_s: int
+    max_retry: int
+    experiment: str
+    figures: bool
+    zero_shot_map: str | None
+    section: Mapping[str, Any]
+    definition: Any
+    config: DictConfig
+
+
+def check_storage_url(url: str, mlflow_uri: str) -> str:
+    """``url``'s scheme if it is an Optuna storage this project can open (and not the MLflow store)."""
+    scheme = url.split(":", 1)[0].split("+", 1)[0]
+    if scheme not in STORAGE_SCHEMES or "://" not in url:
+        raise ConfigError(f"study.storage: expected sqlite:///FILE or postgresql://user:pass@host:port/db, got {url!r}")
+    driver = url.split("://", 1)[0].partition("+")[2] or "psycopg"  # SQLAlchemy 2.1's default: psycopg 3
+    if scheme == "postgresql" and importlib.util.find_spec(driver) is None:
+        raise ConfigError(f"study.storage: a postgresql:// storage needs the {driver} package; install it with "
+                          "pip install -e '.[postgres]'")
+    from components.tracking.store import absolute_sqlite
+
+    if absolute_sqlite(url) == absolute_sqlite(mlflow_uri):
+        raise ConfigError(f"study.storage: expected a database of its own, got the MLflow store {url!r} "
+                          "(tracking.uri); Optuna's tables would be written into it. Use e.g. sqlite:///optuna.db")
+    return scheme
+
+
+def _definition(cfg: DictConfig) -> Any:
+    definition = instantiate_node(cfg.study.definition, f"study={cfg.study.name}")
+    if not callable(getattr(definition, "run_trial", None)):
+        raise ConfigError(f"study.definition: expected a study definition (a pipeline.study.definition."
+                          f"StudyDefinition), got {type(definition).__name__}")
+    return definition
+
+
+def load_study(cfg: DictConfig, mlflow_uri: str) -> StudySettings:
+    """The checked ``study`` group; the definition checks its own keys (``definition.check``)."""
+    s = cfg.study
+    definition = _definition(cfg)
+    definition.check(cfg)
+    n = s.n_trials
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+        raise ConfigError(f"study.n_trials: expected a positive integer or null (a grid: all of it), got {n!r}")
+    if n is None and definition.grid(cfg) is None:
+        raise ConfigError(f"study.n_trials: study={s.name} searches, so it needs a number, got null")
+    url = str(s.storage)
+    check_storage_url(url, mlflow_uri)
+    heartbeat, grace = positive_int(s.heartbeat_s, "study.heartbeat_s"), positive_int(s.grace_s, "study.grace_s")
+    if grace <= heartbeat:
+        raise ConfigError(f"study.grace_s: expected more than study.heartbeat_s ({heartbeat}), got {grace}")
+    zero = s.get("zero_shot_map")
+    return StudySettings(
+        name=str(s.name), storage=url, n_trials=n, max_trials=optional_positive_int(s.max_trials, "study.max_trials"),
+        heartbeat_s=heartbeat, grace_s=grace, max_retry=int(s.max_retry), experiment=str(s.experiment),
+        figures=boolean(s.figures, "study.figures"), zero_shot_map=str(zero) if zero else None,
+        section=OmegaConf.to_container(s, resolve=True), definition=definition, config=cfg)  # type: ignore[arg-type]
