@@ -24,7 +24,7 @@ algo:
     lr: 0.0001
     entropy_coeff: 0.001
     # The actor keeps its cloned weights while PPO fits the critic to it: actor updates after
-    # cloning were measured to trade distance for turns (benchmarks/RESULTS.md). Lower this
+    # cloning were measured to trade distance for turns (benchmarks/LOG.md). Lower this
     # (with a larger train.frames) to let PPO move the actor.
     critic_warmup: 1000000
     networks:
@@ -50,7 +50,7 @@ train:
   eval_episodes: 1
   # Behaviour cloning on the LKH tour's paths in every training room, then PPO. The teacher's
   # tour charges 0.2 tile extra per move that is not east-west (row_bias 2000; the registry's
-  # tour uses 100): a straighter tour to clone, measured on suite:dev (benchmarks/RESULTS.md).
+  # tour uses 100): a straighter tour to clone, measured on suite:dev (benchmarks/LOG.md).
   warm_start:
     planner: tour
     planner_settings:
