@@ -1,4 +1,4 @@
-"""Every metric key of every run a user's study and main job create is a row of the README's schema."""
+"""Every metric key of every run a user's study and main job create is a row of the metric schema (docs/mlflow.md)."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def readme_patterns() -> list[re.Pattern]:
-    """The names of the README's metric schema table, as patterns (``losses/*``, ``eval/<same fields>``)."""
-    text = (ROOT / "README.md").read_text()
+    """The names of the metric schema table (``docs/mlflow.md``), as patterns (``losses/*``, ``eval/<same fields>``)."""
+    text = (ROOT / "docs" / "mlflow.md").read_text()
     table = text.split("| metric | meaning | x-axis (Step) |", 1)[1].split("\n\n", 1)[0]
     patterns = []
     for line in table.splitlines()[2:]:
@@ -40,7 +40,7 @@ def test_schema__every_metric_of_every_run_is_in_the_readme_table_and_names_no_m
     maps = set(BUILTIN_ROOMS)
     for run in runs:
         for key in run.data.metrics:
-            assert any(p.match(key) for p in patterns), f"{run.info.run_name}: {key} is not in the README's schema"
+            assert any(p.match(key) for p in patterns), f"{run.info.run_name}: {key} is not in the schema of docs/mlflow.md"
             assert not any(m in key for m in maps), f"{run.info.run_name}: {key} names a map"
 
 
