@@ -28,7 +28,7 @@ from components.env.maps.generator import generate_room  # noqa: E402
 from components.env.maps.grid_map import GridMap  # noqa: E402
 from components.env.maps.rooms import load_room  # noqa: E402
 from components.evaluation.runner import evaluate_planner  # noqa: E402
-from components.planners.boustrophedon import BoustrophedonPlanner  # noqa: E402
+from components.planners.sweeps.boustrophedon import BoustrophedonPlanner  # noqa: E402
 from components.planners.greedy import GreedyPlanner  # noqa: E402
 from components.planners.zigzag import ZigzagPlanner  # noqa: E402
 

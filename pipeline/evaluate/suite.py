@@ -44,7 +44,7 @@ from pipeline.settings.env import EnvSettings, load_env
 log = logging.getLogger(__name__)
 _CONFIG = Path(__file__).resolve().parents[1] / "conf" / "config.yaml"
 #: Loggers with a line per planner and room (timings, tour solves).
-_CHATTY = ("pipeline.evaluate.room", "components.planners.tsp")
+_CHATTY = ("pipeline.evaluate.room", "components.planners.tours.tsp")
 
 
 def default_env() -> EnvSettings:

@@ -19,7 +19,7 @@ from components.evaluation.path_array import PathArray
 from components.evaluation.runner import evaluate_planner, run_episodes
 from components.planners.greedy import GreedyPlanner
 from components.planners.random import RandomPlanner
-from components.planners.tour import TourPlanner
+from components.planners.tours.tour import TourPlanner
 from components.planners.zigzag import ZigzagPlanner
 from conftest import draw
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from components.planners.base import PlannerContext
-from components.planners.boustrophedon import BoustrophedonPlanner
+from components.planners.sweeps.boustrophedon import BoustrophedonPlanner
 from components.planners.policy import PolicyPlanner
 from components.planners.zigzag import ZigzagPlanner
 from pipeline.evaluate import evaluate_suite

@@ -12,9 +12,9 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from components.env.maps.rooms import load_room
-from components.planners.boustrophedon import BoustrophedonPlanner
+from components.planners.sweeps.boustrophedon import BoustrophedonPlanner
 from components.planners.greedy import GreedyPlanner
-from components.planners.tour import TourPlanner
+from components.planners.tours.tour import TourPlanner
 from pipeline.settings.errors import ConfigError
 from pipeline.build import build_planners
 from pipeline.evaluate import evaluate_map

@@ -16,7 +16,7 @@ from components.env.maps.grid_map import GridMap
 from components.env.maps.rooms import BUILTIN_ROOMS, load_room
 from components.evaluation.runner import evaluate_planner
 from components.planners.base import PlannerContext
-from components.planners.boustrophedon import BoustrophedonPlanner
+from components.planners.sweeps.boustrophedon import BoustrophedonPlanner
 from components.planners.paths import GridGraph
 from components.planners.zigzag import ZigzagPlanner
 from conftest import draw

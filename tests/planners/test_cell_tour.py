@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.planners.cell_tour import EXACT_MAX_CELLS, _exact_kernel, _greedy_order, _viterbi, order_cells
+from components.planners.sweeps.cell_tour import EXACT_MAX_CELLS, _exact_kernel, _greedy_order, _viterbi, order_cells
 
 
 def _costs(k: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

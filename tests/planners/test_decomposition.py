@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.planners.decomposition import Cell, decompose, segments
+from components.planners.sweeps.decomposition import Cell, decompose, segments
 from conftest import draw
 
 

@@ -16,12 +16,12 @@ from components.env.maps.generator import generate_room
 from components.env.maps.grid_map import GridMap
 from components.evaluation.runner import evaluate_planner
 from components.planners.base import PlannerContext
-from components.planners.boustrophedon import BoustrophedonPlanner
-from components.planners.lane_tour import LaneTourPlanner, plan_cost, solve_gtsp
-from components.planners.lanes import SINGLE, STEP_UNITS, decompose_lanes, leg_table_kernel, turn_cost_units
+from components.planners.sweeps.boustrophedon import BoustrophedonPlanner
+from components.planners.tours.lane_tour import LaneTourPlanner, plan_cost, solve_gtsp
+from components.planners.tours.lanes import SINGLE, STEP_UNITS, decompose_lanes, leg_table_kernel, turn_cost_units
 from components.planners.paths import GridGraph
-from components.planners.tour import replay
-from components.planners.turn_opt import improve_order, order_cost
+from components.planners.tours.tour import replay
+from components.planners.tours.turn_opt import improve_order, order_cost
 from conftest import draw
 
 E, NE, N, NW, W, SW, S, SE = range(8)

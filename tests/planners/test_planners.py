@@ -17,7 +17,7 @@ from components.evaluation.runner import evaluate_planner
 from components.planners.base import PlannerContext
 from components.planners.greedy import GreedyPlanner
 from components.planners.random import RandomPlanner
-from components.planners.tour import TourPlanner
+from components.planners.tours.tour import TourPlanner
 from components.planners.zigzag import ZigzagPlanner
 from conftest import draw
 

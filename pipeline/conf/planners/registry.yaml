@@ -12,8 +12,8 @@ zigzag:
 greedy:
   _target_: components.planners.greedy.GreedyPlanner.from_context
 tour:
-  _target_: components.planners.tour.TourPlanner.from_context
-  # LKH settings (components/planners/tsp.py, LKHSettings): ~2.5 s for 590 tiles.
+  _target_: components.planners.tours.tour.TourPlanner.from_context
+  # LKH settings (components/planners/tours/tsp.py, LKHSettings): ~2.5 s for 590 tiles.
   runs: 1
   max_trials: 50
   initial_period: 100
@@ -27,7 +27,7 @@ tour:
   # first dirty tile: a consistent expert for DAgger).
   recover: greedy
 boustrophedon:
-  _target_: components.planners.boustrophedon.BoustrophedonPlanner.from_context
+  _target_: components.planners.sweeps.boustrophedon.BoustrophedonPlanner.from_context
   # Sweep-line directions tried (columns and/or rows); the cheapest plan is kept.
   axes: [columns, rows]
   # Let a cell be swept with its lanes turned 90 degrees (fewer, longer lanes).
@@ -51,8 +51,8 @@ cleaner:
   mode: greedy
 lane_tour:
   # Lanes ordered by a time-priced LKH tour, then 2-opt/or-opt on the exact cleaning time
-  # (components/planners/lane_tour.py, docs/planners.md): issue 18's turn-pricing teacher.
-  _target_: components.planners.lane_tour.LaneTourPlanner.from_context
+  # (components/planners/tours/lane_tour.py, docs/planners.md): issue 18's turn-pricing teacher.
+  _target_: components.planners.tours.lane_tour.LaneTourPlanner.from_context
   # Orders to start from: lane tours rows first / columns first, "tour" (the LKH tile tour),
   # "boustrophedon" (its sweep).
   seeds: [rows, columns]

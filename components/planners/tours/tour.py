@@ -12,7 +12,7 @@ from components.env.constants import CLEAN, DIRTY, TILE_SIZE_M, turn_units
 from components.planners.base import GridPlanner, PlannerContext, RowState, State, next_state
 from components.planners.greedy import greedy_actions
 from components.planners.paths import DIAGONAL_UNITS, METRES_PER_UNIT, STRAIGHT_UNITS, GridGraph
-from components.planners.tsp import LKHSettings, TourCache, default_cache_dir, solve_tour
+from components.planners.tours.tsp import LKHSettings, TourCache, default_cache_dir, solve_tour
 
 
 @dataclass(frozen=True)
@@ -103,9 +103,9 @@ class TourPlanner(GridPlanner):
     Args:
         block_corner_cutting: the env's diagonal rule.
         runs, max_trials, initial_period, lkh_seed, row_bias: solver settings (see
-            :class:`~components.planners.tsp.LKHSettings`).
+            :class:`~components.planners.tours.tsp.LKHSettings`).
         cache_dir: folder of the disk cache of solved tours (default
-            :func:`~components.planners.tsp.default_cache_dir`).
+            :func:`~components.planners.tours.tsp.default_cache_dir`).
         disk_cache: keep solved tours on disk (memory only when False).
         recover: off the plan, ``"greedy"`` or ``"order"`` (above).
     """

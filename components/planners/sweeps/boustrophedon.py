@@ -1,9 +1,9 @@
 """Boustrophedon cellular decomposition: split the room into cells, tour them, sweep each.
 
 What ipa_coverage_planning and most commercial cleaning robots do: the free tiles are
-split into cells by a sweep line (:mod:`components.planners.decomposition`), the cells
+split into cells by a sweep line (:mod:`components.planners.sweeps.decomposition`), the cells
 are ordered, each with its best start corner, by a small tour
-(:mod:`components.planners.cell_tour`), and every cell is swept with back-and-forth
+(:mod:`components.planners.sweeps.cell_tour`), and every cell is swept with back-and-forth
 lanes; the robot travels between lanes and cells by shortest paths.
 """
 
@@ -17,10 +17,10 @@ import numpy as np
 
 from components.env.constants import CLEAN, DIRTY, TILE_SIZE_M
 from components.planners.base import GridPlanner, PlannerContext, RowState, State
-from components.planners.cell_tour import order_cells
-from components.planners.decomposition import Cell, Tile, decompose
+from components.planners.sweeps.cell_tour import order_cells
+from components.planners.sweeps.decomposition import Cell, Tile, decompose
 from components.planners.paths import DIAGONAL_UNITS, METRES_PER_UNIT, STRAIGHT_UNITS, GridGraph
-from components.planners.tour import follow_order, replay
+from components.planners.tours.tour import follow_order, replay
 
 #: Sweep directions by name: lanes along columns (a column sweep) or along rows.
 AXES: dict[str, int] = {"columns": 1, "rows": 0}
@@ -133,7 +133,7 @@ class BoustrophedonPlanner(GridPlanner):
     At an episode start the planner decomposes the reachable tiles along each sweep
     direction of ``axes``, orders the cells and the way each is swept (start corner; lanes
     along the sweep line or, with ``crosswise``, turned 90 degrees where the cell allows)
-    by the cheapest open path (:func:`~components.planners.cell_tour.order_cells`: path
+    by the cheapest open path (:func:`~components.planners.sweeps.cell_tour.order_cells`: path
     length plus ``turn_weight`` per 45-degree unit of lane changes), expands the order into
     moves (shortest paths between lanes and cells, skipping tiles already cleaned on the
     way) and keeps the direction whose path is cheapest (metres plus ``turn_weight`` per

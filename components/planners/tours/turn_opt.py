@@ -25,7 +25,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from components.planners.lanes import INF, STEP_UNITS, leg_table_kernel, order_actions_kernel
+from components.planners.tours.lanes import INF, STEP_UNITS, leg_table_kernel, order_actions_kernel
 from components.planners.paths import GridGraph
 
 #: Longest run a kick of the iterated local search moves.

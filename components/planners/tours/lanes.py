@@ -1,6 +1,6 @@
 """Straight lanes of a room and paths between robot poses priced in cleaning time.
 
-The lane tour (:mod:`components.planners.lane_tour`) covers a room lane by lane. This
+The lane tour (:mod:`components.planners.tours.lane_tour`) covers a room lane by lane. This
 module holds its two building blocks:
 
 - :func:`decompose_lanes` splits the reachable tiles into straight *lanes*: maximal runs
@@ -12,7 +12,7 @@ module holds its two building blocks:
   least cleaning time ``distance / speed + rotations * turn_s`` (exactly, not as a
   tie-break as in :meth:`~components.planners.paths.GridGraph.plan`).
 
-- the leg table of the exact local search (:mod:`components.planners.turn_opt`): the
+- the leg table of the exact local search (:mod:`components.planners.tours.turn_opt`): the
   cheapest path between every two tiles leaving in any direction, each leg back the same
   path reversed, and the actions that walk an order's legs (:func:`order_actions_kernel`,
   :func:`refollow`).
@@ -294,7 +294,7 @@ def refollow(graph: GridGraph, grid: np.ndarray, state: tuple[int, int, int], ti
 
     Where the leg table fixes one path a leg whatever the robot's heading, this plans every
     leg that is not a single move from the robot's actual state, with the turn into the
-    next leg's first move priced at the arrival (:func:`~components.planners.lanes.leg_kernel`).
+    next leg's first move priced at the arrival (:func:`~components.planners.tours.lanes.leg_kernel`).
     """
     work = np.array(grid, copy=True)
     work[state[0], state[1]] = CLEAN

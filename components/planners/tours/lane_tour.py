@@ -1,10 +1,10 @@
 """Lane tour: straight lanes ordered by an LKH tour that prices every turn in cleaning time.
 
-The LKH tile tour (:mod:`components.planners.tour`) minimises distance and sees turns only
+The LKH tile tour (:mod:`components.planners.tours.tour`) minimises distance and sees turns only
 through a crude bias, so it saves distance and loses it again in rotations. This planner
 optimises the cleaning time ``distance / speed + rotations * turn_s`` itself:
 
-1. the reachable tiles are split into straight lanes (:func:`~components.planners.lanes.decompose_lanes`:
+1. the reachable tiles are split into straight lanes (:func:`~components.planners.tours.lanes.decompose_lanes`:
    rows first or columns first, both tried);
 2. every lane is a cluster of poses: a lane of 2+ tiles is swept in one of its two
    directions, a one-tile lane is entered facing one of the 8 headings; the cost between
@@ -16,7 +16,7 @@ optimises the cleaning time ``distance / speed + rotations * turn_s`` itself:
 4. the lanes are followed in that order, skipping tiles already cleaned on the way, each
    leg again the cheapest time-priced path;
 5. the tile order of that path is improved by 2-opt and or-opt on the exact cleaning time
-   (:mod:`components.planners.turn_opt`).
+   (:mod:`components.planners.tours.turn_opt`).
 
 :class:`LaneTourPlanner` does this from each of its seed orders (rows first, columns first,
 and optionally the LKH tile tour or boustrophedon's sweep) and keeps the plan of least
@@ -35,15 +35,15 @@ import numpy as np
 
 from components.env.constants import CLEAN, DIRTY, N_HEADINGS
 from components.evaluation.metrics import CleaningTime
-from components.planners.boustrophedon import BoustrophedonPlanner
+from components.planners.sweeps.boustrophedon import BoustrophedonPlanner
 from components.planners.base import GridPlanner, PlannerContext, RowState, State, next_state
-from components.planners.lanes import (AXIS_DIRECTION, INF, SINGLE, STEP_UNITS, Tile, arrival_add,
+from components.planners.tours.lanes import (AXIS_DIRECTION, INF, SINGLE, STEP_UNITS, Tile, arrival_add,
                                        cost_matrix_kernel, decompose_lanes, leg_kernel, leg_table_kernel, refollow,
                                        turn_add, turn_cost_units)
 from components.planners.paths import GridGraph
-from components.planners.tour import replay
-from components.planners.tsp import LKHSettings, TourCache, default_cache_dir, solve_tour
-from components.planners.turn_opt import improve_order
+from components.planners.tours.tour import replay
+from components.planners.tours.tsp import LKHSettings, TourCache, default_cache_dir, solve_tour
+from components.planners.tours.turn_opt import improve_order
 
 #: Up to this many lanes the order is found by enumeration (exact).
 EXACT_MAX_LANES: int = 5
@@ -58,7 +58,7 @@ class LaneNodes:
     """The poses of a lane decomposition, one GTSP node each.
 
     Attributes:
-        lanes: ``(axis, tiles)`` of every lane (see :func:`~components.planners.lanes.decompose_lanes`).
+        lanes: ``(axis, tiles)`` of every lane (see :func:`~components.planners.tours.lanes.decompose_lanes`).
         cluster: int64 ``[N]``, the lane of each node.
         direction: int64 ``[N]``, the sweep direction of a lane node; the arrival heading of
             a one-tile lane's node.
@@ -292,9 +292,9 @@ class LaneTourPlanner(GridPlanner):
 
     At an episode start the planner makes a tile order from each of its ``seeds``: a lane
     tour with rows first, one with columns first (see the module docstring) or the LKH tile
-    tour (:func:`~components.planners.tsp.solve_tour`, row bias ``tour_row_bias``); improves
+    tour (:func:`~components.planners.tours.tsp.solve_tour`, row bias ``tour_row_bias``); improves
     each by 2-opt and or-opt on the exact cleaning time of the followed path
-    (:func:`~components.planners.turn_opt.improve_order`, unless ``improve`` is False),
+    (:func:`~components.planners.tours.turn_opt.improve_order`, unless ``improve`` is False),
     and follows the one of least ``distance / speed_mps + rotations * turn_s``. Plans are
     kept in memory per ``(layout, start, heading)``; should the robot leave the plan, it
     finishes the room greedily from where it is.
@@ -309,7 +309,7 @@ class LaneTourPlanner(GridPlanner):
         n_near: candidate legs a tile of the local search (see ``improve_order``).
         kicks: rounds of iterated local search after the first local optimum.
         runs, max_trials, initial_period, lkh_seed: LKH settings (see
-            :class:`~components.planners.tsp.LKHSettings`) of the lane and tile tours.
+            :class:`~components.planners.tours.tsp.LKHSettings`) of the lane and tile tours.
         tour_row_bias: the tile tour's row bias (seed ``"tour"`` only).
 
     Raises:
