@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+import decimal
 import math
 
 import torch
@@ -48,6 +49,21 @@ def auto_cap(base: float) -> int | None:
     while k > 0 and base ** k > _F32_MAX / HEADROOM:  # guard the float rounding of log
         k -= 1
     return k
+
+
+def power_table(base: float, cap: int) -> torch.Tensor:
+    """``base**k`` for ``k = 0..cap`` in float64, each correctly rounded: the same bits on every machine.
+
+    ``torch.pow``'s CPU kernel is chosen by instruction set at run time and its float64 results
+    differ in the last bit between them (docs/reliability.md, "What is reproducible"); decimal
+    arithmetic is software, and 40 digits keep ``cap`` products far below float64's rounding.
+    """
+    context = decimal.Context(prec=40)
+    b, power, out = decimal.Decimal(base), decimal.Decimal(1), [1.0]
+    for _ in range(cap):
+        power = context.multiply(power, b)
+        out.append(float(power))
+    return torch.tensor(out, dtype=torch.float64)
 
 
 class StackedValueShaping(Transform):
@@ -109,7 +125,7 @@ class StackedValueShaping(Transform):
         """``base**k`` in float64 for ``k = 0..k_cap`` on ``device`` (needs a cap)."""
         table = self._powers
         if table is None or table.device != device:
-            table = torch.pow(self.base, torch.arange(self.k_cap + 1, dtype=torch.float64)).to(device)
+            table = power_table(self.base, self.k_cap).to(device)
             self._powers = table
         return table
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import pytest
 import torch
@@ -10,7 +11,7 @@ from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
 from components.env.env import CleaningEnv
-from components.transforms.stacked_shaping import StackedValueShaping, auto_cap
+from components.transforms.stacked_shaping import StackedValueShaping, auto_cap, power_table
 
 
 def _env(drawn_map, rows, n=1, transform=None, **kw) -> TransformedEnv:
@@ -115,6 +116,15 @@ def test_stacked_shaping__numba_step_equals_the_torch_formula_bit_for_bit(base, 
         expected = (reward.double() + table[k]).clamp(-3.4028234663852886e38, 3.4028234663852886e38).float()
         shaped = rs.shape_reward(reward, streak)
         assert torch.equal(rs.k, k) and torch.equal(shaped, expected)
+
+
+@pytest.mark.parametrize("base", [1.5, 1.37, 1.01, 2.5])
+def test_stacked_shaping__power_table_is_correctly_rounded(base):
+    # Exact rationals: the table must not depend on a CPU's pow kernel (torch.pow's float64
+    # bits differ between instruction sets).
+    cap = auto_cap(base)
+    exact = [float(Fraction(base) ** k) for k in range(cap + 1)]
+    assert power_table(base, cap).tolist() == exact
 
 
 def test_stacked_shaping__max_streak_caps_k():
