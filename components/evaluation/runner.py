@@ -76,13 +76,14 @@ class _Tally:
         self.collisions = np.zeros(n, dtype=np.int64)
         self.revisits = np.zeros(n, dtype=np.int64)
         self.steps = np.zeros(n, dtype=np.int64)
-        self.dirty_left = np.zeros(n, dtype=np.int64)
+        self.dirty_left = np.zeros(n, dtype=np.int64)  # now while a row plays, at its end after
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
 
     def start(self, td: TensorDictBase) -> None:
         """Rows with nothing left to clean at reset (a one-tile room) end there, after 0 steps."""
-        clean = td.get("dirty_left").detach().cpu().numpy().reshape(-1) == 0
+        self.dirty_left = td.get("dirty_left").detach().cpu().numpy().reshape(-1).astype(np.int64)
+        clean = self.dirty_left == 0
         self.terminated |= clean
         self.alive &= ~clean
 
@@ -95,13 +96,14 @@ class _Tally:
         self.turns += np.where(a, col("turns"), 0)
         self.collisions += a & collision
         self.revisits += a & ~collision & ~col("new_tile")
+        # Every step, not only at a row's end: the progress line reads coverage from it.
+        self.dirty_left = np.where(a, col("dirty_left"), self.dirty_left)
         done = col("done")
         if self.caps is not None:
             done = done | (col("step_count") >= self.caps)
         ended = a & done
         if ended.any():
             self.steps[ended] = col("step_count")[ended]
-            self.dirty_left[ended] = col("dirty_left")[ended]
             self.terminated[ended] = col("terminated")[ended]
             self.truncated[ended] = ~self.terminated[ended]  # ended without being clean: cut at a cap
             self.alive = a & ~done
