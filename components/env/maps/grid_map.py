@@ -2,19 +2,65 @@
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import numba
 import numpy as np
 
 from components.env.constants import DELTAS, N_HEADINGS, TILE_SIZE_M
 from components.env.maps.errors import MapError
 
 
+_DR = np.array([d[0] for d in DELTAS], dtype=np.int64)
+_DC = np.array([d[1] for d in DELTAS], dtype=np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _flood(obstacles, first, block, labels, label, queue):  # pragma: no cover - compiled
+    """Give ``label`` to every free tile reachable from flat tile ``first``; returns their count."""
+    h, w = obstacles.shape
+    labels[first // w, first % w] = label
+    queue[0] = first
+    head, tail = 0, 1
+    while head < tail:
+        r, c = queue[head] // w, queue[head] % w
+        head += 1
+        for k in range(8):
+            dr, dc = _DR[k], _DC[k]
+            nr, nc = r + dr, c + dc
+            if nr < 0 or nr >= h or nc < 0 or nc >= w or obstacles[nr, nc] or labels[nr, nc] >= 0:
+                continue
+            if block and dr != 0 and dc != 0 and (obstacles[r, nc] or obstacles[nr, c]):
+                continue
+            labels[nr, nc] = label
+            queue[tail] = nr * w + nc
+            tail += 1
+    return tail
+
+
+@numba.njit(cache=True, nogil=True)
+def _label_parts(obstacles, block):  # pragma: no cover - compiled
+    """Connected parts of the free floor in one pass: labels (-1 obstacle), sizes and first tiles."""
+    h, w = obstacles.shape
+    labels = np.full((h, w), -1, dtype=np.int32)
+    queue = np.empty(h * w, dtype=np.int64)
+    sizes, firsts = np.empty(h * w, dtype=np.int64), np.empty(h * w, dtype=np.int64)
+    n = 0
+    for first in range(h * w):
+        if obstacles[first // w, first % w] or labels[first // w, first % w] >= 0:
+            continue
+        sizes[n] = _flood(obstacles, first, block, labels, n, queue)
+        firsts[n] = first
+        n += 1
+    return labels, sizes[:n], firsts[:n]
+
+
 def reachable_mask(obstacles: np.ndarray, start: tuple[int, int],
                    block_corner_cutting: bool = False) -> np.ndarray:
     """Tiles the robot can reach from ``start`` by the SPEC's move rules (8-connected BFS).
+
+    One compiled flood fill, linear in the map's tiles (a Python BFS took 6 s a million tiles).
 
     Args:
         obstacles: bool ``[H, W]``, True where a tile is an obstacle.
@@ -24,21 +70,12 @@ def reachable_mask(obstacles: np.ndarray, start: tuple[int, int],
     Returns:
         bool ``[H, W]``, True for every tile reachable from ``start`` (start included).
     """
+    obstacles = np.ascontiguousarray(obstacles, dtype=bool)
     h, w = obstacles.shape
-    seen = np.zeros((h, w), dtype=bool)
-    seen[start] = True
-    queue = deque([start])
-    while queue:
-        r, c = queue.popleft()
-        for dr, dc in DELTAS:
-            nr, nc = r + dr, c + dc
-            if not (0 <= nr < h and 0 <= nc < w) or obstacles[nr, nc] or seen[nr, nc]:
-                continue
-            if block_corner_cutting and dr != 0 and dc != 0 and (obstacles[r, nc] or obstacles[nr, c]):
-                continue
-            seen[nr, nc] = True
-            queue.append((nr, nc))
-    return seen
+    labels = np.full((h, w), -1, dtype=np.int32)
+    queue = np.empty(h * w, dtype=np.int64)
+    _flood(obstacles, int(start[0]) * w + int(start[1]), bool(block_corner_cutting), labels, 0, queue)
+    return labels == 0
 
 
 def default_start(obstacles: np.ndarray, block_corner_cutting: bool = False) -> tuple[int, int] | None:
@@ -48,24 +85,15 @@ def default_start(obstacles: np.ndarray, block_corner_cutting: bool = False) -> 
     connected part of the free floor, connected by the move rules (8 neighbours; with
     ``block_corner_cutting`` no diagonal past an obstacle side tile). Ties go to the part
     whose first tile comes first. Real floor plans hold small pockets (a cupboard, a
-    scanning artefact): the first free tile overall can lie in one of them.
+    scanning artefact): the first free tile overall can lie in one of them. One labelling
+    pass finds every part (a map of 250,000 one-tile pockets once took a BFS each).
     """
-    obstacles = np.asarray(obstacles, dtype=bool)
-    free = ~obstacles
-    left = int(free.sum())
-    seen = np.zeros_like(free)
-    best: tuple[int, tuple[int, int]] | None = None
-    width = obstacles.shape[1]
-    while left and (best is None or left > best[0]):  # a part larger than the best may remain
-        first = int(np.flatnonzero(free & ~seen)[0])
-        tile = divmod(first, width)
-        part = reachable_mask(obstacles, tile, block_corner_cutting)
-        size = int(part.sum())
-        if best is None or size > best[0]:
-            best = (size, (int(tile[0]), int(tile[1])))
-        seen |= part
-        left -= size
-    return None if best is None else best[1]
+    obstacles = np.ascontiguousarray(obstacles, dtype=bool)
+    _, sizes, firsts = _label_parts(obstacles, bool(block_corner_cutting))
+    if not sizes.size:
+        return None
+    first = int(firsts[int(np.argmax(sizes))])  # argmax: the first of equal sizes, parts in reading order
+    return divmod(first, obstacles.shape[1])
 
 
 @dataclass(frozen=True, eq=False)

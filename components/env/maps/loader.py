@@ -26,7 +26,21 @@ READERS: dict[str, Callable[[Path], GridMap]] = {
 }
 
 
-def load_map(spec: str | os.PathLike[str]) -> GridMap:
+def unreachable_warning(gmap: GridMap, source: str | None = None) -> str | None:
+    """The warning for free tiles ``gmap``'s start cannot reach (None when it reaches them all).
+
+    It names the map's own start, so call it once the start is final (after ``with_start``).
+    """
+    lost = gmap.free_tiles - gmap.reachable_tiles
+    if not lost:
+        return None
+    where = f" ({source})" if source else ""
+    return (f"map {gmap.name}{where}: {lost} of {gmap.free_tiles} free tiles cannot be reached from the start "
+            f"{gmap.start}; they are left out of coverage (it counts the {gmap.reachable_tiles} tiles the start "
+            f"reaches, {100 * gmap.reachable_share:.1f}% of the free floor)")
+
+
+def load_map(spec: str | os.PathLike[str], start: tuple[int, int] | None = None) -> GridMap:
     """A map from a built-in room name or a file path, the format chosen by extension.
 
     ``.txt``/``.room`` is the project's text format, ``.map`` MovingAI and
@@ -36,19 +50,21 @@ def load_map(spec: str | os.PathLike[str]) -> GridMap:
 
     Args:
         spec: A name from :data:`~components.env.maps.rooms.BUILTIN_ROOMS` or a path.
+        start: ``(row, col)`` of the start instead of the map's own (its heading kept); the
+            reachable tiles and the warning follow it.
 
     Returns:
         The map.
 
     Raises:
-        MapError: neither a built-in name nor an existing file, or an unsupported
-            extension; :class:`~components.env.maps.errors.MapFormatError` for a file
-            that does not parse.
+        MapError: neither a built-in name nor an existing file, an unsupported extension,
+            or a ``start`` outside the map or on an obstacle;
+            :class:`~components.env.maps.errors.MapFormatError` for a file that does not parse.
     """
     if not isinstance(spec, (str, os.PathLike)):
         raise MapError(f"expected a room name or a map file path, got {spec!r}")
     if isinstance(spec, str) and spec in BUILTIN_ROOMS:
-        return load_room(spec)
+        return _with_start(load_room(spec), start, None)
     path = Path(spec)
     extensions = ", ".join(READERS)
     if not path.is_file():
@@ -58,9 +74,13 @@ def load_map(spec: str | os.PathLike[str]) -> GridMap:
     if reader is None:
         raise MapError(f"map file {str(path)!r}: expected an extension one of {extensions}, "
                        f"got {path.suffix or 'none'!r}")
-    gmap = reader(path)
-    if gmap.unreachable:
-        logger.warning("map %s (%s): %d of %d free tiles cannot be reached from the start %s; "
-                       "they are left out of coverage", gmap.name, path, len(gmap.unreachable),
-                       gmap.free_tiles, gmap.start)
+    return _with_start(reader(path), start, str(path))
+
+
+def _with_start(gmap: GridMap, start: tuple[int, int] | None, source: str | None) -> GridMap:
+    if start is not None:
+        gmap = gmap.with_start(start)
+    warning = unreachable_warning(gmap, source)
+    if warning is not None:
+        logger.warning(warning)
     return gmap

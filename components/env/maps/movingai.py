@@ -25,7 +25,7 @@ import numpy as np
 
 from components.env.maps.errors import MapError, MapFormatError
 from components.env.maps.grid_map import GridMap
-from components.env.maps.text_format import first_free_tile, read_file_text
+from components.env.maps.text_format import describe_char, first_free_tile, is_decimal, read_file_text, split_lines
 
 FREE_CHARS: str = ".GS"
 BLOCKED_CHARS: str = "@OTW"
@@ -67,7 +67,7 @@ def _parse_header(lines: list[str], source: str) -> tuple[int, int, int]:
             if value != "octile":
                 raise MapFormatError(f"expected map type 'octile', got {value!r}", source, lineno, value_col)
             values[key] = 0
-        elif not (value.isdigit() and int(value) >= 1):
+        elif not (is_decimal(value) and int(value) >= 1):
             raise MapFormatError(f"expected {key} as an integer >= 1, got {value!r}",
                                  source, lineno, value_col)
         else:
@@ -87,10 +87,10 @@ def _parse_rows(lines: list[str], first: int, height: int, width: int, source: s
     rows = []  # grows with the rows read, never with what the header claims
     for r in range(height):
         index = first + r
-        row = lines[index].rstrip()
+        row = lines[index].rstrip(" \t\r")
         for c, char in enumerate(row[:width]):
             if char not in BLOCKED_CHARS and char not in FREE_CHARS:
-                raise MapFormatError(f"unknown tile character {char!r}; expected one of {_allowed()}",
+                raise MapFormatError(f"unknown tile character {describe_char(char)}; expected one of {_allowed()}",
                                      source, index + 1, c + 1)
         if len(row) != width:
             raise MapFormatError(f"expected {width} tiles a row (the header's width), got {len(row)}",
@@ -124,7 +124,7 @@ def parse_movingai(text: str, name: str = "map", source: str = "<string>",
         MapFormatError: a bad header, a wrong number or width of rows, an unknown
             character (with 1-based line and column), no free tile, or a bad start.
     """
-    lines = text.splitlines()
+    lines = split_lines(text)
     height, width, first = _parse_header(lines, source)
     obstacles = _parse_rows(lines, first, height, width, source)
     if first_free_tile(obstacles) is None:

@@ -17,15 +17,14 @@ free only if every pixel it overlaps is free (SPEC section 9); the map covers
 ``ceil(size * resolution / tile)`` tiles, and the part of a border tile outside the
 image counts as unknown, so such a tile is an obstacle. Row 0 is the top of the image.
 The tiles ignore ``origin``; :func:`ros_frame` places them in the map's frame (metres, ``y``
-up) for a robot to follow (:mod:`components.env.maps.frame`). PGM images (``P5`` binary
-and ``P2`` text) are read here; other formats need Pillow.
+up) for a robot to follow (:mod:`components.env.maps.frame`). Images are read by
+:mod:`components.env.maps.images` (PGM there, other formats through Pillow).
 """
 
 from __future__ import annotations
 
 import math
 import os
-import re
 from pathlib import Path
 from typing import Any
 
@@ -33,9 +32,11 @@ import numpy as np
 import yaml
 
 from components.env.constants import TILE_SIZE_M
+from components.env.memory import available_memory_bytes, gib
 from components.env.maps.errors import MapError, MapFormatError
 from components.env.maps.frame import MapFrame
 from components.env.maps.grid_map import GridMap
+from components.env.maps.images import read_image
 from components.env.maps.text_format import first_free_tile, read_file_text
 
 _REQUIRED_KEYS: tuple[str, ...] = ("image", "resolution")
@@ -43,141 +44,37 @@ _OPTIONAL_KEYS: dict[str, Any] = {"origin": [0.0, 0.0, 0.0], "negate": 0, "occup
                                   "free_thresh": 0.196, "mode": "trinary"}
 _MODES: tuple[str, ...] = ("trinary", "scale", "raw")
 _EPS = 1e-6
+#: Most tiles a ROS map may cut into (16384 x 16384, 8 km a side at 0.5 m): past it the resolution
+#: is almost surely wrong (a 2x2 image at 10000 m a pixel is 40000 x 40000 tiles).
+MAX_TILES = 2**28
+#: Bytes a tile costs while a map loads (its obstacles, the pixel pass, reachability's labels and queue).
+LOAD_BYTES_PER_TILE = 24
 
 
-def _line_col(data: bytes, offset: int) -> tuple[int, int]:
-    """1-based line and column of byte ``offset`` in ``data``."""
-    line = data.count(b"\n", 0, offset) + 1
-    return line, offset - (data.rfind(b"\n", 0, offset) + 1) + 1
+class _Marks(dict):
+    """1-based ``(line, column)`` of every top-level key; ``quoted``: keys whose value is quoted."""
+
+    quoted: frozenset[str] = frozenset()
 
 
-def _next_token(data: bytes, pos: int) -> tuple[bytes, int, int]:
-    """The next whitespace-separated PGM token at or after ``pos``, skipping ``#`` comments.
-
-    Returns:
-        ``(token, start offset, end offset)``; the token is empty at end of data.
-    """
-    n = len(data)
-    while pos < n:
-        if data[pos] == ord("#"):
-            end = data.find(b"\n", pos)
-            pos = n if end < 0 else end + 1
-        elif data[pos : pos + 1].isspace():
-            pos += 1
-        else:
-            break
-    start = pos
-    while pos < n and not data[pos : pos + 1].isspace() and data[pos] != ord("#"):
-        pos += 1
-    return data[start:pos], start, pos
-
-
-def _header_int(data: bytes, pos: int, what: str, low: int, high: int, source: str) -> tuple[int, int]:
-    token, start, end = _next_token(data, pos)
-    if not token.isdigit() or not low <= int(token) <= high:
-        got = repr(token.decode("latin-1")) if token else "end of file"
-        raise MapFormatError(f"bad PGM header: expected {what} as an integer in {low}..{high}, got {got}",
-                             source, *_line_col(data, start))
-    return int(token), end
-
-
-def parse_pgm(data: bytes, source: str = "<bytes>") -> np.ndarray:
-    """Decode a PGM image (``P5`` binary or ``P2`` text).
-
-    Args:
-        data: The file's bytes.
-        source: What to call the data in error messages.
-
-    Returns:
-        uint8 ``[H, W]`` grey values scaled to 0..255, row 0 the top of the image.
-
-    Raises:
-        MapFormatError: a bad magic number, header value or raster, with its line and column.
-    """
-    magic = data[:2]
-    if magic not in (b"P5", b"P2"):
-        raise MapFormatError(f"expected a PGM image starting with 'P5' or 'P2', got {magic!r}", source, 1, 1)
-    width, pos = _header_int(data, 2, "the width", 1, 1 << 24, source)
-    height, pos = _header_int(data, pos, "the height", 1, 1 << 24, source)
-    maxval, pos = _header_int(data, pos, "the maximum grey value", 1, 65535, source)
-    count = width * height
-    if magic == b"P5":
-        size = 1 if maxval < 256 else 2
-        raster = data[pos + 1:]
-        if raster[count * size:] in (b"\n", b"\r\n"):  # a line end some writers add after the raster
-            raster = raster[:count * size]
-        if len(raster) < count * size:
-            raise MapFormatError(f"truncated PGM raster: expected {count * size} bytes for {width}x{height} "
-                                 f"pixels, got {len(raster)}", source)
-        if len(raster) > count * size:
-            raise MapFormatError(_size_mismatch(width, height, size, len(raster)), source)
-        values = np.frombuffer(raster, dtype=np.uint8 if size == 1 else ">u2").astype(np.int64)
-    else:
-        values = _parse_p2_raster(data, pos, count, maxval, source)
-    if int(values.max(initial=0)) > maxval:
-        raise MapFormatError(f"expected pixel values <= {maxval} (the header's maximum), got "
-                             f"{int(values.max())}", source)
-    scaled = values if maxval == 255 else np.rint(values * (255.0 / maxval))
-    return scaled.astype(np.uint8).reshape(height, width)
-
-
-def _size_mismatch(width: int, height: int, size: int, got: int) -> str:
-    """The error for a binary raster longer than its header says, naming both sizes."""
-    found = f"{got} bytes"
-    if got % (width * size) == 0:
-        found += f", {width}x{got // (width * size)} pixels at the header's width"
-    return (f"PGM raster size differs from its header: the header says {width}x{height} pixels "
-            f"({width * height * size} bytes), the file holds {found}")
-
-
-def _parse_p2_raster(data: bytes, pos: int, count: int, maxval: int, source: str) -> np.ndarray:
-    """The ``count`` text pixel values of a ``P2`` image after header offset ``pos``."""
-    tokens = re.sub(rb"#[^\n]*", b"", data[pos:]).split()
-    if len(tokens) == count and all(t.isdigit() for t in tokens):
-        values = np.array([int(t) for t in tokens], dtype=np.int64)
-        if int(values.max(initial=0)) <= maxval:
-            return values
-    for index in range(count + 1):  # slow path: find the bad token and where it is
-        token, start, pos = _next_token(data, pos)
-        if index == count:
-            if token:
-                raise MapFormatError(f"PGM raster size differs from its header: expected {count} pixel values "
-                                     f"(the header's size), got more: {len(tokens)}",
-                                     source, *_line_col(data, start))
-            break
-        if not token:
-            raise MapFormatError(f"truncated PGM raster: expected {count} pixel values, got {index}",
-                                 source, *_line_col(data, start))
-        if not token.isdigit() or int(token) > maxval:
-            raise MapFormatError(f"expected a pixel value in 0..{maxval}, got {token.decode('latin-1')!r}",
-                                 source, *_line_col(data, start))
-    raise MapFormatError("unreadable PGM raster", source)  # pragma: no cover - the checks above cover it
-
-
-def read_image(path: Path) -> np.ndarray:
-    """Grey values uint8 ``[H, W]`` of a PGM (read here) or any image Pillow reads."""
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise MapFormatError(f"expected an existing, readable image file, got {exc.strerror or exc}",
-                             str(path)) from exc
-    if data[:2] in (b"P5", b"P2") or path.suffix.lower() == ".pgm":
-        return parse_pgm(data, str(path))
-    try:
-        from PIL import Image  # only needed for non-PGM images
-
-        with Image.open(path) as image:
-            return np.asarray(image.convert("L"), dtype=np.uint8)
-    except OSError as exc:
-        raise MapFormatError(f"expected an image Pillow can read, got: {exc}", str(path)) from exc
-
-
-def _key_marks(text: str) -> dict[str, tuple[int, int]]:
-    """1-based line and column of every top-level key of a YAML mapping."""
+def _key_marks(text: str, source: str) -> _Marks:
+    """Where every top-level key of a YAML mapping is, which values are quoted; a key given twice is
+    refused (YAML keeps the last value silently)."""
     node = yaml.compose(text, Loader=yaml.SafeLoader)
+    marks = _Marks()
     if not isinstance(node, yaml.MappingNode):
-        return {}
-    return {str(k.value): (k.start_mark.line + 1, k.start_mark.column + 1) for k, _ in node.value}
+        return marks
+    quoted = set()
+    for key, value in node.value:
+        name, where = str(key.value), (key.start_mark.line + 1, key.start_mark.column + 1)
+        if name in marks:
+            raise MapFormatError(f"duplicate key {name!r} (first on line {marks[name][0]}); expected each key "
+                                 "once (YAML would keep the last value)", source, *where)
+        marks[name] = where
+        if isinstance(value, yaml.ScalarNode) and value.style in ("'", '"'):
+            quoted.add(name)
+    marks.quoted = frozenset(quoted)
+    return marks
 
 
 def _number(config: dict[str, Any], key: str, marks: dict[str, tuple[int, int]], source: str,
@@ -187,19 +84,22 @@ def _number(config: dict[str, Any], key: str, marks: dict[str, tuple[int, int]],
     ok = ok and (low < value if low_open else low <= value) and value <= high
     if not ok:
         bound = f"> {low}" if high == math.inf else f"in {'(' if low_open else '['}{low}, {high}]"
-        raise MapFormatError(f"expected {key} as a number {bound}, got {value!r}{_text_hint(value)}",
+        hint = _text_hint(key, value, key in getattr(marks, "quoted", ()))
+        raise MapFormatError(f"expected {key} as a number {bound}, got {value!r}{hint}",
                              source, *marks.get(key, (None, None)))
     return float(value)
 
 
-def _text_hint(value: object) -> str:
-    """Why a number reads as text: YAML 1.1 takes ``1e-9`` (no ``.`` before the exponent) as a string."""
+def _text_hint(key: str, value: object, quoted: bool) -> str:
+    """Why a number reads as text: quotes, or YAML 1.1's ``1e-9`` (no ``.`` before the exponent)."""
     try:
         number = float(value) if isinstance(value, str) else None
     except ValueError:
         number = None
     if number is None:
         return ""
+    if quoted:
+        return f", a quoted string (write {key}: {value.strip()} without the quotes: YAML reads a quoted value as text)"
     return f", which YAML reads as text (write {number:.1e}: a '.' before the exponent makes it a number)"
 
 
@@ -218,8 +118,8 @@ def _read_config(yaml_path: Path) -> tuple[dict[str, Any], dict[str, tuple[int, 
     """The YAML settings (defaults filled in) and where each key is."""
     source, text = str(yaml_path), read_file_text(yaml_path)
     try:
+        marks = _key_marks(text, source)
         config = yaml.safe_load(text)
-        marks = _key_marks(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = (mark.line + 1, mark.column + 1) if mark is not None else (None, None)
@@ -263,12 +163,31 @@ def _free_pixels(grey: np.ndarray, config: dict[str, Any], marks: dict[str, tupl
     return occupancy < free_thresh
 
 
+def _tile_count(n_pixels: int, resolution: float, tile_size_m: float) -> int:
+    """Tiles along one axis of ``n_pixels`` pixels (a partial tile at the edge counts)."""
+    return max(1, math.ceil(n_pixels * resolution / tile_size_m - _EPS))
+
+
+def _check_size(shape: tuple[int, int], resolution: float, tile_size_m: float, marks: dict[str, tuple[int, int]],
+                source: str) -> None:
+    """Refuse, before any tile exists, a map past :data:`MAX_TILES` or past the memory free here."""
+    rows, cols = (_tile_count(n, resolution, tile_size_m) for n in shape)
+    tiles, free = rows * cols, available_memory_bytes()
+    need = tiles * LOAD_BYTES_PER_TILE
+    if tiles <= MAX_TILES and (free is None or need <= free):
+        return
+    limit = f"more than the {MAX_TILES} tiles a map may have" if tiles > MAX_TILES else \
+        f"more than the {gib(free)} free here"
+    raise MapFormatError(f"resolution {resolution:g} m a pixel makes the {shape[1]}x{shape[0]}-pixel image "
+                         f"{rows}x{cols} tiles of {tile_size_m:g} m ({tiles:.3g} tiles, about {gib(need)} to load), "
+                         f"{limit}; expected the image's metres a pixel (ROS maps use about 0.01 to 0.1)",
+                         source, *marks.get("resolution", (None, None)))
+
+
 def _tile_ranges(n_pixels: int, resolution: float, tile_size_m: float) -> list[tuple[int, int, bool]]:
     """For each tile along one axis: first pixel, end pixel and whether it lies inside the image."""
-    extent = n_pixels * resolution
-    n_tiles = max(1, math.ceil(extent / tile_size_m - _EPS))
     ranges = []
-    for i in range(n_tiles):
+    for i in range(_tile_count(n_pixels, resolution, tile_size_m)):
         lo, hi = i * tile_size_m / resolution, (i + 1) * tile_size_m / resolution
         first, end = math.floor(lo + _EPS), math.ceil(hi - _EPS)
         ranges.append((first, min(end, n_pixels), end <= n_pixels))
@@ -339,7 +258,9 @@ def read_rosmap(yaml_path: str | os.PathLike[str], tile_size_m: float = TILE_SIZ
     yaml_path = Path(yaml_path)
     source = str(yaml_path)
     config, marks, resolution, image_path = _open_map(yaml_path, tile_size_m)
-    free = _free_pixels(read_image(image_path), config, marks, source)
+    grey = read_image(image_path)
+    _check_size(grey.shape, resolution, float(tile_size_m), marks, source)
+    free = _free_pixels(grey, config, marks, source)
     obstacles = resample_free(free, resolution, float(tile_size_m))
     if first_free_tile(obstacles) is None:
         raise MapFormatError(f"expected at least one free {tile_size_m} m tile, got none "

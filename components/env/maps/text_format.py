@@ -14,13 +14,15 @@ no arrow, so that ``parse_text(to_text(m)) == m`` for every map. Example::
 A map without a start puts the robot, facing east, on the first free tile in reading order
 (top row first, left to right) of the largest connected part of the free floor
 (:func:`~components.env.maps.grid_map.default_start`). A UTF-8 byte order mark, as some
-editors write, is skipped.
+editors write, is skipped. Lines end at ``\n`` or ``\r\n`` only: a form feed or a Unicode
+line separator (U+2028) inside a row is an unknown tile character, not a line break.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import unicodedata
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +39,33 @@ ALLOWED_CHARS: tuple[str, ...] = (OBSTACLE_CHAR, FREE_CHAR, *START_CHARS)
 #: The character :func:`to_text` writes for each heading with an arrow.
 _HEADING_CHARS: dict[int, str] = {0: "R", 2: "^", 4: "<", 6: "v"}
 _HEADING_RE = re.compile(r"^;\s*heading\s*=\s*(?P<value>\S*)\s*$")
+#: Trailing characters a row may carry (an editor's spaces, a Windows line end's ``\r``).
+_TRAILING = " \t\r"
+
+
+def split_lines(text: str) -> list[str]:
+    """The lines of a map file, split at ``\n`` (a ``\r\n``'s ``\r`` left for the row to strip).
+
+    Not ``str.splitlines``, which also breaks at a form feed, U+2028 and other separators:
+    one row with such a character would read as two rows (and a ragged map).
+    """
+    lines = text.split("\n")
+    if lines[-1] == "":  # the file's last line end starts no line
+        lines.pop()
+    return lines
+
+
+def describe_char(char: str) -> str:
+    """``char`` for an error message: its ``repr``, and its Unicode name when it does not print."""
+    if char.isprintable():
+        return repr(char)
+    return f"{char!r} ({unicodedata.name(char, 'a control character')})"
+
+
+def is_decimal(value: str) -> bool:
+    """Whether ``value`` is a non-empty run of ASCII digits (``str.isdigit`` also takes ``²``, which
+    ``int`` refuses)."""
+    return value.isascii() and value.isdigit()
 
 
 def _allowed_list() -> str:
@@ -82,7 +111,7 @@ def _parse_heading_comment(line: str, lineno: int, source: str) -> int | None:
     if match is None:
         return None
     value = match.group("value")
-    if not (value.isdigit() and 0 <= int(value) <= 7):
+    if not (is_decimal(value) and 0 <= int(value) <= 7):
         raise MapFormatError(f"expected a heading 0..7 after 'heading=', got {value!r}",
                              source, lineno, match.start("value") + 1)
     return int(value)
@@ -101,7 +130,7 @@ class _TextParser:
 
     def feed(self, line: str, lineno: int) -> None:
         """Take one line of the file (without its line break)."""
-        stripped = line.rstrip()
+        stripped = line.rstrip(_TRAILING)
         if not stripped:
             return
         if stripped.startswith(";"):
@@ -116,7 +145,7 @@ class _TextParser:
                 cells.append(True)
                 continue
             if char != FREE_CHAR and char not in START_CHARS:
-                raise MapFormatError(f"unknown tile character {char!r}; expected one of {_allowed_list()}",
+                raise MapFormatError(f"unknown tile character {describe_char(char)}; expected one of {_allowed_list()}",
                                      self.source, lineno, col + 1)
             if char in START_CHARS:
                 self._set_start(row, col, START_CHARS[char], lineno)
@@ -172,7 +201,7 @@ def parse_text(text: str, name: str = "map", source: str = "<string>") -> GridMa
             source and, where there is one, the 1-based line and column.
     """
     parser = _TextParser(source)
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(split_lines(text), start=1):
         parser.feed(line, lineno)
     if not parser.rows:
         raise MapFormatError("expected at least one map row, got none", source)

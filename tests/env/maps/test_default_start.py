@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
-import numpy as np
+from collections import deque
 
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from components.env.constants import DELTAS
 from components.env.env import CleaningEnv
-from components.env.maps.grid_map import GridMap, default_start
+from components.env.maps.grid_map import GridMap, default_start, reachable_mask
 from components.env.maps.loader import load_map
 from components.env.maps.movingai import parse_movingai
 from components.env.maps.text_format import parse_text
@@ -66,3 +72,45 @@ def test_text_format__a_utf8_bom_is_accepted(tmp_path):
 def test_map__a_one_tile_room_loads():
     gmap = parse_text(".\n")
     assert gmap.shape == (1, 1) and gmap.start == (0, 0) and gmap.reachable_tiles == 1
+
+
+# ---------------------------------------------------------------- issue 29: one labelling pass
+
+def _reference_reach(obstacles: np.ndarray, start: tuple[int, int], block: bool) -> np.ndarray:
+    """The SPEC's move rules as a plain Python BFS (what grid_map did before its compiled flood)."""
+    h, w = obstacles.shape
+    seen = np.zeros((h, w), dtype=bool)
+    seen[start] = True
+    queue = deque([start])
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in DELTAS:
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < h and 0 <= nc < w) or obstacles[nr, nc] or seen[nr, nc]:
+                continue
+            if block and dr and dc and (obstacles[r, nc] or obstacles[nr, c]):
+                continue
+            seen[nr, nc] = True
+            queue.append((nr, nc))
+    return seen
+
+
+def _reference_start(obstacles: np.ndarray, block: bool) -> tuple[int, int] | None:
+    best, seen = None, np.zeros_like(obstacles)
+    for r, c in zip(*np.nonzero(~obstacles)):
+        if seen[r, c]:
+            continue
+        part = _reference_reach(obstacles, (int(r), int(c)), block)
+        seen |= part
+        if best is None or part.sum() > best[0]:
+            best = (int(part.sum()), (int(r), int(c)))
+    return None if best is None else best[1]
+
+
+@settings(max_examples=150, deadline=None)
+@given(arrays(bool, st.tuples(st.integers(1, 9), st.integers(1, 9)), elements=st.booleans()), st.booleans())
+def test_default_start__labelling_matches_a_bfs_per_part(obstacles, block):
+    assert default_start(obstacles, block) == _reference_start(obstacles, block)
+    for r, c in list(zip(*np.nonzero(~obstacles)))[:5]:
+        np.testing.assert_array_equal(reachable_mask(obstacles, (int(r), int(c)), block),
+                                      _reference_reach(obstacles, (int(r), int(c)), block))

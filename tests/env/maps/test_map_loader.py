@@ -80,3 +80,45 @@ def test_unreachable_tiles_are_logged(tmp_path: Path, caplog: pytest.LogCaptureF
         gmap = load_map(path)
     assert gmap.unreachable == [(0, 3), (0, 4), (1, 3), (1, 4)]
     assert "4 of 8 free tiles cannot be reached" in caplog.text
+
+
+def test_load_map__a_given_start_moves_reachability_and_the_warning(tmp_path: Path,
+                                                                    caplog: pytest.LogCaptureFixture) -> None:
+    # Issue 29: env.start=[0,0] in a one-tile pocket read "coverage 100.0%" and the warning named
+    # the default start (0, 2) of the large part.
+    path = tmp_path / "pocket.txt"
+    path.write_text(".#....\n##....\n......\n", encoding="utf-8")
+    with caplog.at_level(logging.WARNING, logger="components.env.maps.loader"):
+        gmap = load_map(path, start=(0, 0))
+    assert gmap.start == (0, 0) and gmap.reachable_tiles == 1 and gmap.free_tiles == 15
+    assert gmap.reachable_share == pytest.approx(1 / 15)
+    [record] = [r for r in caplog.records if r.name == "components.env.maps.loader"]
+    assert "14 of 15 free tiles cannot be reached from the start (0, 0)" in record.getMessage()
+    assert "6.7% of the free floor" in record.getMessage()
+
+
+def test_load_map__with_start_recomputes_what_the_start_reaches(tmp_path: Path) -> None:
+    path = tmp_path / "room.txt"
+    path.write_text("..#...\n###...\n......\n", encoding="utf-8")
+    gmap = load_map(path)
+    assert gmap.start == (0, 3) and gmap.reachable_tiles == 12
+    moved = gmap.with_start((0, 1))
+    assert moved.reachable_tiles == 2 and moved.unreachable == [(r, c) for r, c in zip(*np.nonzero(~gmap.obstacles))
+                                                                if (r, c) not in ((0, 0), (0, 1))]
+
+
+def test_load_map__a_start_on_an_obstacle_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "room.txt"
+    path.write_text("..#\n...\n", encoding="utf-8")
+    with pytest.raises(MapError, match=r"start \(0, 2\) is on an obstacle"):
+        load_map(path, start=(0, 2))
+
+
+def test_load_map__a_million_one_tile_pockets_load(tmp_path: Path) -> None:
+    # Issue 29: a BFS per part (250,000 of them at 1000x1000) ran past 300 s; one labelling pass now.
+    # 200x200 here (10,000 pockets); benchmarks/reliability/large_rooms.py times the 1000x1000 one.
+    rows = [".#" * 100 if r % 2 == 0 else "#" * 200 for r in range(200)]
+    path = tmp_path / "pockets.txt"
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    gmap = load_map(path)
+    assert gmap.start == (0, 0) and gmap.reachable_tiles == 1 and gmap.free_tiles == 10_000

@@ -89,3 +89,25 @@ def test_a_huge_header_over_few_rows_is_refused_before_allocating() -> None:
     text = "type octile\nheight 2\nwidth 1000000000\nmap\n...\n...\n"
     with pytest.raises(MapFormatError, match="expected 1000000000 tiles a row"):
         parse_movingai(text, source="m.map")
+
+
+@pytest.mark.parametrize("header, line, column", [("height \u00b2\nwidth 3", 2, 8), ("height 1\nwidth 3\u00b2", 3, 7)])
+def test_movingai__a_non_ascii_digit_size_is_a_one_line_error(tmp_path: Path, header: str, line: int,
+                                                              column: int) -> None:
+    from components.env.maps.loader import load_map
+
+    path = tmp_path / "arena.map"
+    path.write_text(f"type octile\n{header}\nmap\n...\n", encoding="utf-8")
+    with pytest.raises(MapFormatError, match="as an integer >= 1, got '") as info:
+        load_map(path)
+    assert (info.value.line, info.value.column) == (line, column)
+
+
+def test_movingai__a_line_separator_inside_a_row_is_an_unknown_tile(tmp_path: Path) -> None:
+    from components.env.maps.loader import load_map
+
+    path = tmp_path / "arena.map"
+    path.write_text("type octile\nheight 2\nwidth 3\nmap\n.\u2028.\n...\n", encoding="utf-8")
+    with pytest.raises(MapFormatError, match=r"unknown tile character '\\u2028' \(LINE SEPARATOR\)") as info:
+        load_map(path)
+    assert (info.value.line, info.value.column) == (5, 2)

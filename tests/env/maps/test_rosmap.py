@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from components.env.maps.errors import MapFormatError
-from components.env.maps.rosmap import parse_pgm, read_rosmap, resample_free
+from components.env.maps.images import parse_pgm
+from components.env.maps.rosmap import read_rosmap, resample_free
 
 FREE, OCCUPIED, UNKNOWN = 254, 0, 205
 YAML = "image: {image}\nresolution: {res}\norigin: [-1.0, -2.0, 0.0]\nnegate: {negate}\n" \
@@ -203,3 +204,65 @@ def test_rosmap__an_exponent_yaml_reads_as_text_is_explained(tmp_path: Path) -> 
         read_rosmap(yaml_path)
     assert "expected resolution as a number > 0.0, got '1e-9', which YAML reads as text" in str(info.value)
     assert "write 1.0e-09" in str(info.value)
+
+
+# ---------------------------------------------------------------- issue 29: hostile ROS maps
+def _load(yaml_path: Path):
+    from components.env.maps.loader import load_map
+
+    return load_map(yaml_path)
+
+
+def test_rosmap__a_map_past_the_tile_limit_is_refused_before_allocating(tmp_path: Path) -> None:
+    import tracemalloc
+
+    # A 2x2 image at 10000 m a pixel is 40000x40000 tiles: a MemoryError at 5 GB before.
+    yaml_path = write_map(tmp_path, np.full((2, 2), FREE, dtype=np.uint8), res=10000)
+    tracemalloc.start()
+    try:
+        with pytest.raises(MapFormatError) as info:
+            _load(yaml_path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 2**24  # nothing of the map's size was allocated
+    assert (info.value.line, info.value.column) == (2, 1)
+    message = str(info.value)
+    assert "resolution 10000 m a pixel makes the 2x2-pixel image 40000x40000 tiles of 0.5 m" in message
+    assert "(1.6e+09 tiles, about 35.8 GiB to load)" in message and "expected the image's metres a pixel" in message
+
+
+def test_rosmap__a_quoted_number_gets_the_hint_about_its_quotes(tmp_path: Path) -> None:
+    yaml_path = write_map(tmp_path, sample_pixels())
+    for quoted in ("'0.25'", '"0.25"'):
+        yaml_path.write_text(yaml_path.read_text().replace("resolution: 0.25", f"resolution: {quoted}"))
+        with pytest.raises(MapFormatError) as info:
+            _load(yaml_path)
+        assert "got '0.25', a quoted string (write resolution: 0.25 without the quotes" in str(info.value)
+        assert "exponent" not in str(info.value)
+        yaml_path.write_text(yaml_path.read_text().replace(f"resolution: {quoted}", "resolution: 0.25"))
+
+
+def test_rosmap__a_duplicate_key_is_refused_naming_it(tmp_path: Path) -> None:
+    # YAML keeps the last value: a second resolution line silently changed the map's scale.
+    yaml_path = write_map(tmp_path, sample_pixels())
+    yaml_path.write_text(yaml_path.read_text() + "resolution: 0.5\n")
+    with pytest.raises(MapFormatError) as info:
+        _load(yaml_path)
+    assert (info.value.line, info.value.column) == (7, 1)
+    assert "duplicate key 'resolution' (first on line 2)" in str(info.value)
+
+
+def test_rosmap__a_16_bit_png_reads_as_the_same_16_bit_pgm(tmp_path: Path) -> None:
+    from PIL import Image
+
+    # 8-bit sample values spread to 16 bits; convert("L") clipped all of them above 255 to white,
+    # so unknown and dark pixels became free floor.
+    wide = sample_pixels().astype(np.uint16) * 257
+    Image.fromarray(wide).save(tmp_path / "wide.png")
+    assert Image.open(tmp_path / "wide.png").mode == "I;16"
+    h, w = wide.shape
+    (tmp_path / "wide.pgm").write_bytes(f"P5\n{w} {h}\n65535\n".encode() + wide.astype(">u2").tobytes())
+    for image in ("wide.png", "wide.pgm"):
+        (tmp_path / "wide.yaml").write_text(YAML.format(image=image, res=0.25, negate=0), encoding="utf-8")
+        np.testing.assert_array_equal(_load(tmp_path / "wide.yaml").obstacles, expected_obstacles())

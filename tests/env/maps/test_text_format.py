@@ -137,3 +137,46 @@ def test_read_errors_name_the_file(tmp_path: Path) -> None:
         read_text(tmp_path / "missing.txt")
     assert missing.value.source == str(tmp_path / "missing.txt")
     assert issubclass(MapFormatError, MapError)
+
+
+# ---------------------------------------------------------------- issue 29: hostile characters
+def _load_error(tmp_path: Path, text: str, name: str = "room.txt") -> MapFormatError:
+    from components.env.maps.loader import load_map
+
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(MapFormatError) as info:
+        load_map(path)
+    return info.value
+
+
+@pytest.mark.parametrize("value", ["\u00b2", "1\u00b2", "\u0663"])  # superscript two, Arabic-Indic three
+def test_text_format__a_non_ascii_digit_heading_is_a_one_line_error(tmp_path: Path, value: str) -> None:
+    # str.isdigit() accepts them and int() refused "²" with its own traceback.
+    error = _load_error(tmp_path, f"; heading={value}\n...\n.R.\n")
+    assert (error.line, error.column) == (1, 11)
+    assert f"expected a heading 0..7 after 'heading=', got {value!r}" in str(error)
+
+
+@pytest.mark.parametrize("char, name", [("\x0c", "a control character"), ("\u2028", "LINE SEPARATOR"),
+                                        ("\x85", "a control character"), ("\u2029", "PARAGRAPH SEPARATOR")])
+def test_text_format__a_line_separator_inside_a_row_is_an_unknown_tile_not_a_line_break(
+        tmp_path: Path, char: str, name: str) -> None:
+    # str.splitlines() broke the row in two: "..." then ".", a ragged map or a silently different one.
+    error = _load_error(tmp_path, f"....\n..{char}.\n....\n")
+    assert (error.line, error.column) == (2, 3)
+    assert f"unknown tile character {char!r} ({name})" in str(error)
+
+
+def test_text_format__a_trailing_separator_is_reported_too(tmp_path: Path) -> None:
+    error = _load_error(tmp_path, "...\n...\x0c\n")
+    assert (error.line, error.column) == (2, 4)
+
+
+def test_text_format__crlf_line_ends_and_trailing_spaces_still_read(tmp_path: Path) -> None:
+    from components.env.maps.loader import load_map
+
+    path = tmp_path / "room.txt"
+    path.write_bytes(b"; dos\r\n..#  \r\n.R.\t\r\n")
+    gmap = load_map(path)
+    assert gmap.shape == (2, 3) and gmap.start == (1, 1) and gmap.obstacles[0, 2]
