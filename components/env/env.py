@@ -19,6 +19,7 @@ from components.env.constants import (
     REWARD_OBSTACLE,
     REWARD_PER_TURN,
 )
+from components.env.grid_pool import GridPool
 from components.env.map_bank import MapBank
 from components.env.maps.grid_map import GridMap
 
@@ -143,6 +144,7 @@ class CleaningEnv(EnvBase):
     def _alloc_state(self) -> None:
         n, (h, w), dev = self.n_envs, self.bank.shape, self.device
         self._grid = torch.zeros((n, h, w), dtype=torch.int8, device=dev)
+        self._grids = GridPool()  # each step's new grid, in memory earlier steps' grids freed
         self._pos = torch.zeros((n, 2), dtype=torch.int64, device=dev)
         self._heading = torch.zeros((n,), dtype=torch.int64, device=dev)
         self._steps = torch.zeros((n,), dtype=torch.int64, device=dev)
@@ -260,7 +262,7 @@ class CleaningEnv(EnvBase):
         n, dev = self.n_envs, self.device
         f32, i64, b = torch.float32, torch.int64, torch.bool
         out = {
-            "grid": self._grid.clone(), "pos": torch.empty_like(self._pos),
+            "grid": self._grids.copy_of(self._grid), "pos": torch.empty_like(self._pos),
             "heading": torch.empty_like(self._heading), "steps": torch.empty_like(self._steps),
             "dirty": torch.empty_like(self._dirty), "reward": torch.empty(n, dtype=f32, device=dev),
             "tile_reward": torch.empty(n, dtype=f32, device=dev), "turns": torch.empty(n, dtype=i64, device=dev),

@@ -57,6 +57,7 @@ class RowState:
     Attributes:
         graph: the row's map graph.
         key: the obstacle layout the graph was built from.
+        map_id: the env's ``"map_id"`` of the row when the graph was built (None: not given).
         plan: remaining actions, next last (``plan.pop()`` gives the next one).
         expect: the state the next plan action is meant to be taken from.
         memo: planner-specific values (sweep directions, a tour's plan, ...).
@@ -64,6 +65,7 @@ class RowState:
 
     graph: GridGraph
     key: bytes
+    map_id: int | None = None
     plan: list[int] = field(default_factory=list)
     expect: State | None = None
     memo: dict[str, Any] = field(default_factory=dict)
@@ -118,6 +120,12 @@ def as_batch(td: TensorDictBase) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
     return grid, pos, heading, steps, done
 
 
+def _column(td: TensorDictBase, key: str) -> np.ndarray | None:
+    """``td[key]`` as a flat numpy array, or None when ``td`` has no such key."""
+    value = td.get(key, None)
+    return None if value is None else value.detach().cpu().numpy().reshape(-1)
+
+
 class GridPlanner(TensorDictModuleBase):
     """Base of the row-by-row planners: plan caching, graph caching, done rows.
 
@@ -162,12 +170,18 @@ class GridPlanner(TensorDictModuleBase):
             graph = self._graphs[key] = GridGraph(grid == OBSTACLE, self.block_corner_cutting)
         return graph, key
 
-    def _row(self, i: int, grid: np.ndarray, state: State, fresh: bool) -> RowState:
+    def _row(self, i: int, grid: np.ndarray, state: State, fresh: bool, map_id: int | None) -> RowState:
         row = self._rows.get(i)
+        if (row is not None and not fresh and map_id is not None and row.map_id == map_id
+                and row.expect == state and row.graph.shape == grid.shape):
+            # The robot is where this row's last action took it, on the same map: the same
+            # episode, whose obstacles cannot have changed (a layout key is O(H*W) a step).
+            return row
         if row is None or fresh or row.key != self.layout_key(grid):
             graph, key = self.graph_for(grid)
-            row = self._rows[i] = RowState(graph, key)
+            row = self._rows[i] = RowState(graph, key, map_id)
             self.start_episode(row, grid, state)
+        row.map_id = map_id
         return row
 
     def start_episode(self, row: RowState, grid: np.ndarray, state: State) -> None:
@@ -175,15 +189,18 @@ class GridPlanner(TensorDictModuleBase):
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         grid, pos, heading, steps, done = as_batch(tensordict)
+        # The env's own counts, when given, spare a scan of every grid each step.
+        left, map_ids = (_column(tensordict, key) for key in ("dirty_left", "map_id"))
         action = heading.astype(np.int64).copy()
         for i in range(grid.shape[0]):
             if done is not None and done[i]:
                 continue
             g = grid[i]
-            if not (g == DIRTY).any():
+            if (left[i] == 0) if left is not None else not (g == DIRTY).any():
                 continue
             state = (int(pos[i, 0]), int(pos[i, 1]), int(heading[i]))
-            row = self._row(i, g, state, steps is not None and steps[i] == 0)
+            row = self._row(i, g, state, steps is not None and steps[i] == 0,
+                            None if map_ids is None else int(map_ids[i]))
             action[i] = self._act(row, g, state)
         tensordict.set("action", torch.as_tensor(action, device=tensordict.device))
         return tensordict

@@ -13,7 +13,7 @@ from components.env.env import CleaningEnv
 from components.env.maps.generator import generate_room
 from components.env.maps.grid_map import GridMap
 from components.env.maps.rooms import BUILTIN_ROOMS, load_room
-from components.evaluation.runner import evaluate_planner
+from components.evaluation.runner import evaluate_planner, run_episodes
 from components.planners.base import PlannerContext
 from components.planners.greedy import GreedyPlanner
 from components.planners.random import RandomPlanner
@@ -250,3 +250,24 @@ def test_tour_recover_order__off_its_plan_it_heads_for_its_orders_first_dirty_ti
 def test_tour_recover__unknown_mode_names_the_options():
     with pytest.raises(ValueError, match=r"recover: expected one of \['greedy', 'order'\]"):
         TourPlanner(recover="nearest")
+
+
+def test_planners__a_takeover_mid_episode_on_another_map_rebuilds_the_graph():
+    # The layout key is checked only when the robot is not where the planner's last action took
+    # it (a per-step key cost O(H*W), 2 ms a step at 3000x3000): here another env, same map_id 0,
+    # handed over after 3 steps of someone else.
+    planner = GreedyPlanner()
+    env_a = CleaningEnv(draw("......", "......", "......"), 1, max_steps=100)
+    td = env_a.reset()
+    for _ in range(4):
+        td = env_a.step(planner(td))["next"]
+    room_b = draw("..#...", "..#...", "......", start=(2, 5))
+    env_b = CleaningEnv(room_b, 1, max_steps=100)
+    td_b = env_b.reset()
+    for action in (W, W, N):
+        td_b["action"] = torch.tensor([action])
+        td_b = env_b.step(td_b)["next"]
+    planner(td_b)
+    assert np.array_equal(planner._rows[0].graph.obstacles, room_b.obstacles)
+    [metrics], _ = run_episodes(planner, env_b)
+    assert metrics.coverage == 1.0

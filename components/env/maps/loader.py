@@ -36,8 +36,9 @@ def unreachable_warning(gmap: GridMap, source: str | None = None) -> str | None:
         return None
     where = f" ({source})" if source else ""
     return (f"map {gmap.name}{where}: {lost} of {gmap.free_tiles} free tiles cannot be reached from the start "
-            f"{gmap.start}; they are left out of coverage (it counts the {gmap.reachable_tiles} tiles the start "
-            f"reaches, {100 * gmap.reachable_share:.1f}% of the free floor)")
+            f"{gmap.start}; they are left out of coverage (it counts the {gmap.reachable_tiles} "
+            f"tile{'s' if gmap.reachable_tiles != 1 else ''} the start reaches, {100 * gmap.reachable_share:.1f}% "
+            "of the free floor)")
 
 
 def load_map(spec: str | os.PathLike[str], start: tuple[int, int] | None = None) -> GridMap:

@@ -38,6 +38,7 @@ START_CHARS: dict[str, int] = {"R": 0, ">": 0, "^": 2, "<": 4, "v": 6}
 ALLOWED_CHARS: tuple[str, ...] = (OBSTACLE_CHAR, FREE_CHAR, *START_CHARS)
 #: The character :func:`to_text` writes for each heading with an arrow.
 _HEADING_CHARS: dict[int, str] = {0: "R", 2: "^", 4: "<", 6: "v"}
+_START_CODES = np.array([ord(c) for c in START_CHARS], dtype="<u4")
 _HEADING_RE = re.compile(r"^;\s*heading\s*=\s*(?P<value>\S*)\s*$")
 #: Trailing characters a row may carry (an editor's spaces, a Windows line end's ``\r``).
 _TRAILING = " \t\r"
@@ -122,7 +123,7 @@ class _TextParser:
 
     def __init__(self, source: str) -> None:
         self.source = source
-        self.rows: list[list[bool]] = []
+        self.rows: list[np.ndarray] = []
         self.width: int | None = None
         self.width_line = 0
         self.start: tuple[int, int, int, int, int] | None = None  # row, col, heading, line, column
@@ -139,22 +140,22 @@ class _TextParser:
         if self.width is None:
             self.width, self.width_line = len(stripped), lineno
         row = len(self.rows)
-        cells: list[bool] = []
-        for col, char in enumerate(stripped):
-            if char == OBSTACLE_CHAR:
-                cells.append(True)
-                continue
-            if char != FREE_CHAR and char not in START_CHARS:
-                raise MapFormatError(f"unknown tile character {describe_char(char)}; expected one of {_allowed_list()}",
-                                     self.source, lineno, col + 1)
-            if char in START_CHARS:
-                self._set_start(row, col, START_CHARS[char], lineno)
-            cells.append(False)
-        if len(cells) != self.width:
+        # One numpy pass a row (a Python loop a tile took 0.5 s a million tiles).
+        codes = np.frombuffer(stripped.encode("utf-32-le"), dtype="<u4")
+        obstacle = codes == ord(OBSTACLE_CHAR)
+        is_start = np.isin(codes, _START_CODES)
+        bad = np.flatnonzero(~(obstacle | is_start | (codes == ord(FREE_CHAR))))
+        first_bad = int(bad[0]) if bad.size else len(codes)
+        for col in np.flatnonzero(is_start[:first_bad]):  # in reading order, as a scan meets them
+            self._set_start(row, int(col), START_CHARS[stripped[col]], lineno)
+        if bad.size:
+            raise MapFormatError(f"unknown tile character {describe_char(stripped[first_bad])}; expected one of "
+                                 f"{_allowed_list()}", self.source, lineno, first_bad + 1)
+        if len(codes) != self.width:
             raise MapFormatError(
                 f"ragged row: expected {self.width} tiles (the width of the row on line "
-                f"{self.width_line}), got {len(cells)}", self.source, lineno, min(len(cells), self.width) + 1)
-        self.rows.append(cells)
+                f"{self.width_line}), got {len(codes)}", self.source, lineno, min(len(codes), self.width) + 1)
+        self.rows.append(obstacle)
 
     def _comment(self, line: str, lineno: int) -> None:
         heading = _parse_heading_comment(line, lineno, self.source)
@@ -205,7 +206,7 @@ def parse_text(text: str, name: str = "map", source: str = "<string>") -> GridMa
         parser.feed(line, lineno)
     if not parser.rows:
         raise MapFormatError("expected at least one map row, got none", source)
-    obstacles = np.array(parser.rows, dtype=bool)
+    obstacles = np.stack(parser.rows)
     heading = parser.heading()
     if parser.start is not None:
         start: tuple[int, int] | None = (parser.start[0], parser.start[1])
