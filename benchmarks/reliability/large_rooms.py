@@ -4,9 +4,10 @@ Usage: ``python benchmarks/reliability/large_rooms.py [--quick] [--base COMMIT]`
 
 One JSON line per case:
 
-- ``load``: ``load_map`` seconds per million tiles of three text maps written to a temporary
-  folder: 1000x1000 one-tile pockets (``'.#' * 500`` rows between wall rows: 250,000 parts),
-  open 1000x1000 and 3000x3000 rooms (the target: at most 2 s a million tiles);
+- ``load``: ``load_map`` seconds per million tiles of maps written to a temporary folder:
+  1000x1000 one-tile pockets (``'.#' * 500`` rows between wall rows: 250,000 parts), open
+  1000x1000 and 3000x3000 text rooms, and the 3000x3000 room as MovingAI and as a ROS map
+  (a 6000x6000-pixel PGM at 0.25 m) (the target: at most 2 s a million tiles);
 - ``env``: steps/s of one ``CleaningEnv`` row (``N=1``, random actions,
   ``step_and_maybe_reset``) on ``living20``, open 1000x1000 and 3000x3000 rooms, the rooms
   taken in turn within each repeat, median of the repeats, and each one's ratio to
@@ -50,6 +51,13 @@ def write_maps(folder: Path) -> dict[str, Path]:
     for side in SIDES:
         paths[f"open{side}"] = folder / f"open{side}.txt"
         paths[f"open{side}"].write_text(("." * side + "\n") * side, encoding="utf-8")
+    side = SIDES[-1]  # the same open room in the other two formats
+    paths[f"open{side}-movingai"] = folder / f"open{side}.map"
+    paths[f"open{side}-movingai"].write_text(f"type octile\nheight {side}\nwidth {side}\nmap\n"
+                                             + ("." * side + "\n") * side, encoding="utf-8")
+    (folder / "open.pgm").write_bytes(f"P5\n{2 * side} {2 * side}\n255\n".encode() + bytes([254]) * (2 * side) ** 2)
+    paths[f"open{side}-ros"] = folder / f"open{side}.yaml"
+    paths[f"open{side}-ros"].write_text("image: open.pgm\nresolution: 0.25\n", encoding="utf-8")
     return paths
 
 
