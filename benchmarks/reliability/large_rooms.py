@@ -12,20 +12,20 @@ One JSON line per case:
   ``step_and_maybe_reset``) on ``living20``, open 1000x1000 and 3000x3000 rooms, the rooms
   taken in turn within each repeat, median of the repeats, and each one's ratio to
   ``living20`` (the target: at least 0.1 at 3000x3000);
-- ``zigzag``: steps/s of ``ZigzagPlanner`` through the evaluation runner
-  (``evaluate_planner``) on the same rooms: two capped episodes of ``S`` and ``S + D`` steps,
-  ``D`` over their time difference (the one-off path graph of the room cancels out; a room
-  cleaned within ``S`` steps: its whole episode), and the seconds of the short one
-  (``first_s``, mostly that graph).
+- ``zigzag``: steps/s of ``ZigzagPlanner`` through the evaluation runner's step (the planner,
+  the env step, the runner's tally and path record; a new episode when one ends) on the
+  same rooms, after a warm-up round that builds the planner's path graph of the room.
 
-``--base COMMIT`` repeats ``env`` and ``zigzag`` with ``COMMIT``'s ``components``
-(``benchmarks/_baseline.py``), in the same process and in turn, so the ratio compares like
-with like on a shared machine. ``--quick`` takes fewer, shorter repeats.
+Every case of a kind runs in turn within each repeat (median of the repeats), so their
+ratios compare like with like on a shared machine. ``--base COMMIT`` adds the same cases with
+``COMMIT``'s ``components`` (``benchmarks/_baseline.py``) to those turns, as ``tree: base``.
+``--quick`` takes fewer, shorter repeats.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import statistics
 import sys
@@ -77,54 +77,73 @@ def bench_loads(paths: dict[str, Path]) -> None:
 
 def rooms(pkg: ModuleType) -> dict[str, object]:
     """``living20`` and the open rooms as ``pkg``'s GridMaps (today's ``components`` or a base commit's)."""
-    maps = __import__(f"{pkg.__name__}.env.maps.rooms", fromlist=["load_room"])
-    grid_map = __import__(f"{pkg.__name__}.env.maps.grid_map", fromlist=["GridMap"])
+    maps = importlib.import_module(f"{pkg.__name__}.env.maps.rooms")
+    grid_map = importlib.import_module(f"{pkg.__name__}.env.maps.grid_map")
     out = {"living20": maps.load_room("living20")}
     for side in SIDES:
         out[f"open{side}"] = grid_map.GridMap(np.zeros((side, side), dtype=bool), (0, 0))
     return out
 
 
-def env_rates(pkg: ModuleType, repeats: int, seconds: float) -> dict[str, float]:
-    """Median steps/s of one row on every room, the rooms in turn within each repeat."""
-    env_mod = __import__(f"{pkg.__name__}.env.env", fromlist=["CleaningEnv"])
-    envs = {name: env_mod.CleaningEnv(room, 1, max_steps=100_000, seed=0) for name, room in rooms(pkg).items()}
-    actions = torch.randint(8, (256, 1), generator=torch.Generator().manual_seed(0))
-    tds = {name: env.reset() for name, env in envs.items()}
-    rates: dict[str, list[float]] = {name: [] for name in envs}
-    for rep in range(repeats + 1):  # the first round warms up
-        for name, env in envs.items():
-            td, steps, start = tds[name], 0, time.perf_counter()
-            while (elapsed := time.perf_counter() - start) < seconds:
-                for i in range(20):
-                    td["action"] = actions[(steps + i) % 256]
-                    _, td = env.step_and_maybe_reset(td)
-                steps += 20
-            tds[name] = td
-            if rep:
-                rates[name].append(steps / elapsed)
-    return {name: statistics.median(r) for name, r in rates.items()}
+class _EnvCase:
+    """One row of random actions through ``step_and_maybe_reset``."""
+
+    def __init__(self, pkg: ModuleType, room) -> None:
+        self.env = importlib.import_module(f"{pkg.__name__}.env.env").CleaningEnv(room, 1, max_steps=100_000, seed=0)
+        self.actions = torch.randint(8, (256, 1), generator=torch.Generator().manual_seed(0))
+        self.td, self.steps = self.env.reset(), 0
+
+    def step(self) -> None:
+        self.td["action"] = self.actions[self.steps % 256]
+        _, self.td = self.env.step_and_maybe_reset(self.td)
+        self.steps += 1
 
 
-def zigzag_rates(pkg: ModuleType, short: int, extra: int) -> dict[str, tuple[float, float]]:
-    """Steps/s of the zigzag planner through the runner, and the short episode's seconds."""
-    env_mod = __import__(f"{pkg.__name__}.env.env", fromlist=["CleaningEnv"])
-    runner = __import__(f"{pkg.__name__}.evaluation.runner", fromlist=["evaluate_planner"])
-    zigzag = __import__(f"{pkg.__name__}.planners.zigzag", fromlist=["ZigzagPlanner"])
-    out = {}
-    for name, room in rooms(pkg).items():
-        times, steps = [], []
-        for cap in (short, short + extra):
-            start = time.perf_counter()
-            result = runner.evaluate_planner(zigzag.ZigzagPlanner(), lambda n, c=cap: env_mod.CleaningEnv(
-                room, n, max_steps=c), 1)
-            times.append(time.perf_counter() - start)
-            steps.append(result.episodes[0].steps)
-        if steps[1] > steps[0]:
-            out[name] = ((steps[1] - steps[0]) / max(times[1] - times[0], 1e-9), times[0])
-        else:  # a room cleaned within the short cap: its whole episode
-            out[name] = (steps[1] / times[1], times[0])
-    return out
+class _ZigzagCase:
+    """``ZigzagPlanner`` through the evaluation runner's own step (``runner._step``: the planner,
+    the env step, the tally and the path), a new episode whenever one ends."""
+
+    def __init__(self, pkg: ModuleType, room) -> None:
+        self.runner = importlib.import_module(f"{pkg.__name__}.evaluation.runner")
+        self.path_array = importlib.import_module(f"{pkg.__name__}.evaluation.path_array")
+        self.env = importlib.import_module(f"{pkg.__name__}.env.env").CleaningEnv(room, 1, max_steps=10**9)
+        self.planner = importlib.import_module(f"{pkg.__name__}.planners.zigzag").ZigzagPlanner()
+        self._episode()
+
+    def _episode(self) -> None:
+        self.td = self.env.reset()
+        self.tally = self.runner._Tally(1, None, per_turn=self.env.rewards[3])
+        self.tally.start(self.td)
+        self.path = self.path_array.PathRecorder()
+
+    def step(self) -> None:
+        if not self.tally.alive.any():
+            self._episode()
+        self.td = self.runner._step(self.planner, self.env, self.td, self.tally, self.path)
+
+
+def rates(cases: dict[tuple[str, str], object], repeats: int, seconds: float) -> dict[tuple[str, str], float]:
+    """Median steps/s of every case, the cases in turn within each repeat (the first round warms up:
+    compiled kernels, a planner's path graph of the room)."""
+    out: dict[tuple[str, str], list[float]] = {key: [] for key in cases}
+    with torch.no_grad():
+        for rep in range(repeats + 1):
+            for key, case in cases.items():
+                steps, start = 0, time.perf_counter()
+                while (elapsed := time.perf_counter() - start) < seconds or steps == 0:
+                    for _ in range(10):
+                        case.step()
+                    steps += 10
+                if rep:
+                    out[key].append(steps / elapsed)
+    return {key: statistics.median(r) for key, r in out.items()}
+
+
+def print_rates(case: str, found: dict[tuple[str, str], float]) -> None:
+    for (tree, name), rate in found.items():
+        print(json.dumps({"bench": "large_rooms", "case": case, "tree": tree, "map": name, "n_envs": 1,
+                          "steps_per_s": round(rate, 1), "vs_living20": round(rate / found[tree, "living20"], 3),
+                          "target_vs_living20": 0.1 if case == "env" else None}), flush=True)
 
 
 def main() -> None:
@@ -140,16 +159,10 @@ def main() -> None:
 
         trees["base"] = load_components(args.base)
     repeats, seconds = (3, 0.5) if args.quick else (5, 1.0)
-    short, extra = (100, 1000) if args.quick else (200, 3000)
-    for tree, pkg in trees.items():
-        rates = env_rates(pkg, repeats, seconds)
-        for name, rate in rates.items():
-            print(json.dumps({"bench": "large_rooms", "case": "env", "tree": tree, "map": name, "n_envs": 1,
-                              "steps_per_s": round(rate, 1), "vs_living20": round(rate / rates["living20"], 3),
-                              "target_vs_living20": 0.1}), flush=True)
-        for name, (rate, first) in zigzag_rates(pkg, short, extra).items():
-            print(json.dumps({"bench": "large_rooms", "case": "zigzag", "tree": tree, "map": name,
-                              "steps_per_s": round(rate, 1), "first_s": round(first, 2)}), flush=True)
+    for case, make in (("env", _EnvCase), ("zigzag", _ZigzagCase)):
+        cases = {(tree, name): make(pkg, room) for tree, pkg in trees.items() for name, room in rooms(pkg).items()}
+        print_rates(case, rates(cases, repeats, seconds))
+        del cases
 
 
 if __name__ == "__main__":
