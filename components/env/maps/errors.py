@@ -7,6 +7,13 @@ class MapError(ValueError):
     """A map that cannot be used (bad contents, bad start, no free tile, unknown name)."""
 
 
+class StartError(MapError):
+    """A start that cannot be used on its map: not two integers, outside the map, or on an obstacle.
+
+    Its own class, so a caller that set the start (``env.start``) can name its own setting.
+    """
+
+
 class MapFormatError(MapError):
     """A map file that does not parse; names the file, line and column (1-based).
 

@@ -9,7 +9,7 @@ import numba
 import numpy as np
 
 from components.env.constants import DELTAS, N_HEADINGS, TILE_SIZE_M
-from components.env.maps.errors import MapError
+from components.env.maps.errors import MapError, StartError
 
 
 _DR = np.array([d[0] for d in DELTAS], dtype=np.int64)
@@ -109,7 +109,8 @@ class GridMap:
         block_corner_cutting: the diagonal rule used for reachability (see SPEC section 2).
 
     Raises:
-        MapError: no free tile, a start outside the map or on an obstacle, a bad heading.
+        MapError: no free tile or a bad heading; :class:`StartError` for a start that is not two
+            integers, outside the map or on an obstacle.
     """
 
     obstacles: np.ndarray
@@ -134,15 +135,15 @@ class GridMap:
         try:
             start = (int(self.start[0]), int(self.start[1]))
         except (TypeError, ValueError, IndexError) as err:
-            raise MapError(f"map {self.name!r}: expected the start as (row, col) integers, got {self.start!r}") \
+            raise StartError(f"map {self.name!r}: expected the start as (row, col) integers, got {self.start!r}") \
                 from err
         object.__setattr__(self, "start", start)
         h, w = obstacles.shape
         if not (0 <= start[0] < h and 0 <= start[1] < w):
-            raise MapError(f"map {self.name!r}: start {start} is outside the {h}x{w} map "
+            raise StartError(f"map {self.name!r}: start {start} is outside the {h}x{w} map "
                            f"(expected 0 <= row < {h}, 0 <= col < {w})")
         if obstacles[start]:
-            raise MapError(f"map {self.name!r}: start {start} is on an obstacle; expected a free tile")
+            raise StartError(f"map {self.name!r}: start {start} is on an obstacle; expected a free tile")
         if not (isinstance(self.heading, (int, np.integer)) and 0 <= int(self.heading) < N_HEADINGS):
             raise MapError(f"map {self.name!r}: expected heading in 0..7, got {self.heading!r}")
         object.__setattr__(self, "heading", int(self.heading))

@@ -58,9 +58,10 @@ def load_map(spec: str | os.PathLike[str], start: tuple[int, int] | None = None)
         The map.
 
     Raises:
-        MapError: neither a built-in name nor an existing file, an unsupported extension,
-            or a ``start`` outside the map or on an obstacle;
-            :class:`~components.env.maps.errors.MapFormatError` for a file that does not parse.
+        MapError: neither a built-in name nor an existing file, or an unsupported extension;
+            :class:`~components.env.maps.errors.MapFormatError` for a file that does not parse;
+            :class:`~components.env.maps.errors.StartError` for a ``start`` outside the map or on
+            an obstacle.
     """
     if not isinstance(spec, (str, os.PathLike)):
         raise MapError(f"expected a room name or a map file path, got {spec!r}")

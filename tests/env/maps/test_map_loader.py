@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from components.env.maps.errors import MapError, MapFormatError
+from components.env.maps.errors import MapError, MapFormatError, StartError
 from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
 from components.env.maps.rooms import BUILTIN_ROOMS, load_room
@@ -110,8 +110,10 @@ def test_load_map__with_start_recomputes_what_the_start_reaches(tmp_path: Path) 
 def test_load_map__a_start_on_an_obstacle_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "room.txt"
     path.write_text("..#\n...\n", encoding="utf-8")
-    with pytest.raises(MapError, match=r"start \(0, 2\) is on an obstacle"):
+    with pytest.raises(StartError, match=r"start \(0, 2\) is on an obstacle"):
         load_map(path, start=(0, 2))
+    with pytest.raises(StartError, match=r"start \(5, 0\) is outside the 2x3 map"):
+        load_map(path, start=(5, 0))
 
 
 def test_load_map__a_million_one_tile_pockets_load(tmp_path: Path) -> None:
