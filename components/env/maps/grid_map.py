@@ -187,7 +187,11 @@ class GridMap:
         return (self.reachable_tiles - 1) * TILE_SIZE_M
 
     def with_start(self, start: tuple[int, int], heading: int | None = None) -> "GridMap":
-        """A copy of this map with another start (and heading)."""
+        """A copy of this map with another start (and heading); what it reaches follows the new start.
+
+        Raises:
+            StartError: ``start`` is outside the map or on an obstacle.
+        """
         return GridMap(self.obstacles, start, self.heading if heading is None else heading,
                        self.name, self.block_corner_cutting)
 
