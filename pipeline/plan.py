@@ -35,7 +35,7 @@ ROS_SUFFIXES = (".yaml", ".yml")
 def plan_task(settings: Settings) -> dict[str, object]:
     """The ``task=plan`` entry point (``pipeline/conf/task/plan.yaml``): writes the poses, returns a summary."""
     name, spec = settings.plan.planner, settings.env.map
-    gmap = settings.env.room()
+    gmap = settings.room or settings.env.room()
     frame = map_frame(spec)
     max_steps = episode_cap(settings.eval, settings.env, gmap)
     planner = settings.planners.build([name])[name]
@@ -49,7 +49,8 @@ def plan_task(settings: Settings) -> dict[str, object]:
     coverage = 100 * float(summary["coverage"])  # type: ignore[arg-type]
     print(f"plan: {name} on {spec}: {len(poses)} poses ({summary['steps']:.0f} steps), "
           f"{summary['distance_m']:.1f} m, {summary['rotations']:.0f} rotations, cleaning time "
-          f"{summary['cleaning_time_s']:.1f} s, coverage {coverage:.1f}%, {summary['collisions']:.0f} collisions")
+          f"{summary['cleaning_time_s']:.1f} s, coverage {coverage:.1f}% of the {gmap.reachable_tiles} reachable tiles "
+          f"({100 * gmap.reachable_share:.1f}% of the free floor), {summary['collisions']:.0f} collisions")
     print(describe_frame(frame, spec))
     print(f"wrote {files[0]} and {files[1]}")
     if summary["cleaned_all"] != 1:

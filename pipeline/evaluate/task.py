@@ -38,7 +38,7 @@ def evaluate_task(settings: Settings) -> dict[str, object]:
     if is_suite(settings.env.map):
         return evaluate_suite_task(settings)
     ev = settings.eval
-    gmap = settings.env.room()
+    gmap = settings.room or settings.env.room()
     max_steps = episode_cap(ev, settings.env, gmap)
     planners = settings.planners.build(ev.planners)
     log.info("evaluate %s on %s: %d episodes, cap %d steps", list(ev.planners), settings.env.map, ev.episodes,

@@ -14,13 +14,15 @@ no arrow, so that ``parse_text(to_text(m)) == m`` for every map. Example::
 A map without a start puts the robot, facing east, on the first free tile in reading order
 (top row first, left to right) of the largest connected part of the free floor
 (:func:`~components.env.maps.grid_map.default_start`). A UTF-8 byte order mark, as some
-editors write, is skipped.
+editors write, is skipped. Lines end at ``\n`` or ``\r\n`` only: a form feed or a Unicode
+line separator (U+2028) inside a row is an unknown tile character, not a line break.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import unicodedata
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +38,35 @@ START_CHARS: dict[str, int] = {"R": 0, ">": 0, "^": 2, "<": 4, "v": 6}
 ALLOWED_CHARS: tuple[str, ...] = (OBSTACLE_CHAR, FREE_CHAR, *START_CHARS)
 #: The character :func:`to_text` writes for each heading with an arrow.
 _HEADING_CHARS: dict[int, str] = {0: "R", 2: "^", 4: "<", 6: "v"}
+_START_CODES = np.array([ord(c) for c in START_CHARS], dtype="<u4")
 _HEADING_RE = re.compile(r"^;\s*heading\s*=\s*(?P<value>\S*)\s*$")
+#: Trailing characters a row may carry (an editor's spaces, a Windows line end's ``\r``).
+_TRAILING = " \t\r"
+
+
+def split_lines(text: str) -> list[str]:
+    """The lines of a map file, split at ``\n`` (a ``\r\n``'s ``\r`` left for the row to strip).
+
+    Not ``str.splitlines``, which also breaks at a form feed, U+2028 and other separators:
+    one row with such a character would read as two rows (and a ragged map).
+    """
+    lines = text.split("\n")
+    if lines[-1] == "":  # the file's last line end starts no line
+        lines.pop()
+    return lines
+
+
+def describe_char(char: str) -> str:
+    """``char`` for an error message: its ``repr``, and its Unicode name when it does not print."""
+    if char.isprintable():
+        return repr(char)
+    return f"{char!r} ({unicodedata.name(char, 'a control character')})"
+
+
+def is_decimal(value: str) -> bool:
+    """Whether ``value`` is a non-empty run of ASCII digits (``str.isdigit`` also takes ``²``, which
+    ``int`` refuses)."""
+    return value.isascii() and value.isdigit()
 
 
 def _allowed_list() -> str:
@@ -82,7 +112,7 @@ def _parse_heading_comment(line: str, lineno: int, source: str) -> int | None:
     if match is None:
         return None
     value = match.group("value")
-    if not (value.isdigit() and 0 <= int(value) <= 7):
+    if not (is_decimal(value) and 0 <= int(value) <= 7):
         raise MapFormatError(f"expected a heading 0..7 after 'heading=', got {value!r}",
                              source, lineno, match.start("value") + 1)
     return int(value)
@@ -93,7 +123,7 @@ class _TextParser:
 
     def __init__(self, source: str) -> None:
         self.source = source
-        self.rows: list[list[bool]] = []
+        self.rows: list[np.ndarray] = []
         self.width: int | None = None
         self.width_line = 0
         self.start: tuple[int, int, int, int, int] | None = None  # row, col, heading, line, column
@@ -101,7 +131,7 @@ class _TextParser:
 
     def feed(self, line: str, lineno: int) -> None:
         """Take one line of the file (without its line break)."""
-        stripped = line.rstrip()
+        stripped = line.rstrip(_TRAILING)
         if not stripped:
             return
         if stripped.startswith(";"):
@@ -110,22 +140,22 @@ class _TextParser:
         if self.width is None:
             self.width, self.width_line = len(stripped), lineno
         row = len(self.rows)
-        cells: list[bool] = []
-        for col, char in enumerate(stripped):
-            if char == OBSTACLE_CHAR:
-                cells.append(True)
-                continue
-            if char != FREE_CHAR and char not in START_CHARS:
-                raise MapFormatError(f"unknown tile character {char!r}; expected one of {_allowed_list()}",
-                                     self.source, lineno, col + 1)
-            if char in START_CHARS:
-                self._set_start(row, col, START_CHARS[char], lineno)
-            cells.append(False)
-        if len(cells) != self.width:
+        # One numpy pass a row (a Python loop a tile took 0.5 s a million tiles).
+        codes = np.frombuffer(stripped.encode("utf-32-le"), dtype="<u4")
+        obstacle = codes == ord(OBSTACLE_CHAR)
+        is_start = np.isin(codes, _START_CODES)
+        bad = np.flatnonzero(~(obstacle | is_start | (codes == ord(FREE_CHAR))))
+        first_bad = int(bad[0]) if bad.size else len(codes)
+        for col in np.flatnonzero(is_start[:first_bad]):  # in reading order, as a scan meets them
+            self._set_start(row, int(col), START_CHARS[stripped[col]], lineno)
+        if bad.size:
+            raise MapFormatError(f"unknown tile character {describe_char(stripped[first_bad])}; expected one of "
+                                 f"{_allowed_list()}", self.source, lineno, first_bad + 1)
+        if len(codes) != self.width:
             raise MapFormatError(
                 f"ragged row: expected {self.width} tiles (the width of the row on line "
-                f"{self.width_line}), got {len(cells)}", self.source, lineno, min(len(cells), self.width) + 1)
-        self.rows.append(cells)
+                f"{self.width_line}), got {len(codes)}", self.source, lineno, min(len(codes), self.width) + 1)
+        self.rows.append(obstacle)
 
     def _comment(self, line: str, lineno: int) -> None:
         heading = _parse_heading_comment(line, lineno, self.source)
@@ -172,11 +202,11 @@ def parse_text(text: str, name: str = "map", source: str = "<string>") -> GridMa
             source and, where there is one, the 1-based line and column.
     """
     parser = _TextParser(source)
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(split_lines(text), start=1):
         parser.feed(line, lineno)
     if not parser.rows:
         raise MapFormatError("expected at least one map row, got none", source)
-    obstacles = np.array(parser.rows, dtype=bool)
+    obstacles = np.stack(parser.rows)
     heading = parser.heading()
     if parser.start is not None:
         start: tuple[int, int] | None = (parser.start[0], parser.start[1])
