@@ -19,7 +19,7 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.loader import load_map
-from components.evaluation.report import PAPER_MAP, PAPER_TABLE_I
+from components.evaluation.reports.report import PAPER_MAP, PAPER_TABLE_I
 from components.tracking.schema import planner_metrics
 from pipeline.evaluate import evaluate_map
 from pipeline.settings.evaluate import episode_cap

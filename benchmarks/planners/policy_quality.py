@@ -4,7 +4,7 @@ For each policy (the shipped ``cleaner`` and any training checkpoints given), ac
 argmax on every room of ``suite:test`` (100 generated rooms and the built-in rooms) beside
 Zigzag, greedy, the LKH tour and boustrophedon decomposition (those registered):
 
-- one line per policy with its suite aggregates (``components.evaluation.aggregate``), its
+- one line per policy with its suite aggregates (``components.evaluation.reports.aggregate``), its
   ``living20`` ratio, its distance, rotations and cleaning time over boustrophedon's (medians
   over the rooms), and ``targets``: each target of the issues (8, and 18's against
   boustrophedon), met or not;

@@ -72,7 +72,7 @@ def planner_metrics(doc: Mapping[str, Any], planner: str, prefix: str = EVAL_PRE
     """``<prefix><field>`` of one planner, plus distance relative to the lower bound and to Zigzag.
 
     Args:
-        doc: a results document (``components.evaluation.report``).
+        doc: a results document (``components.evaluation.reports.report``).
         planner: the planner's name in it.
         prefix: ``eval/`` (evaluation runs) or ``zeroshot/`` (a training run's own policy).
         reference: Zigzag's entry on the same map (default: the document's own, if any).

@@ -3,7 +3,7 @@
 The suite's run (tags ``kind=suite``, ``suite``, ``run_key``; named
 ``evaluate-suite-<name>-s<seed>``, later ones ``-r2``, ...) holds every aggregate as
 ``suite/<planner>/<field>`` (the fields of
-:data:`~components.evaluation.aggregate.AGGREGATE_FIELDS`), the params and the files
+:data:`~components.evaluation.reports.aggregate.AGGREGATE_FIELDS`), the params and the files
 (``results.json``, ``rooms.csv``, ``suite.png``). Each planner's child run (tags
 ``kind=planner``, ``planner``, ``suite``) holds the same numbers as ``suite/<field>``, so
 "which planner is best on the suite" is a sort of the runs table by, say,
@@ -18,7 +18,7 @@ from pathlib import Path
 
 from mlflow.tracking import MlflowClient
 
-from components.evaluation.aggregate import aggregate_metrics
+from components.evaluation.reports.aggregate import aggregate_metrics
 from components.tracking.evaluation_runs import KIND_TAG, SOURCE_TAG, log_run
 from components.tracking.store import RUN_KEY_TAG, experiment_id, unique_run_name
 
@@ -26,7 +26,7 @@ from components.tracking.store import RUN_KEY_TAG, experiment_id, unique_run_nam
 def log_suite(doc: Mapping[str, object], *, uri: str, experiment: str, run_name: str,
               params: Mapping[str, object] | None = None, files: Sequence[Path] = (),
               artifacts: str | None = None) -> str:
-    """Log a suite ``results.json`` document (see :mod:`components.evaluation.suite_report`).
+    """Log a suite ``results.json`` document (see :mod:`components.evaluation.reports.suite_report`).
 
     Args:
         doc: the suite document (``suite``, ``episodes``, ``planners``, ``rooms``, ``aggregates``).

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from components.env.maps.grid_map import GridMap
 from components.evaluation.metrics import CleaningTime
-from components.evaluation.report import format_table, results_document, write_pictures, write_results
+from components.evaluation.reports.report import format_table, results_document, write_pictures, write_results
 from components.evaluation.runner import Policy, evaluate_planner
 from pipeline.build import base_env
 from pipeline.settings.env import EnvSettings

@@ -3,7 +3,7 @@
 ``python -m pipeline.run task=evaluate env.map=suite:test eval.planners=[zigzag,greedy,tour]``
 runs each planner on each room (one log line a room, each room with its own auto cap
 :func:`~pipeline.settings.evaluate.episode_cap`), writes ``results.json`` (one row per room and
-planner, plus per-planner aggregates; see :mod:`components.evaluation.suite_report`) and
+planner, plus per-planner aggregates; see :mod:`components.evaluation.reports.suite_report`) and
 ``rooms.csv`` to the run folder after every room, prints the aggregate table, draws
 ``suite.png`` and logs one MLflow run with the metrics ``suite/<planner>/<aggregate field>``
 and a child run per planner (:mod:`components.tracking.suite_run`). ``eval.max_rooms=N``
@@ -30,13 +30,13 @@ from omegaconf import OmegaConf
 
 from components.env.maps.grid_map import GridMap
 from components.env.maps.suites import get_suite, suite_rooms
-from components.evaluation.aggregate import CLASSICAL, REFERENCE, aggregate
+from components.evaluation.reports.aggregate import CLASSICAL, REFERENCE, aggregate
 from components.evaluation.batched_rooms import run_rooms
 from components.evaluation.caps import auto_max_steps
 from components.evaluation.metrics import CleaningTime, summarize
-from components.evaluation.report import map_info, time_info
+from components.evaluation.reports.report import map_info, time_info
 from components.evaluation.runner import Policy
-from components.evaluation.suite_report import slim_room, write_suite_results
+from components.evaluation.reports.suite_report import slim_room, write_suite_results
 from pipeline.build import base_env
 from pipeline.evaluate.room import evaluate_map
 from pipeline.settings.env import EnvSettings, load_env

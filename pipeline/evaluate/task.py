@@ -15,11 +15,11 @@ from pathlib import Path
 
 from components.env.maps.grid_map import GridMap
 from components.env.maps.suites import get_suite, is_suite
-from components.evaluation.report import PAPER_MAP
-from components.evaluation.suite_figure import SUITE_PNG, render_suite_png
-from components.evaluation.suite_report import ROOMS_CSV, format_suite_table
-from components.evaluation.report import RESULTS_FILE
-from components.evaluation.table_i import write_table_i
+from components.evaluation.reports.report import PAPER_MAP
+from components.evaluation.reports.suite_figure import SUITE_PNG, render_suite_png
+from components.evaluation.reports.suite_report import ROOMS_CSV, format_suite_table
+from components.evaluation.reports.report import RESULTS_FILE
+from components.evaluation.reports.table_i import write_table_i
 from components.tracking.suite_run import log_suite
 from pipeline.evaluate.room import evaluate_map
 from pipeline.evaluate.suite import evaluate_suite

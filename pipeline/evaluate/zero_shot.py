@@ -22,7 +22,7 @@ from typing import Any
 from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
 from components.env.viewer import render_episode_gif
-from components.evaluation.report import write_pictures
+from components.evaluation.reports.report import write_pictures
 from components.tracking.evaluation_runs import log_run
 from components.tracking.mlflow_run import TrackedRun
 from components.tracking.schema import ZEROSHOT_PREFIX, planner_metrics

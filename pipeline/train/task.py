@@ -9,7 +9,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from components.evaluation.table_i import write_table_i
+from components.evaluation.reports.table_i import write_table_i
 from components.tracking.curves import learning_curves_png
 from components.tracking.mlflow_run import TrackedRun
 from pipeline.evaluate.zero_shot import ZeroShot, evaluate_trained

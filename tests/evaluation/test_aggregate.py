@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from components.evaluation.aggregate import AGGREGATE_FIELDS, aggregate, aggregate_metrics, percentile
+from components.evaluation.reports.aggregate import AGGREGATE_FIELDS, aggregate, aggregate_metrics, percentile
 
 
 def _p(planner, distance, rotations, cleaned=1.0, coverage=1.0, collisions=0.0, capped=0, episodes=1):

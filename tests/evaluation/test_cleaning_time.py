@@ -12,12 +12,12 @@ from omegaconf import OmegaConf
 
 from components.env.env import CleaningEnv
 from components.env.maps.grid_map import GridMap
-from components.evaluation.aggregate import AGGREGATE_FIELDS, aggregate, room_ratios
+from components.evaluation.reports.aggregate import AGGREGATE_FIELDS, aggregate, room_ratios
 from components.evaluation.metrics import DEFAULT_SPEED_MPS, DEFAULT_TURN_S, CleaningTime
-from components.evaluation.report import format_table, results_document
+from components.evaluation.reports.report import format_table, results_document
 from components.evaluation.runner import evaluate_planner
-from components.evaluation.suite_report import format_suite_table
-from components.evaluation.table_i import COLUMNS, table_markdown, table_rows
+from components.evaluation.reports.suite_report import format_suite_table
+from components.evaluation.reports.table_i import COLUMNS, table_markdown, table_rows
 from components.tracking.schema import planner_metrics
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -8,7 +8,7 @@ from PIL import Image
 
 from components.env.env import CleaningEnv
 from components.env.maps.rooms import load_room
-from components.evaluation.report import (
+from components.evaluation.reports.report import (
     PAPER_TABLE_I,
     dumps,
     format_table,

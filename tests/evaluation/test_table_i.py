@@ -7,7 +7,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from components.evaluation.table_i import draw_figure, table_rows, write_table_i  # noqa: E402
+from components.evaluation.reports.table_i import draw_figure, table_rows, write_table_i  # noqa: E402
 
 PLANNERS = [("policy", 0.97, 260.0, 180.0), ("random", 0.8, 19699.57, 12000.0), ("zigzag", 1.0, 230.0, 120.0),
             ("boustrophedon", 1.0, 215.0, 110.0), ("cleaner", 1.0, 205.0, 130.0)]

@@ -14,7 +14,7 @@ from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 
 from components.env.maps.suites import suite_rooms
-from components.evaluation.aggregate import AGGREGATE_FIELDS
+from components.evaluation.reports.aggregate import AGGREGATE_FIELDS
 from components.planners.greedy import GreedyPlanner
 from pipeline.evaluate import evaluate_suite
 

@@ -9,10 +9,10 @@
                 "planners": [{"planner": "zigzag", "episodes": K, "cleaned_all": ..., ...}]}],
      "notes": ["..."]}
 
-Each room is the single-map document (see :mod:`components.evaluation.report`) plus its
+Each room is the single-map document (see :mod:`components.evaluation.reports.report`) plus its
 episode cap ``max_steps``, without the planners' ``path`` (108 rooms x 5 planners of
 paths would be tens of megabytes). The aggregates' fields are
-:data:`~components.evaluation.aggregate.AGGREGATE_FIELDS`. ``rooms.csv`` holds one row
+:data:`~components.evaluation.reports.aggregate.AGGREGATE_FIELDS`. ``rooms.csv`` holds one row
 per room and planner (its columns include each planner's ``cleaning_time_s`` and
 ``paper_return``); the suite's document also names the settings that priced the cleaning
 time (``speed_mps``, ``turn_s``).
@@ -25,8 +25,8 @@ import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from components.evaluation.aggregate import RATIOS
-from components.evaluation.report import RESULTS_FILE, table_lines
+from components.evaluation.reports.aggregate import RATIOS
+from components.evaluation.reports.report import RESULTS_FILE, table_lines
 
 ROOMS_CSV = "rooms.csv"
 _ROOM_FIELDS = ("map", "height", "width", "reachable_tiles", "lower_bound_m", "max_steps")

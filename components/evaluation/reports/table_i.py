@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from components.evaluation.report import PAPER_MAP, PAPER_TABLE_I
+from components.evaluation.reports.report import PAPER_MAP, PAPER_TABLE_I
 
 COLUMNS = ("planner", "paper_label", "coverage", "cleaned_all", "distance_m", "rotations",
            "paper_distance_m", "paper_rotations", "cleaning_time_s", "paper_return")

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from components.evaluation.aggregate import RATIOS, room_ratios
+from components.evaluation.reports.aggregate import RATIOS, room_ratios
 
 SUITE_PNG = "suite.png"
 _TITLES = {"distance_vs_bound": "distance / lower bound", "distance_vs_zigzag": "distance / Zigzag",
