@@ -13,6 +13,10 @@ DIRTY: int = 0
 CLEAN: int = 1
 OBSTACLE: int = 2
 TILE_NAMES: tuple[str, ...] = ("dirty", "clean", "obstacle")
+#: The known map's code (``"known"``, with a range sensor) for a tile never seen; the
+#: other tiles of ``"known"`` read the grid's codes above.
+UNKNOWN: int = 3
+KNOWN_TILE_NAMES: tuple[str, ...] = (*TILE_NAMES, "unknown")
 
 #: Number of headings / actions.
 N_HEADINGS: int = 8

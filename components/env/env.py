@@ -18,9 +18,13 @@ from components.env.constants import (
     REWARD_DIRTY,
     REWARD_OBSTACLE,
     REWARD_PER_TURN,
+    UNKNOWN,
 )
 from components.env.map_bank import MapBank
 from components.env.maps.grid_map import GridMap
+from components.env.sensor import SENSOR_METRICS, SensorRays
+from components.env.sensor import kernel_numba as sensor_numba
+from components.env.sensor import kernel_torch as sensor_torch
 
 STARTS = ("fixed", "random")
 MAP_SAMPLINGS = ("cycle", "random")
@@ -50,6 +54,11 @@ class CleaningEnv(EnvBase):
         ``[N, 1]``. Per-step reports, ``[N, 1]`` each: ``"tile_reward"`` (float),
         ``"turns"`` (45-degree units, int64), ``"distance"`` (metres, float),
         ``"collision"`` (bool), ``"new_tile"`` (bool), ``"dirty_left"`` (int64).
+        With a range sensor (``sensor_radius``) also ``"known"`` int8 ``[N, H, W]``, the
+        known map: the grid's code where a tile has been seen (cleaned tiles read 1),
+        ``UNKNOWN`` (3) where never; and ``"known_done"`` bool ``[N, 1]``: no known dirty
+        tile and no frontier reachable over known free tiles (the robot itself could know
+        it is done; it implies ``"terminated"``). ``docs/sensor.md`` has the rules.
     Action:
         ``"action"`` int64 ``[N]`` in 0..7: the heading to turn to and move in.
     Reward:
@@ -72,6 +81,11 @@ class CleaningEnv(EnvBase):
         device: torch device of every tensor.
         backend: ``"auto"`` (numba on CPU, torch elsewhere), ``"numba"`` or ``"torch"``.
         seed: seed of the env's own generator (starts and map draws).
+        sensor_radius: None (default): the robot knows the full map, today's env exactly,
+            no ``"known"`` key. An integer ``r >= 1``: a range sensor of ``r`` tiles with
+            line of sight, and the known map it builds.
+        sensor_metric: the sensor's footprint, ``"euclidean"`` (a disc,
+            ``dr^2 + dc^2 <= r^2``) or ``"chebyshev"`` (a square, ``max(|dr|, |dc|) <= r``).
     """
 
     def __init__(self, maps: GridMap | Sequence[GridMap], n_envs: int = 1, *,
@@ -80,7 +94,8 @@ class CleaningEnv(EnvBase):
                  reward_dirty: float = REWARD_DIRTY, reward_clean: float = REWARD_CLEAN,
                  reward_obstacle: float = REWARD_OBSTACLE, reward_per_turn: float = REWARD_PER_TURN,
                  pad_to: tuple[int, int] | None = None, device: torch.device | str | None = None,
-                 backend: str = "auto", seed: int | None = None) -> None:
+                 backend: str = "auto", seed: int | None = None, sensor_radius: int | None = None,
+                 sensor_metric: str = "euclidean") -> None:
         if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
             raise ValueError(f"n_envs: expected a positive integer, got {n_envs!r}")
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
@@ -100,6 +115,12 @@ class CleaningEnv(EnvBase):
         self._rewards_arr = np.array(self.rewards, dtype=np.float64)
         maps = (maps,) if isinstance(maps, GridMap) else tuple(maps)
         self.bank = MapBank.build(maps, self.block_corner_cutting, pad_to, device)
+        self.sensor_metric = _check_choice("sensor_metric", sensor_metric, SENSOR_METRICS)
+        self.sensor = None if sensor_radius is None else SensorRays.build(sensor_radius, sensor_metric)
+        self.sensor_radius = None if self.sensor is None else self.sensor.radius
+        if self.sensor is not None:
+            self._rays = (torch.from_numpy(self.sensor.offsets).to(device),
+                          self.sensor.blocker_matrix(self.block_corner_cutting, device))
         self._rng = torch.Generator()
         self._set_seed(seed)
         self._make_specs()
@@ -131,6 +152,9 @@ class CleaningEnv(EnvBase):
             dirty_left=Unbounded(shape=col, dtype=torch.int64, device=dev),
             shape=(n,), device=dev,
         )
+        if self.sensor is not None:
+            self.observation_spec["known"] = Bounded(0, UNKNOWN, shape=(n, h, w), dtype=torch.int8, device=dev)
+            self.observation_spec["known_done"] = Categorical(2, shape=col, dtype=torch.bool, device=dev)
         self.action_spec = Categorical(N_HEADINGS, shape=(n,), dtype=torch.int64, device=dev)
         self.reward_spec = Unbounded(shape=col, dtype=torch.float32, device=dev)
         self.done_spec = Composite(
@@ -151,6 +175,9 @@ class CleaningEnv(EnvBase):
         # Rows that have been reset at least once: stepping any other row reads no state.
         self._started = torch.zeros((n,), dtype=torch.bool, device=dev)
         self._all_started = False
+        if self.sensor is not None:
+            self._known = torch.full((n, h, w), UNKNOWN, dtype=torch.int8, device=dev)
+            self._known_done = torch.zeros((n,), dtype=torch.bool, device=dev)
 
     def _set_seed(self, seed: int | None) -> None:
         # Generator.seed() draws a fresh seed for this generator only (torch.seed() would
@@ -195,6 +222,8 @@ class CleaningEnv(EnvBase):
         else:
             kernel_torch.reset_torch(mask, self._map_id, start, heading, bank.grid, bank.reachable, *state)
         self._grid, self._pos, self._heading, self._steps, self._dirty = state
+        if self.sensor is not None:
+            self._sense_reset(mask)
         if not self._all_started:
             self._started |= mask
             self._all_started = bool(self._started.all())
@@ -211,6 +240,8 @@ class CleaningEnv(EnvBase):
         out.update(grid=self._grid, position=self._pos, heading=self._heading,
                    map_id=self._map_id.clone(), step_count=self._steps.unsqueeze(-1),
                    dirty_left=self._dirty.unsqueeze(-1))
+        if self.sensor is not None:
+            out.update(known=self._known, known_done=self._known_done.unsqueeze(-1))
         return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
 
     # ----------------------------------------------------------------- step
@@ -252,6 +283,8 @@ class CleaningEnv(EnvBase):
                                           action, self.max_steps, self.rewards, self.block_corner_cutting)
         self._grid, self._pos, self._heading = out.pop("grid"), out.pop("pos"), out.pop("heading")
         self._steps, self._dirty = out.pop("steps"), out.pop("dirty")
+        if self.sensor is not None:
+            self._sense_step(action, out["collision"])
         out = {k: v.unsqueeze(-1) for k, v in out.items()}
         out["done"] = out["terminated"] | out["truncated"]
         return self._pack(out)
@@ -275,3 +308,32 @@ class CleaningEnv(EnvBase):
         if bad:
             raise ValueError(f"action: expected headings in 0..7, got values {action.unique().tolist()}")
         return out
+
+    # ----------------------------------------------------------------- sensor
+    def _sense_reset(self, mask: torch.Tensor) -> None:
+        """The known map of the rows of ``mask`` after their reset: what the start pose sees."""
+        known = self._known.clone()  # the previous tensordict still holds the old one
+        if self.backend == "numba":
+            done = torch.empty_like(self._known_done)
+            sensor_numba.sensor_reset_kernel(
+                mask.numpy(), self._grid.numpy(), self._pos.numpy(), self._dirty.numpy(), self.sensor.offsets,
+                self.sensor.bits(self.block_corner_cutting), self.sensor.n_bits, self.block_corner_cutting,
+                known.numpy(), done.numpy())
+        else:
+            done = sensor_torch.sensor_reset(mask, self._grid, self._pos, self._dirty, *self._rays,
+                                             self.block_corner_cutting, known)
+        self._known, self._known_done = known, done
+
+    def _sense_step(self, action: torch.Tensor, collision: torch.Tensor) -> None:
+        """The known map after a step of the new state: seen from each new pose, bumps added."""
+        known = self._known.clone()
+        if self.backend == "numba":
+            done = torch.empty_like(self._known_done)
+            sensor_numba.sensor_step_kernel(
+                self._grid.numpy(), self._pos.numpy(), action.numpy(), collision.numpy(), self._dirty.numpy(),
+                self.sensor.offsets, self.sensor.bits(self.block_corner_cutting), self.sensor.n_bits,
+                self.block_corner_cutting, known.numpy(), done.numpy())
+        else:
+            done = sensor_torch.sensor_step(self._grid, self._pos, action, collision, self._dirty, *self._rays,
+                                            self.block_corner_cutting, known)
+        self._known, self._known_done = known, done

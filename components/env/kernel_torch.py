@@ -76,3 +76,13 @@ def reset_torch(mask: torch.Tensor, map_id: torch.Tensor, start: torch.Tensor,
     heading[rows] = start_heading[rows]
     steps[rows] = 0
     dirty[rows] = bank_dirty[m] - 1
+
+
+def shift(x: torch.Tensor, dr: int, dc: int) -> torch.Tensor:
+    """``out[..., r, c] = x[..., r - dr, c - dc]`` (False / 0 outside): moves every tile of
+    ``[N, H, W]`` masks by ``(dr, dc)``; the torch kernels' neighbour lookup."""
+    out = torch.zeros_like(x)
+    h, w = x.shape[-2:]
+    out[:, max(dr, 0):h + min(dr, 0), max(dc, 0):w + min(dc, 0)] = \
+        x[:, max(-dr, 0):h + min(-dr, 0), max(-dc, 0):w + min(-dc, 0)]
+    return out

@@ -121,7 +121,8 @@ def _nearest_dirty(t: NearestDirty, s: BatchState, numba: bool) -> Observer:
     block = block_corner_cutting_of(t, t._block_given)
     calls: list[tuple[Callable, tuple]] = []
     if t.metric == "euclidean":
-        calls.append((_kernels.nearest_by_offsets, (a["grid"], a["pos"], t._euclidean_offsets(h, w), mode, scale, o)))
+        calls.append((_kernels.nearest_by_offsets, (a["grid"], a["pos"], t._euclidean_offsets(h, w), block, mode,
+                                                    scale, o)))
     else:
         tables = t.path_tables()
         if tables is not None:
@@ -167,6 +168,8 @@ def supported_stack(env: EnvBase) -> tuple[list[Transform], CatTensors, int | No
     """The observation transforms, the final ``CatTensors`` and the ES cap (None: none) of
     ``env``'s stack, or None where the fast check does not apply (see the module docstring)."""
     if not isinstance(env, TransformedEnv) or type(env.base_env) is not CleaningEnv:
+        return None
+    if env.base_env.sensor is not None:  # the fast check steps the grid alone, not the known map
         return None
     transforms = _flatten(env.transform)
     if not transforms or not isinstance(transforms[-1], CatTensors) or transforms[-1].dim != -1:

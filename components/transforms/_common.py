@@ -1,4 +1,5 @@
-"""Helpers shared by the transforms: the base env, the tile-reward table, argument checks."""
+"""Helpers shared by the transforms: the base env, the tile-reward table, argument checks, and
+which map an observation reads (the env's full ``"grid"``, or its sensor's ``"known"`` map)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,14 @@ from torchrl.envs import EnvBase, Transform, TransformedEnv
 from components.env.constants import REWARD_CLEAN, REWARD_DIRTY, REWARD_OBSTACLE
 
 BACKENDS = ("auto", "numba", "torch")
+#: The env's full map, and the known map of an env with a range sensor (``docs/sensor.md``).
+GRID_KEY = "grid"
+KNOWN_KEY = "known"
+#: The default value of an unknown tile in the tile-reward inputs (TL, full grid): no known
+#: tile reads it (0 dirty, -1 clean, -2 obstacle), and it is what entering a never-seen
+#: tile would pay on average if a quarter of them were obstacles (the rest are dirty:
+#: a tile the robot stood on has been seen).
+REWARD_UNKNOWN = -0.5
 
 
 def check_choice(name: str, value: str, allowed: Sequence[str]) -> str:
@@ -44,6 +53,25 @@ def tile_values(transform: Transform, given: tuple[float | None, float | None, f
     return tuple(float(d) if g is None else float(g) for g, d in zip(given, defaults))  # type: ignore[return-value]
 
 
+def tile_table(transform: Transform, given: tuple[float | None, float | None, float | None], unknown: float,
+               env: EnvBase | None = None) -> tuple[float, float, float, float]:
+    """``tile_values`` and ``unknown``: the value of each map code, indexed by the code.
+
+    Raises:
+        ValueError: the transform reads the known map and ``unknown`` equals a known tile's value.
+    """
+    values = tile_values(transform, given, env)
+    if reads_known(transform) and float(unknown) in values:
+        raise ValueError(f"reward_unknown: expected a value no known tile has (dirty {values[0]}, clean "
+                         f"{values[1]}, obstacle {values[2]}), got {float(unknown)}")
+    return (*values, float(unknown))
+
+
+def reads_known(transform: Transform) -> bool:
+    """Whether ``transform``'s map input (its first in_key) is the sensor's known map."""
+    return transform.in_keys[0] == KNOWN_KEY
+
+
 def use_numba(backend: str, device: torch.device) -> bool:
     """Whether to run a numba kernel: ``"auto"`` picks numba on CPU, torch elsewhere."""
     if backend == "numba":
@@ -71,7 +99,35 @@ def batch_rows(tensordict: TensorDictBase, key: str) -> torch.Tensor:
 
 class StateObservation(Transform):
     """Base of the observation transforms: a pure function of the env's state (``_call``),
-    computed at every reset and step, and on stored batches of any shape via ``forward``."""
+    computed at every reset and step, and on stored batches of any shape via ``forward``.
+
+    The map a subclass reads is its first in_key. Where the subclass's ``in_keys`` were left
+    to their default (``follow_env_map(given)`` in its ``__init__``), that key follows the
+    base env as soon as the transform is put on one: ``"known"`` when the env has a range
+    sensor, ``"grid"`` when it has none. So one stack (a variant) serves both settings,
+    and with a sensor no input ever reads the full map. Given ``in_keys`` are kept.
+    """
+
+    def follow_env_map(self, given_in_keys: Sequence[str] | None) -> None:
+        """Let the map key follow the base env when ``given_in_keys`` is None."""
+        self._map_key_follows_env = given_in_keys is None
+
+    def set_container(self, container: Transform | EnvBase) -> None:
+        super().set_container(container)
+        if not self.__dict__.get("_map_key_follows_env", False):
+            return
+        try:
+            env = base_env_of(self)
+        except (AttributeError, ValueError):  # inside a Compose on no env yet
+            return
+        if env is not None:
+            key = KNOWN_KEY if getattr(env, "sensor", None) is not None else GRID_KEY
+            if self.in_keys[0] != key:
+                self.in_keys = [key, *self.in_keys[1:]]
+                self._map_key_changed()
+
+    def _map_key_changed(self) -> None:
+        """Hook: drop what was derived from the previous map key (caches)."""
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """Adds the keys to a stored batch of any batch shape (e.g. ``[N, T]``)."""
@@ -88,17 +144,20 @@ class GridPositionObservation(StateObservation):
     ``in_keys`` are the grid and position keys, ``out_keys[0]`` receives the result.
 
     Args:
-        in_keys: the grid and position keys (None: ``["grid", "position"]``).
+        in_keys: the grid and position keys (None: ``["grid", "position"]``, the grid key
+            following the env: ``"known"`` with a sensor).
         out_keys: the one output key (None: ``[default_out]``).
         default_out: the output key's default name.
     """
 
     def __init__(self, in_keys: Sequence[str] | None, out_keys: Sequence[str] | None, default_out: str) -> None:
-        in_keys = list(in_keys) if in_keys is not None else ["grid", "position"]
+        given = in_keys
+        in_keys = list(in_keys) if in_keys is not None else [GRID_KEY, "position"]
         out_keys = list(out_keys) if out_keys is not None else [default_out]
         if len(in_keys) != 2 or len(out_keys) != 1:
             raise ValueError(f"expected in_keys (grid, position) and one out_key, got {in_keys}, {out_keys}")
         super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.follow_env_map(given)
 
     def compute(self, grid: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
         raise NotImplementedError(f"{type(self).__name__} must implement compute")

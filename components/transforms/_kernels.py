@@ -5,6 +5,13 @@ Like ``components.env.kernel_numba``: a parallel ``prange`` over envs, called on
 Move rules are those of SPEC section 2 (8-connected; a diagonal is blocked by its target
 tile, and also by a side tile when ``block_corner_cutting``); outside the map is wall.
 
+Every kernel also reads the known map of an env with a range sensor, whose never-seen
+tiles hold ``UNKNOWN``: paths run over known free tiles only (an unknown tile is never
+crossed), a move into an unknown tile counts as possible (it may be free), and where no
+known dirty tile is left the nearest *frontier target* stands in for it: an unknown tile
+one such move from a known free tile. The grid holds no unknown tile, so on it they
+compute what they always did.
+
 Nearest dirty tile: ties are broken by distance, then smallest row, then smallest col;
 the encoders write ``(d_row, d_col)`` (``mode`` 0) or ``(d_row/|v|, d_col/|v|,
 d/(d+scale))`` (``mode`` 1), zeros where no dirty tile is left. ``mode`` 2 writes
@@ -19,7 +26,7 @@ import math
 import numba
 import numpy as np
 
-from components.env.constants import DELTAS, DIRTY, OBSTACLE
+from components.env.constants import DELTAS, DIRTY, OBSTACLE, UNKNOWN
 from components.env.kernel_numba import compile_variants, move_blocked
 
 _DELTAS = np.array(DELTAS, dtype=np.int64)
@@ -68,6 +75,21 @@ def _encode(out, i, dr, dc, d, found, mode, scale):
             out[i, 0] = 0.0
             out[i, 1] = 0.0
         out[i, 2] = d / (d + scale)
+
+
+@numba.njit(inline="always")
+def frontier_target(g, r, c, block_corner_cutting):
+    """Whether ``(r, c)`` is an unknown tile that a move from a known free tile enters."""
+    if g[r, c] != UNKNOWN:
+        return False
+    h, w = g.shape
+    for a in range(8):
+        fr = r - _DELTAS[a, 0]
+        fc = c - _DELTAS[a, 1]
+        if 0 <= fr < h and 0 <= fc < w and g[fr, fc] < OBSTACLE and not move_blocked(g, fr, fc, a,
+                                                                                     block_corner_cutting):
+            return True
+    return False
 
 
 @_serial_or_parallel
@@ -170,30 +192,44 @@ def nearest_by_table(grid_flat, pos, map_id, order, dist, width, mode, scale, ou
 
 
 @_serial_or_parallel
-def nearest_by_offsets(grid, pos, offsets, mode, scale, out):
-    """Nearest dirty tile by straight-line distance: scan ``offsets`` sorted by length."""
+def nearest_by_offsets(grid, pos, offsets, block_corner_cutting, mode, scale, out):
+    """Nearest dirty tile by straight-line distance: scan ``offsets`` sorted by length.
+
+    Where none is left, the nearest frontier target by straight line (reachable or not,
+    as the straight line ignores obstacles)."""
     n, h, w = grid.shape
     for i in numba.prange(n):
         r = pos[i, 0]
         c = pos[i, 1]
         found = False
+        front = -1
         dr = 0
         dc = 0
         for k in range(offsets.shape[0]):
             tr = r + offsets[k, 0]
             tc = c + offsets[k, 1]
-            if 0 <= tr < h and 0 <= tc < w and grid[i, tr, tc] == DIRTY:
-                dr = offsets[k, 0]
-                dc = offsets[k, 1]
-                found = True
-                break
+            if 0 <= tr < h and 0 <= tc < w:
+                code = grid[i, tr, tc]
+                if code == DIRTY:
+                    dr = offsets[k, 0]
+                    dc = offsets[k, 1]
+                    found = True
+                    break
+                if code == UNKNOWN and front < 0 and frontier_target(grid[i], tr, tc, block_corner_cutting):
+                    front = k
+        if not found and front >= 0:
+            dr = offsets[front, 0]
+            dc = offsets[front, 1]
+            found = True
         _encode(out, i, float(dr), float(dc), math.sqrt(dr * dr + dc * dc), found, mode, scale)
 
 
 @_serial_or_parallel
 def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
     """Nearest dirty tile by path distance: a BFS per env that stops after the first level
-    holding a dirty tile (no tables; for banks too big to tabulate)."""
+    holding a dirty tile (no tables: for banks too big to tabulate, and the known map).
+    Where no dirty tile is reachable, the nearest frontier target (one move past the
+    known free tiles it reaches)."""
     n, h, w = grid.shape
     f = h * w
     for i in numba.prange(n):
@@ -208,6 +244,8 @@ def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
         head, tail = 0, 1
         best = p if g[r0, c0] == DIRTY else -1
         best_d = 0
+        front = -1
+        front_d = 0
         while head < tail:
             u = queue[head]
             head += 1
@@ -217,13 +255,21 @@ def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
             for a in range(8):
                 if not move_blocked(g, r, c, a, block_corner_cutting):
                     v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
-                    if d[v] < 0:
+                    code = g[v // w, v % w]
+                    if code == UNKNOWN:
+                        # Levels only grow along the queue: the first one found is the nearest.
+                        if front < 0 or (d[u] + 1 == front_d and v < front):
+                            front = v
+                            front_d = d[u] + 1
+                    elif d[v] < 0:
                         d[v] = d[u] + 1
                         queue[tail] = v
                         tail += 1
-                        if g[v // w, v % w] == DIRTY and (best < 0 or v < best):
+                        if code == DIRTY and (best < 0 or v < best):
                             best = v
                             best_d = d[v]
+        if best < 0 and front >= 0:
+            best, best_d = front, front_d
         if best >= 0:
             _encode(out, i, float(best // w - r0), float(best % w - c0), float(best_d), True, mode, scale)
         else:
@@ -237,7 +283,8 @@ def step_toward(grid, pos, block_corner_cutting, scale, out):
     ``(s_row, s_col)`` is the first move of a shortest path to the target tile: among the
     moves to a neighbour ``d - 1`` moves from the target (a BFS back from the target, no
     deeper than that), the one closest in angle to the straight line, then the lowest
-    action. Rows with ``d = 0`` (no dirty tile left) stay zeros.
+    action. Rows with ``d = 0`` (no dirty tile left) stay zeros. The back search runs
+    over known free tiles only (the target itself may be a frontier target).
     """
     n, h, w = grid.shape
     f = h * w
@@ -265,7 +312,7 @@ def step_toward(grid, pos, block_corner_cutting, scale, out):
             for a in range(8):
                 if not move_blocked(g, r, c, a, block_corner_cutting):
                     v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
-                    if level[v] < 0:
+                    if level[v] < 0 and g[v // w, v % w] != UNKNOWN:
                         level[v] = level[u] + 1
                         queue[tail] = v
                         tail += 1

@@ -1,14 +1,16 @@
 """The observation kernels in vectorised torch: the path for non-CPU devices.
 
 Same contracts as ``_kernels`` (and tested to agree with them): ties by distance, then
-row, then col; the same encodings; zeros where no dirty tile is left.
+row, then col; the same encodings; zeros where no dirty tile is left; on the known map
+paths over known free tiles and frontier targets where no known dirty tile is left.
 """
 
 from __future__ import annotations
 
 import torch
 
-from components.env.constants import DELTAS, DIRTY, OBSTACLE
+from components.env.constants import DELTAS, DIRTY, OBSTACLE, UNKNOWN
+from components.env.kernel_torch import shift as _shift
 
 
 def _tile_codes(grid: torch.Tensor, rows: torch.Tensor, cols: torch.Tensor) -> torch.Tensor:
@@ -78,35 +80,38 @@ def nearest_by_table(grid: torch.Tensor, pos: torch.Tensor, map_id: torch.Tensor
     return target, torch.div(best, f, rounding_mode="floor")
 
 
-def nearest_by_euclid(grid: torch.Tensor, pos: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Nearest dirty tile by straight-line distance (exact: squared integer lengths)."""
+def nearest_by_euclid(grid: torch.Tensor, pos: torch.Tensor, block_corner_cutting: bool = False
+                      ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Nearest dirty tile by straight-line distance (exact: squared integer lengths); where
+    none is left, the nearest frontier target."""
     n, h, w = grid.shape
     f = h * w
     flat = torch.arange(f, device=grid.device)
     d2 = (flat // w - pos[:, :1]) ** 2 + (flat % w - pos[:, 1:]) ** 2
     big = (h * h + w * w + 1) * f
     target, best = _pick(torch.where(grid.reshape(n, f) == DIRTY, d2 * f + flat, big), big)
+    rows = (target < 0).nonzero().squeeze(-1)
+    if rows.numel() and bool((grid[rows] == UNKNOWN).any()):
+        targets = frontier_targets(grid[rows], block_corner_cutting).reshape(-1, f)
+        target[rows], best[rows] = _pick(torch.where(targets, d2[rows] * f + flat, big), big)
     return target, torch.div(best, f, rounding_mode="floor").to(torch.float64).sqrt()
 
 
-def _shift(x: torch.Tensor, dr: int, dc: int) -> torch.Tensor:
-    """``out[r, c] = x[r - dr, c - dc]`` (False outside): moves every True tile by (dr, dc)."""
-    out = torch.zeros_like(x)
-    h, w = x.shape[-2:]
-    out[:, max(dr, 0):h + min(dr, 0), max(dc, 0):w + min(dc, 0)] = \
-        x[:, max(-dr, 0):h + min(-dr, 0), max(-dc, 0):w + min(-dc, 0)]
-    return out
-
-
-def _grow(frontier: torch.Tensor, free: torch.Tensor, block_corner_cutting: bool) -> torch.Tensor:
-    """Every tile one move from a ``frontier`` tile (obstacles and seen tiles not yet removed)."""
+def _grow(frontier: torch.Tensor, open_: torch.Tensor, block_corner_cutting: bool) -> torch.Tensor:
+    """Every tile one move from a ``frontier`` tile (obstacles and seen tiles not yet removed);
+    ``open_`` marks the tiles that are not obstacles, for the side tiles of a diagonal."""
     grown = torch.zeros_like(frontier)
     for a, (dr, dc) in enumerate(DELTAS):
         step = _shift(frontier, dr, dc)
         if block_corner_cutting and a % 2 == 1:
-            step &= _shift(free, dr, 0) & _shift(free, 0, dc)  # both side tiles free
+            step &= _shift(open_, dr, 0) & _shift(open_, 0, dc)  # both side tiles open
         grown |= step
     return grown
+
+
+def frontier_targets(grid: torch.Tensor, block_corner_cutting: bool) -> torch.Tensor:
+    """bool ``[N, H, W]``: the unknown tiles a move from a known free tile enters."""
+    return (grid == UNKNOWN) & _grow(grid < OBSTACLE, grid != OBSTACLE, block_corner_cutting)
 
 
 def step_toward(grid: torch.Tensor, pos: torch.Tensor, raw: torch.Tensor, block_corner_cutting: bool,
@@ -115,7 +120,7 @@ def step_toward(grid: torch.Tensor, pos: torch.Tensor, raw: torch.Tensor, block_
     n, h, w = grid.shape
     d = raw[:, 2].long()
     found = d > 0
-    free = grid != OBSTACLE
+    open_, free = grid != OBSTACLE, grid < OBSTACLE  # free: known free (the target may be unknown)
     rows = torch.arange(n, device=grid.device)
     level = torch.full((n, h, w), -1, dtype=torch.long, device=grid.device)
     t_r = (pos[:, 0] + raw[:, 0].long()).clamp(0, h - 1)
@@ -124,7 +129,7 @@ def step_toward(grid: torch.Tensor, pos: torch.Tensor, raw: torch.Tensor, block_
     frontier[rows[found], t_r[found], t_c[found]] = True
     level[frontier] = 0
     for depth in range(1, int(d.max()) if bool(found.any()) else 0):
-        frontier = _grow(frontier, free, block_corner_cutting) & free & (level < 0) \
+        frontier = _grow(frontier, open_, block_corner_cutting) & free & (level < 0) \
             & (depth <= d - 1).view(n, 1, 1)
         level[frontier] = depth
     deltas = torch.tensor(DELTAS, device=grid.device)
@@ -147,17 +152,20 @@ def step_toward(grid: torch.Tensor, pos: torch.Tensor, raw: torch.Tensor, block_
 
 def nearest_by_bfs(grid: torch.Tensor, pos: torch.Tensor, block_corner_cutting: bool
                    ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Nearest dirty tile by path distance: a level-by-level wavefront over all envs."""
+    """Nearest dirty tile by path distance: a level-by-level wavefront over all envs; where
+    none is reachable, the nearest frontier target (one move past the wavefront)."""
     n, h, w = grid.shape
     f = h * w
-    free = grid != OBSTACLE
-    dirty = grid == DIRTY
+    open_, free = grid != OBSTACLE, grid < OBSTACLE
+    dirty, unknown = grid == DIRTY, grid == UNKNOWN
+    partial = bool(unknown.any())
     rows = torch.arange(n, device=grid.device)
     seen = torch.zeros_like(free)
     seen[rows, pos[:, 0], pos[:, 1]] = True
     frontier = seen.clone()
     target = torch.full((n,), -1, dtype=torch.long, device=grid.device)
     dist = torch.zeros(n, dtype=torch.long, device=grid.device)
+    front, front_d = target.clone(), dist.clone()
     flat = torch.arange(f, device=grid.device)
     for level in range(f):
         hit = (frontier & dirty).reshape(n, f)
@@ -168,6 +176,13 @@ def nearest_by_bfs(grid: torch.Tensor, pos: torch.Tensor, block_corner_cutting: 
             dist = torch.where(new, level, dist)
         if bool((target >= 0).all()) or not bool(frontier.any()):
             break
-        frontier = _grow(frontier, free, block_corner_cutting) & free & ~seen & (target < 0).view(n, 1, 1)
+        grown = _grow(frontier, open_, block_corner_cutting)
+        if partial:
+            into = (grown & unknown).reshape(n, f)
+            new = into.any(dim=1) & (front < 0)
+            front = torch.where(new, torch.where(into, flat, f).min(dim=1).values, front)
+            front_d = torch.where(new, level + 1, front_d)
+        frontier = grown & free & ~seen & (target < 0).view(n, 1, 1)
         seen |= frontier
-    return target, dist
+    none = target < 0
+    return torch.where(none, front, target), torch.where(none, front_d, dist)

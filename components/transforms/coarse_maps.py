@@ -9,7 +9,7 @@ import torch
 from torchrl.data import Bounded, Composite
 
 from components.transforms import _coverage_kernels
-from components.transforms._common import GridPositionObservation, flat_cpu
+from components.transforms._common import GridPositionObservation, flat_cpu, reads_known
 
 
 class CoarseMaps(GridPositionObservation):
@@ -21,15 +21,19 @@ class CoarseMaps(GridPositionObservation):
     room beyond the local window, in a size that does not grow with the map.
 
     Adds (observation, at reset and every step):
-        ``"coarse_maps"`` float32 ``[N, S * 2 * k * k]`` in ``[0, 1]``: scale-major, then
-        channel (dirty, obstacle), then block rows top first, then block columns.
+        ``"coarse_maps"`` float32 ``[N, S * C * k * k]`` in ``[0, 1]``: scale-major, then
+        channel (dirty, obstacle; ``C = 2``), then block rows top first, then block
+        columns. On the known map of a range sensor the shares count known tiles, and a
+        third channel holds the share of unknown tiles (``C = 3``).
     Reads:
-        ``"grid"`` and ``"position"`` of ``CleaningEnv``.
+        ``"grid"`` (``"known"`` when the env has a range sensor) and ``"position"`` of
+        ``CleaningEnv``.
 
     Args:
         scales: odd block sides, each >= 1.
         window: odd number ``k`` of blocks per side.
-        in_keys: the grid and position keys.
+        in_keys: the grid and position keys (None: the map key follows the env,
+            ``StateObservation``).
         out_keys: the one output key.
     """
 
@@ -51,15 +55,20 @@ class CoarseMaps(GridPositionObservation):
         return list(self.out_keys)
 
     @property
+    def channels(self) -> int:
+        """Maps per scale: dirty and obstacle, and unknown on the known map."""
+        return 3 if reads_known(self) else 2
+
+    @property
     def size(self) -> int:
-        """Values per env: ``S * 2 * k * k``."""
-        return len(self.scales) * 2 * self.window * self.window
+        """Values per env: ``S * C * k * k``."""
+        return len(self.scales) * self.channels * self.window * self.window
 
     def compute(self, grid: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
         """``[..., size]`` maps of grids ``[..., H, W]`` at positions ``[..., 2]``."""
         lead, device, g, p = flat_cpu(grid, pos)
         k = self.window
-        out = torch.empty((g.shape[0], len(self.scales), 2, k, k), dtype=torch.float32)
+        out = torch.empty((g.shape[0], len(self.scales), self.channels, k, k), dtype=torch.float32)
         _coverage_kernels.coarse_maps_kernel(g.numpy(), p.numpy(), self._scales_np, k, out.numpy())
         return out.reshape(*lead, self.size).to(device)
 

@@ -8,7 +8,7 @@ import torch
 from torchrl.data import Bounded, Composite
 
 from components.transforms import _coverage_kernels
-from components.transforms._common import GridPositionObservation, block_corner_cutting_of, flat_cpu
+from components.transforms._common import GridPositionObservation, block_corner_cutting_of, flat_cpu, reads_known
 
 
 class DirtDistance(GridPositionObservation):
@@ -23,8 +23,14 @@ class DirtDistance(GridPositionObservation):
         the neighbour's distance minus the robot's (-1 closer, 0 as far, +1 farther; +2
         when the move is blocked). Column 8: the robot's own distance ``d`` squashed to
         ``d / (d + scale)``. All zeros once no dirty tile is left.
+        On the known map of a range sensor the distances run over known free tiles to the
+        nearest known dirty tile, or, where none is reachable, to the nearest frontier
+        target (an unknown tile one move past them; an unknown neighbour is then at 0).
+        While known dirt is the goal, a move into an unknown tile reads +2, as blocked.
+        All zeros once the robot knows it is done.
     Reads:
-        ``"grid"`` and ``"position"`` of ``CleaningEnv``.
+        ``"grid"`` (``"known"`` when the env has a range sensor) and ``"position"`` of
+        ``CleaningEnv``.
 
     Speed: one early-exit BFS from the robot and one from each free neighbour (stopping
     two levels past the robot's distance), so a step costs about the area within the
@@ -33,7 +39,8 @@ class DirtDistance(GridPositionObservation):
     Args:
         scale: ``c`` of ``d / (d + c)``, > 0.
         block_corner_cutting: the diagonal rule; None reads the parent env's.
-        in_keys: the grid and position keys.
+        in_keys: the grid and position keys (None: the map key follows the env,
+            ``StateObservation``).
         out_keys: the one output key.
     """
 
@@ -55,7 +62,7 @@ class DirtDistance(GridPositionObservation):
         lead, device, g, p = flat_cpu(grid, pos)
         raw = torch.empty((g.shape[0], 9), dtype=torch.int32)
         block = block_corner_cutting_of(self, self._block_given)
-        _coverage_kernels.dirt_distance_kernel(g.numpy(), p.numpy(), block, raw.numpy())
+        _coverage_kernels.dirt_distance_kernel(g.numpy(), p.numpy(), block, reads_known(self), raw.numpy())
         centre = raw[:, 8:].float()
         rel = torch.where(raw[:, :8] < 0, torch.full_like(centre, 2.0), raw[:, :8].float() - centre)
         squashed = centre / (centre + self.scale)

@@ -10,7 +10,14 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 
-from components.transforms._common import StateObservation, batch_rows, tile_values
+from components.transforms._common import (
+    GRID_KEY,
+    REWARD_UNKNOWN,
+    StateObservation,
+    batch_rows,
+    reads_known,
+    tile_table,
+)
 
 
 class FullGridObservation(StateObservation):
@@ -27,16 +34,21 @@ class FullGridObservation(StateObservation):
         ``reward_clean`` -1, obstacle or padding ``reward_obstacle`` -2). The robot's
         position is encoded inside these 75 values, not beside them: its tile's ``r`` reads
         ``robot_value`` (default +1, distinct from every default tile reward; the robot's
-        tile is always clean, so nothing is lost).
+        tile is always clean, so nothing is lost). On the known map of an env with a range
+        sensor, a tile never seen reads ``reward_unknown`` (-0.5).
     Reads:
-        ``"grid"`` and ``"position"`` of ``CleaningEnv``.
+        ``"grid"`` (``"known"`` when the env has a range sensor) and ``"position"`` of
+        ``CleaningEnv``.
 
     Args:
         normalize: coordinates in ``[0, 1]`` (True) or raw tile indices (False).
         robot_value: the ``r`` of the robot's tile.
         reward_dirty, reward_clean, reward_obstacle: tile values; None reads the parent
             env's reward table (the constants' defaults when detached).
-        in_keys: the grid and position keys.
+        reward_unknown: the ``r`` of a tile never seen (known map only), distinct from the
+            tile values and ``robot_value``.
+        in_keys: the grid and position keys (None: the map key follows the env,
+            ``StateObservation``).
         out_keys: the one output key.
     """
 
@@ -45,8 +57,10 @@ class FullGridObservation(StateObservation):
 
     def __init__(self, *, normalize: bool = True, robot_value: float = 1.0, reward_dirty: float | None = None,
                  reward_clean: float | None = None, reward_obstacle: float | None = None,
-                 in_keys: Sequence[str] | None = None, out_keys: Sequence[str] | None = None) -> None:
-        in_keys = list(in_keys) if in_keys is not None else ["grid", "position"]
+                 reward_unknown: float = REWARD_UNKNOWN, in_keys: Sequence[str] | None = None,
+                 out_keys: Sequence[str] | None = None) -> None:
+        given_in_keys = in_keys
+        in_keys = list(in_keys) if in_keys is not None else [GRID_KEY, "position"]
         out_keys = list(out_keys) if out_keys is not None else ["full_grid"]
         if len(in_keys) != 2 or len(out_keys) != 1:
             raise ValueError(f"expected 2 in_keys (grid, position) and 1 out_key, got in_keys={in_keys}, "
@@ -54,9 +68,11 @@ class FullGridObservation(StateObservation):
         if isinstance(robot_value, bool) or not isinstance(robot_value, (int, float)):
             raise TypeError(f"robot_value: expected a number, got {type(robot_value).__name__}")
         super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.follow_env_map(given_in_keys)
         self.normalize = bool(normalize)
         self.robot_value = float(robot_value)
         self._given = (reward_dirty, reward_clean, reward_obstacle)
+        self.reward_unknown = float(reward_unknown)
         self._cache: dict[tuple, torch.Tensor] = {}
 
     @property
@@ -77,7 +93,11 @@ class FullGridObservation(StateObservation):
         return self._cache[key]
 
     def _values(self, device: torch.device) -> torch.Tensor:
-        values = tile_values(self, self._given)
+        """The ``r`` of each map code (float32 on ``device``)."""
+        values = tile_table(self, self._given, self.reward_unknown)
+        if reads_known(self) and self.reward_unknown == self.robot_value:
+            raise ValueError(f"reward_unknown: expected a value other than robot_value {self.robot_value}, "
+                             f"got {self.reward_unknown}")
         key = ("values", values, device)
         if key not in self._cache:
             self._cache[key] = torch.tensor(values, dtype=torch.float32, device=device)

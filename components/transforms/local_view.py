@@ -15,12 +15,14 @@ from components.env.constants import DELTAS, N_HEADINGS
 from components.transforms import _kernels, _torch_ops
 from components.transforms._common import (
     BACKENDS,
+    GRID_KEY,
+    REWARD_UNKNOWN,
     StateObservation,
     base_env_of,
     batch_rows,
     block_corner_cutting_of,
     check_choice,
-    tile_values,
+    tile_table,
     use_numba,
 )
 
@@ -45,7 +47,9 @@ class LocalTileRewards(StateObservation):
     Each tile reads the reward the env would give for entering it: dirty ``reward_dirty``
     (0), clean ``reward_clean`` (-1), obstacle, wall or outside ``reward_obstacle`` (-2).
     A diagonal neighbour the env would block (``block_corner_cutting``) also reads the
-    obstacle reward, so entry ``a`` is exactly the tile reward of action ``a``.
+    obstacle reward, so entry ``a`` is exactly the tile reward of action ``a``. On the
+    known map of an env with a range sensor, a tile never seen reads ``reward_unknown``
+    (-0.5), and a diagonal counts as blocked only by side tiles known to be obstacles.
 
     Adds (observation, at reset and every step):
         ``"local_rewards"`` float32 ``[N, k*k - 1]``: the 8 neighbours in action order
@@ -54,15 +58,19 @@ class LocalTileRewards(StateObservation):
         heading one-hot, so the turn cost of every action is known (``heading=False``
         leaves it out).
     Reads:
-        ``"grid"``, ``"position"``, ``"heading"`` of ``CleaningEnv``.
+        ``"grid"`` (``"known"`` when the env has a range sensor), ``"position"``,
+        ``"heading"`` of ``CleaningEnv``.
 
     Args:
         window: odd side ``k >= 3`` of the square around the robot (3: the paper's 8 tiles).
         heading: also write the heading one-hot.
         reward_dirty, reward_clean, reward_obstacle: tile values; None reads the parent
             env's reward table (the constants' defaults when detached).
+        reward_unknown: the value of a tile never seen (known map only); it must differ
+            from the three tile values.
         block_corner_cutting: the diagonal rule; None reads the parent env's.
-        in_keys: the grid, position and heading keys.
+        in_keys: the grid, position and heading keys (None: the map key follows the env,
+            ``StateObservation``).
         out_keys: the tile-reward key, then the heading key (when ``heading``).
         backend: ``"auto"`` (numba on CPU, torch elsewhere), ``"numba"`` or ``"torch"``.
     """
@@ -72,11 +80,13 @@ class LocalTileRewards(StateObservation):
 
     def __init__(self, window: int = 3, *, heading: bool = True, reward_dirty: float | None = None,
                  reward_clean: float | None = None, reward_obstacle: float | None = None,
-                 block_corner_cutting: bool | None = None, in_keys: Sequence[str] | None = None,
-                 out_keys: Sequence[str] | None = None, backend: str = "auto") -> None:
+                 reward_unknown: float = REWARD_UNKNOWN, block_corner_cutting: bool | None = None,
+                 in_keys: Sequence[str] | None = None, out_keys: Sequence[str] | None = None,
+                 backend: str = "auto") -> None:
         if isinstance(window, bool) or not isinstance(window, int) or window < 3 or window % 2 == 0:
             raise ValueError(f"window: expected an odd integer >= 3, got {window!r}")
-        in_keys = list(in_keys) if in_keys is not None else ["grid", "position", "heading"]
+        given_in_keys = in_keys
+        in_keys = list(in_keys) if in_keys is not None else [GRID_KEY, "position", "heading"]
         if len(in_keys) != 3:
             raise ValueError(f"in_keys: expected 3 keys (grid, position, heading), got {in_keys}")
         default_out = ["local_rewards", "heading_onehot"] if heading else ["local_rewards"]
@@ -84,10 +94,12 @@ class LocalTileRewards(StateObservation):
         if len(out_keys) != len(default_out):
             raise ValueError(f"out_keys: expected {len(default_out)} keys, got {out_keys}")
         super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.follow_env_map(given_in_keys)
         self.window = window
         self.with_heading = bool(heading)
         self.backend = check_choice("backend", backend, BACKENDS)
         self._given = (reward_dirty, reward_clean, reward_obstacle)
+        self.reward_unknown = float(reward_unknown)
         self._block_given = block_corner_cutting
         self._offsets = torch.from_numpy(window_offsets(window))
         self._offsets_np = self._offsets.numpy()
@@ -103,10 +115,14 @@ class LocalTileRewards(StateObservation):
         """Number of tile values per env, ``window**2 - 1``."""
         return self.window * self.window - 1
 
+    def _map_key_changed(self) -> None:
+        self._settings_cache = None
+
     def _settings(self, device: torch.device) -> tuple[torch.Tensor, bool]:
-        """The tile values (float32 on ``device``) and the diagonal rule, cached per env."""
+        """The value of each map code (float32 on ``device``) and the diagonal rule, cached per env."""
         env = base_env_of(self)
-        key = (tile_values(self, self._given, env), block_corner_cutting_of(self, self._block_given, env), device)
+        key = (tile_table(self, self._given, self.reward_unknown, env),
+               block_corner_cutting_of(self, self._block_given, env), device)
         cached = self._settings_cache
         if cached is None or cached[0] != key:
             cached = (key, torch.tensor(key[0], dtype=torch.float32, device=device))

@@ -22,12 +22,18 @@ class MoveMask(GridPositionObservation):
 
     Adds (at reset and every step, not part of ``"observation"``):
         ``"action_mask"`` bool ``[N, 8]`` in action order (E, NE, N, NW, W, SW, S, SE).
+        On the known map of a range sensor a move into a tile never seen counts as legal
+        (it may be free; the bumper marks it if not). A sensor that sees all 8 neighbours
+        (any Chebyshev radius, Euclidean from 2) leaves none unknown that the env's rule
+        would let the robot enter, so there the mask is exact.
     Reads:
-        ``"grid"`` and ``"position"`` of ``CleaningEnv``.
+        ``"grid"`` (``"known"`` when the env has a range sensor) and ``"position"`` of
+        ``CleaningEnv``.
 
     Args:
         block_corner_cutting: the diagonal rule; None reads the parent env's.
-        in_keys: the grid and position keys.
+        in_keys: the grid and position keys (None: the map key follows the env,
+            ``StateObservation``).
         out_keys: the one output key.
     """
 

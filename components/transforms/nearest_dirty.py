@@ -14,6 +14,7 @@ from torchrl.data import Bounded, Composite, Unbounded
 from components.transforms import _kernels, _torch_ops
 from components.transforms._common import (
     BACKENDS,
+    GRID_KEY,
     StateObservation,
     base_env_of,
     batch_rows,
@@ -63,6 +64,12 @@ class NearestDirty(StateObservation):
     BFS around obstacles, corner cutting as the env), or ``"euclidean"`` (straight line).
     Ties go to the smallest row, then the smallest col, so the choice is deterministic.
 
+    On the known map of an env with a range sensor (``docs/sensor.md``) it is the nearest
+    *known* dirty tile, paths running over known free tiles only; where none is known,
+    the nearest *frontier target*: an unknown tile one move past the known free tiles (by
+    path: one the robot can get to; by straight line: any). So the input always says
+    where the next work is, and zeros mean the robot knows it is done.
+
     Adds (observation, at reset and every step):
         ``"nearest_dirty"`` float32; zeros when no dirty tile is left.
         ``encoding="raw"`` (the paper): ``[N, 2]``, the offset ``(d_row, d_col)`` in tiles.
@@ -75,7 +82,8 @@ class NearestDirty(StateObservation):
         and the squashed path distance: where the tile lies *around obstacles*, so it never
         points into a wall; on an open floor it is the raw offset's direction.
     Reads:
-        ``"grid"``, ``"position"``, ``"map_id"`` of ``CleaningEnv``.
+        ``"grid"`` (``"known"`` when the env has a range sensor), ``"position"``,
+        ``"map_id"`` of ``CleaningEnv``.
 
     Defaults, and why: the class defaults to the paper's literal ``encoding="raw"``; the
     pipeline's variants use ``"step"`` (``dnut.encoding`` in the config), because acting by
@@ -88,8 +96,10 @@ class NearestDirty(StateObservation):
     Speed: ``"path"`` precomputes, per map of ``env.bank`` (rebuilt when the env's bank
     object changes), every tile's reachable tiles sorted by (distance, row, col); a step
     then scans the robot tile's list to its first dirty entry. Banks whose tables would
-    exceed ``table_max_bytes`` (``4 * M * (H*W)**2`` bytes), or a transform used without a
-    parent env, run an early-exit BFS per env instead. ``"euclidean"`` scans one offset
+    exceed ``table_max_bytes`` (``4 * M * (H*W)**2`` bytes), a transform used without a
+    parent env, and any map input but the env's full ``"grid"`` (the tables hold the whole
+    map: on the known map they would leak what was never seen) run an early-exit BFS per
+    env instead. ``"euclidean"`` scans one offset
     list sorted by length.
 
     Args:
@@ -98,7 +108,8 @@ class NearestDirty(StateObservation):
         distance_scale: ``c`` of ``d / (d + c)`` (bounded encoding only), > 0.
         block_corner_cutting: the diagonal rule of the path metric; None reads the env's.
         table_max_bytes: size limit of the path tables.
-        in_keys: the grid, position and map-id keys.
+        in_keys: the grid, position and map-id keys (None: the map key follows the env,
+            ``StateObservation``).
         out_keys: the one output key.
         backend: ``"auto"`` (numba on CPU, torch elsewhere), ``"numba"`` or ``"torch"``.
     """
@@ -110,7 +121,8 @@ class NearestDirty(StateObservation):
                  block_corner_cutting: bool | None = None, table_max_bytes: int = TABLE_MAX_BYTES,
                  in_keys: Sequence[str] | None = None, out_keys: Sequence[str] | None = None,
                  backend: str = "auto") -> None:
-        in_keys = list(in_keys) if in_keys is not None else ["grid", "position", "map_id"]
+        given_in_keys = in_keys
+        in_keys = list(in_keys) if in_keys is not None else [GRID_KEY, "position", "map_id"]
         out_keys = list(out_keys) if out_keys is not None else ["nearest_dirty"]
         if len(in_keys) != 3:
             raise ValueError(f"in_keys: expected 3 keys (grid, position, map_id), got {in_keys}")
@@ -120,6 +132,7 @@ class NearestDirty(StateObservation):
                 or not distance_scale > 0:
             raise ValueError(f"distance_scale: expected a number > 0, got {distance_scale!r}")
         super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.follow_env_map(given_in_keys)
         self.metric = check_choice("metric", metric, METRICS)
         self.encoding = check_choice("encoding", encoding, ENCODINGS)
         if self.encoding == "step" and self.metric != "path":
@@ -142,8 +155,13 @@ class NearestDirty(StateObservation):
         """The keys a policy reads, in order (what ``make_transforms`` concatenates)."""
         return list(self.out_keys)
 
+    def _map_key_changed(self) -> None:
+        self._tables = None
+
     def path_tables(self) -> _PathTables | None:
         """The parent env bank's path tables (built on first use), or None: use a BFS."""
+        if self.in_keys[0] != GRID_KEY:  # the tables describe the full map only
+            return None
         env = base_env_of(self)
         bank = getattr(env, "bank", None)
         if bank is None:
@@ -169,8 +187,8 @@ class NearestDirty(StateObservation):
         out = torch.empty((n, self.size), dtype=torch.float32)
         mode, scale = _MODES[self.encoding], self.distance_scale
         if self.metric == "euclidean":
-            _kernels.nearest_by_offsets(grid.numpy(), pos.numpy(), self._euclidean_offsets(h, w), mode, scale,
-                                        out.numpy())
+            _kernels.nearest_by_offsets(grid.numpy(), pos.numpy(), self._euclidean_offsets(h, w),
+                                        block_corner_cutting_of(self, self._block_given), mode, scale, out.numpy())
             return out
         tables = self.path_tables()
         if tables is not None:
@@ -186,7 +204,7 @@ class NearestDirty(StateObservation):
 
     def _compute_torch(self, grid: torch.Tensor, pos: torch.Tensor, map_id: torch.Tensor) -> torch.Tensor:
         if self.metric == "euclidean":
-            target, dist = _torch_ops.nearest_by_euclid(grid, pos)
+            target, dist = _torch_ops.nearest_by_euclid(grid, pos, block_corner_cutting_of(self, self._block_given))
         else:
             tables = self.path_tables()
             if tables is not None:
