@@ -1,0 +1,88 @@
+"""Property tests of the known map over random rooms and action sequences (hypothesis)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from components.env.constants import CLEAN, OBSTACLE, UNKNOWN
+from components.env.env import CleaningEnv
+from components.env.sensor.known_map import robot_knows_done
+from components.env.sensor.rays import footprint, ray_cells
+from test_env_properties import action_lists, maps
+
+sensors = st.tuples(st.integers(1, 4), st.sampled_from(["euclidean", "chebyshev"]))
+
+
+def run(gmap, actions, radius, metric):
+    env = CleaningEnv(gmap, len(actions[0]), max_steps=10_000, block_corner_cutting=gmap.block_corner_cutting,
+                      sensor_radius=radius, sensor_metric=metric, start="random", seed=5)
+    td = env.reset()
+    frames = [td.clone()]
+    for row in actions:
+        td["action"] = torch.tensor(row)
+        td = env.step(td)["next"]
+        frames.append(td.clone())
+    return frames
+
+
+def line_of_sight_view(grid: np.ndarray, pos, radius: int, metric: str, strict: bool) -> np.ndarray:
+    """The known map of a start pose straight from the definition: a tile in range is seen
+    when no tile its ray crosses (or, with ``strict``, touches at a corner) is an obstacle."""
+    h, w = grid.shape
+    out = np.full((h, w), UNKNOWN, dtype=np.int8)
+    blocked = lambda r, c: not (0 <= r < h and 0 <= c < w) or grid[r, c] == OBSTACLE  # noqa: E731
+    for dr, dc in footprint(radius, metric):
+        r, c = pos[0] + dr, pos[1] + dc
+        if not (0 <= r < h and 0 <= c < w):
+            continue
+        crossed, grazed = ray_cells(int(dr), int(dc))
+        if not any(blocked(pos[0] + a, pos[1] + b) for a, b in crossed + (grazed if strict else [])):
+            out[r, c] = grid[r, c]
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(gmap=maps(), sensor=sensors)
+def test_sensor__start_view_is_the_line_of_sight_definition(gmap, sensor):
+    (td,) = run(gmap, [[0, 0, 0]], *sensor)[:1]
+    for i in range(3):
+        pos = td["position"][i].tolist()
+        want = line_of_sight_view(td["grid"][i].numpy(), pos, *sensor, gmap.block_corner_cutting)
+        assert np.array_equal(td["known"][i].numpy(), want)
+
+
+@settings(max_examples=60, deadline=None)
+@given(gmap=maps(), actions=action_lists, sensor=sensors)
+def test_sensor__known_map_is_the_grid_where_seen_and_only_grows(gmap, actions, sensor):
+    frames = run(gmap, actions, *sensor)
+    prev = None
+    for td in frames:
+        known, grid = td["known"], td["grid"]
+        seen = known != UNKNOWN
+        assert torch.equal(known[seen], grid[seen])
+        rows = torch.arange(3)
+        assert (known[rows, td["position"][:, 0], td["position"][:, 1]] == CLEAN).all()
+        if prev is not None:
+            assert not (prev & ~seen).any()
+        prev = seen
+
+
+@settings(max_examples=60, deadline=None)
+@given(gmap=maps(max_side=5), actions=action_lists, sensor=sensors)
+def test_sensor__known_done_is_its_definition_and_implies_terminated(gmap, actions, sensor):
+    frames = run(gmap, actions, *sensor)
+    radius, metric = sensor
+    sees_neighbours = metric == "chebyshev" or radius >= 2
+    for td in frames:
+        done = td["known_done"].squeeze(-1)
+        for i in range(3):
+            want = robot_knows_done(td["known"][i].numpy(), tuple(td["position"][i].tolist()),
+                                    gmap.block_corner_cutting)
+            assert bool(done[i]) == want
+        left = td["dirty_left"].squeeze(-1)
+        assert not (done & (left > 0)).any()
+        if sees_neighbours:
+            assert torch.equal(done, left == 0)
