@@ -21,39 +21,63 @@ _CHUNK = 64
 
 
 @numba.njit(inline="always")
-def _sense(g, known, r, c, offsets, bits, n_bits, scratch):
-    """Write into ``known`` (2-D) the code of every footprint tile seen from ``(r, c)``.
+def _first_unknown(known, r, c, h, w, offsets, flat, interior):
+    """The first footprint tile (past the robot's own) still unknown, -1 if none."""
+    p = r * w + c
+    for k in range(1, offsets.shape[0]):
+        if interior:
+            if known[p + flat[k]] == UNKNOWN:
+                return k
+        else:
+            tr = r + offsets[k, 0]
+            tc = c + offsets[k, 1]
+            if 0 <= tr < h and 0 <= tc < w and known[tr * w + tc] == UNKNOWN:
+                return k
+    return -1
+
+
+@numba.njit(inline="always")
+def _sense(g, known, r, c, h, w, offsets, flat, reach, bits, n_bits, scratch):
+    """Write into ``known`` (one env's flat ``[H*W]`` row) every footprint tile seen from ``(r, c)``.
 
     A seen tile's code never changes but where the robot stands (cleaned when entered), so
     only that tile and the footprint's unknown tiles are looked at: when none is unknown
     (most steps, once a room is explored) that is one read per footprint tile. Otherwise
-    one pass marks which of the first ``n_bits`` footprint tiles are obstacles (outside
-    the grid counts as one), and each unknown tile's bit set of possible blockers is
-    tested against those marks (``rays.SensorRays``).
+    one pass marks which of the first ``n_bits`` footprint tiles are obstacles (outside the
+    grid counts as one), and each unknown tile's bit set of possible blockers is tested
+    against those marks (``rays.SensorRays``). ``g`` is the env's flat grid row, ``flat``
+    the offsets as flat steps, ``reach`` the footprint's half-width: where the whole
+    footprint lies inside the grid (most steps, in rooms of some size) a tile is one add
+    away and no bound is checked.
     """
-    h, w = g.shape
-    known[r, c] = g[r, c]
-    first = -1
-    for k in range(1, offsets.shape[0]):
-        tr = r + offsets[k, 0]
-        tc = c + offsets[k, 1]
-        if 0 <= tr < h and 0 <= tc < w and known[tr, tc] == UNKNOWN:
-            first = k
-            break
+    p = r * w + c
+    known[p] = g[p]
+    interior = r >= reach and r + reach < h and c >= reach and c + reach < w
+    first = _first_unknown(known, r, c, h, w, offsets, flat, interior)
     if first < 0:
         return
     words = bits.shape[1]
     for j in range(words):
         scratch[j] = _ZERO
     for k in range(n_bits):
-        tr = r + offsets[k, 0]
-        tc = c + offsets[k, 1]
-        if tr < 0 or tr >= h or tc < 0 or tc >= w or g[tr, tc] == OBSTACLE:
+        if interior:
+            wall = g[p + flat[k]] == OBSTACLE
+        else:
+            tr = r + offsets[k, 0]
+            tc = c + offsets[k, 1]
+            wall = tr < 0 or tr >= h or tc < 0 or tc >= w or g[tr * w + tc] == OBSTACLE
+        if wall:
             scratch[k >> 6] |= _ONE << np.uint64(k & 63)
     for k in range(first, offsets.shape[0]):
-        tr = r + offsets[k, 0]
-        tc = c + offsets[k, 1]
-        if tr < 0 or tr >= h or tc < 0 or tc >= w or known[tr, tc] != UNKNOWN:
+        if interior:
+            q = p + flat[k]
+        else:
+            tr = r + offsets[k, 0]
+            tc = c + offsets[k, 1]
+            if tr < 0 or tr >= h or tc < 0 or tc >= w:
+                continue
+            q = tr * w + tc
+        if known[q] != UNKNOWN:
             continue
         hidden = False
         for j in range(words):
@@ -61,7 +85,7 @@ def _sense(g, known, r, c, offsets, bits, n_bits, scratch):
                 hidden = True
                 break
         if not hidden:
-            known[tr, tc] = g[tr, tc]
+            known[q] = g[q]
 
 
 @numba.njit(inline="always")
@@ -80,20 +104,33 @@ def _no_frontier(known, block_corner_cutting):
     return True
 
 
+@numba.njit(inline="always")
+def _knows_done(known, dirty, block_corner_cutting, known_done):
+    """``known_done``: no dirty tile left and no frontier. A loop of its own: folded into
+    the sensing loop it cost 27 ns a row even where nothing is left to check."""
+    for i in numba.prange(known.shape[0]):
+        known_done[i] = False
+        if dirty[i] == 0:
+            known_done[i] = _no_frontier(known[i], block_corner_cutting)
+
+
 def _reset(mask, grid, pos, dirty, offsets, bits, n_bits, block_corner_cutting, known, known_done):
     """Rows where ``mask`` is True: ``known`` all unknown, then what the start pose sees.
 
     ``grid``, ``pos`` and ``dirty`` are the state after the env's reset; ``known`` (int8
     ``[N, H, W]``, a copy of the previous one) and ``known_done`` (bool ``[N]``) are written.
     """
-    n = grid.shape[0]
+    n, h, w = grid.shape
+    flat, reach = offsets[:, 0] * w + offsets[:, 1], np.abs(offsets).max()
+    grid_flat, known_flat = grid.reshape(n, h * w), known.reshape(n, h * w)
     for chunk in numba.prange((n + _CHUNK - 1) // _CHUNK):
         scratch = np.empty(bits.shape[1], dtype=np.uint64)
         for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
             if mask[i]:
                 known[i, :, :] = UNKNOWN
-                _sense(grid[i], known[i], pos[i, 0], pos[i, 1], offsets, bits, n_bits, scratch)
-            known_done[i] = dirty[i] == 0 and _no_frontier(known[i], block_corner_cutting)
+                _sense(grid_flat[i], known_flat[i], pos[i, 0], pos[i, 1], h, w, offsets, flat, reach, bits, n_bits,
+                       scratch)
+    _knows_done(known, dirty, block_corner_cutting, known_done)
 
 
 def _step(grid, pos, action, collision, dirty, offsets, bits, n_bits, block_corner_cutting, known, known_done):
@@ -103,23 +140,25 @@ def _step(grid, pos, action, collision, dirty, offsets, bits, n_bits, block_corn
     senses from its new tile; a blocked row sees what it saw before, and its bumper marks
     the obstacle it drove into (a tile inside the grid). ``known_done[i]``: no dirty tile
     is left and the known map has no frontier; ``docs/sensor.md`` shows this is exactly
-    "no known dirty tile and no frontier reachable over known free tiles".
+    "no known dirty tile and no frontier reachable over known free tiles". Three loops:
+    with the bumper inside the sensing loop that loop ran 3x slower at radius 1.
     """
     n, h, w = grid.shape
+    flat, reach = offsets[:, 0] * w + offsets[:, 1], np.abs(offsets).max()
+    grid_flat, known_flat = grid.reshape(n, h * w), known.reshape(n, h * w)
     for chunk in numba.prange((n + _CHUNK - 1) // _CHUNK):
         scratch = np.empty(bits.shape[1], dtype=np.uint64)
         for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
-            r = pos[i, 0]
-            c = pos[i, 1]
-            if collision[i]:
-                a = action[i]
-                tr = r + _DELTAS[a, 0]
-                tc = c + _DELTAS[a, 1]
-                if 0 <= tr < h and 0 <= tc < w and grid[i, tr, tc] == OBSTACLE:
-                    known[i, tr, tc] = OBSTACLE
-            else:
-                _sense(grid[i], known[i], r, c, offsets, bits, n_bits, scratch)
-            known_done[i] = dirty[i] == 0 and _no_frontier(known[i], block_corner_cutting)
+            if not collision[i]:
+                _sense(grid_flat[i], known_flat[i], pos[i, 0], pos[i, 1], h, w, offsets, flat, reach, bits, n_bits,
+                       scratch)
+    for i in numba.prange(n):
+        if collision[i]:
+            tr = pos[i, 0] + _DELTAS[action[i], 0]
+            tc = pos[i, 1] + _DELTAS[action[i], 1]
+            if 0 <= tr < h and 0 <= tc < w and grid[i, tr, tc] == OBSTACLE:
+                known[i, tr, tc] = OBSTACLE
+    _knows_done(known, dirty, block_corner_cutting, known_done)
 
 
 _reset_serial, _reset_parallel = compile_variants(_reset)
