@@ -166,6 +166,12 @@ def test_sensor__euclidean_radius_one_knows_it_is_done_only_once_its_bumper_felt
     assert td["known"][0, 1, 1].item() == (2 if knows else U)
 
 
+def test_sensor__a_one_tile_room_is_known_done_at_reset_before_terminating():
+    env = CleaningEnv(draw(".#", "##"), 1, sensor_radius=1, sensor_metric="chebyshev")
+    td = env.reset()
+    assert td["known_done"].item() and not td["terminated"].item() and td["dirty_left"].item() == 0
+
+
 def test_sensor__no_corner_cutting_leaves_no_frontier_through_a_blocked_diagonal():
     room = draw(".#", "##", block_corner_cutting=True)
     env = CleaningEnv(room, 1, sensor_radius=1, block_corner_cutting=True)
