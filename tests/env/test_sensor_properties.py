@@ -11,21 +11,13 @@ from components.env.constants import CLEAN, OBSTACLE, UNKNOWN
 from components.env.env import CleaningEnv
 from components.env.sensor.known_map import robot_knows_done
 from components.env.sensor.rays import footprint, ray_cells
-from test_env_properties import action_lists, maps
+from test_env_properties import action_lists, maps, run
 
 sensors = st.tuples(st.integers(1, 4), st.sampled_from(["euclidean", "chebyshev"]))
 
 
-def run(gmap, actions, radius, metric):
-    env = CleaningEnv(gmap, len(actions[0]), max_steps=10_000, block_corner_cutting=gmap.block_corner_cutting,
-                      sensor_radius=radius, sensor_metric=metric, start="random", seed=5)
-    td = env.reset()
-    frames = [td.clone()]
-    for row in actions:
-        td["action"] = torch.tensor(row)
-        td = env.step(td)["next"]
-        frames.append(td.clone())
-    return frames
+def play(gmap, actions, radius, metric):
+    return run(gmap, actions, seed=5, start="random", sensor_radius=radius, sensor_metric=metric)[1]
 
 
 def line_of_sight_view(grid: np.ndarray, pos, radius: int, metric: str, strict: bool) -> np.ndarray:
@@ -47,7 +39,7 @@ def line_of_sight_view(grid: np.ndarray, pos, radius: int, metric: str, strict: 
 @settings(max_examples=60, deadline=None)
 @given(gmap=maps(), sensor=sensors)
 def test_sensor__start_view_is_the_line_of_sight_definition(gmap, sensor):
-    (td,) = run(gmap, [[0, 0, 0]], *sensor)[:1]
+    td = play(gmap, [[0, 0, 0]], *sensor)[0]
     for i in range(3):
         pos = td["position"][i].tolist()
         want = line_of_sight_view(td["grid"][i].numpy(), pos, *sensor, gmap.block_corner_cutting)
@@ -57,7 +49,7 @@ def test_sensor__start_view_is_the_line_of_sight_definition(gmap, sensor):
 @settings(max_examples=60, deadline=None)
 @given(gmap=maps(), actions=action_lists, sensor=sensors)
 def test_sensor__known_map_is_the_grid_where_seen_and_only_grows(gmap, actions, sensor):
-    frames = run(gmap, actions, *sensor)
+    frames = play(gmap, actions, *sensor)
     prev = None
     for td in frames:
         known, grid = td["known"], td["grid"]
@@ -73,7 +65,7 @@ def test_sensor__known_map_is_the_grid_where_seen_and_only_grows(gmap, actions, 
 @settings(max_examples=60, deadline=None)
 @given(gmap=maps(max_side=5), actions=action_lists, sensor=sensors)
 def test_sensor__known_done_is_its_definition_and_implies_terminated(gmap, actions, sensor):
-    frames = run(gmap, actions, *sensor)
+    frames = play(gmap, actions, *sensor)
     radius, metric = sensor
     sees_neighbours = metric == "chebyshev" or radius >= 2
     for td in frames:

@@ -114,22 +114,30 @@ def _knows_done(known, dirty, block_corner_cutting, known_done):
             known_done[i] = _no_frontier(known[i], block_corner_cutting)
 
 
-def _reset(mask, grid, pos, dirty, offsets, bits, n_bits, block_corner_cutting, known, known_done):
-    """Rows where ``mask`` is True: ``known`` all unknown, then what the start pose sees.
-
-    ``grid``, ``pos`` and ``dirty`` are the state after the env's reset; ``known`` (int8
-    ``[N, H, W]``, a copy of the previous one) and ``known_done`` (bool ``[N]``) are written.
-    """
+@numba.njit(inline="always")
+def _sense_rows(grid, pos, rows, want, offsets, bits, n_bits, known):
+    """``_sense`` for every row ``i`` where ``rows[i] == want``, in parallel chunks."""
     n, h, w = grid.shape
     flat, reach = offsets[:, 0] * w + offsets[:, 1], np.abs(offsets).max()
     grid_flat, known_flat = grid.reshape(n, h * w), known.reshape(n, h * w)
     for chunk in numba.prange((n + _CHUNK - 1) // _CHUNK):
         scratch = np.empty(bits.shape[1], dtype=np.uint64)
         for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
-            if mask[i]:
-                known[i, :, :] = UNKNOWN
+            if rows[i] == want:
                 _sense(grid_flat[i], known_flat[i], pos[i, 0], pos[i, 1], h, w, offsets, flat, reach, bits, n_bits,
                        scratch)
+
+
+def _reset(mask, grid, pos, dirty, offsets, bits, n_bits, block_corner_cutting, known, known_done):
+    """Rows where ``mask`` is True: ``known`` all unknown, then what the start pose sees.
+
+    ``grid``, ``pos`` and ``dirty`` are the state after the env's reset; ``known`` (int8
+    ``[N, H, W]``, a copy of the previous one) and ``known_done`` (bool ``[N]``) are written.
+    """
+    for i in numba.prange(grid.shape[0]):
+        if mask[i]:
+            known[i, :, :] = UNKNOWN
+    _sense_rows(grid, pos, mask, True, offsets, bits, n_bits, known)
     _knows_done(known, dirty, block_corner_cutting, known_done)
 
 
@@ -144,14 +152,7 @@ def _step(grid, pos, action, collision, dirty, offsets, bits, n_bits, block_corn
     with the bumper inside the sensing loop that loop ran 3x slower at radius 1.
     """
     n, h, w = grid.shape
-    flat, reach = offsets[:, 0] * w + offsets[:, 1], np.abs(offsets).max()
-    grid_flat, known_flat = grid.reshape(n, h * w), known.reshape(n, h * w)
-    for chunk in numba.prange((n + _CHUNK - 1) // _CHUNK):
-        scratch = np.empty(bits.shape[1], dtype=np.uint64)
-        for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
-            if not collision[i]:
-                _sense(grid_flat[i], known_flat[i], pos[i, 0], pos[i, 1], h, w, offsets, flat, reach, bits, n_bits,
-                       scratch)
+    _sense_rows(grid, pos, collision, False, offsets, bits, n_bits, known)
     for i in numba.prange(n):
         if collision[i]:
             tr = pos[i, 0] + _DELTAS[action[i], 0]
