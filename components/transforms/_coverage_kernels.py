@@ -69,7 +69,7 @@ def dirt_distance_kernel(grid, pos, block, frontier, out):
     moves to the nearest frontier target instead (the known map of a range sensor)."""
     n, h, w = grid.shape
     for chunk in numba.prange((n + _CHUNK - 1) // _CHUNK):
-        d = np.full(h * w, -1, dtype=np.int32)  # _moves_to_dirt leaves it all -1 again
+        d = np.full(h * w, -1, dtype=np.int32)  # _moves_to leaves it all -1 again
         queue = np.empty(h * w, dtype=np.int32)
         for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
             g = grid[i]

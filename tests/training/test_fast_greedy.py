@@ -179,3 +179,17 @@ def test_fast_check__rejects_a_cap_that_is_not_a_positive_integer():
     env = _env({"map": "empty5x5", "variant": "all"})
     with pytest.raises(ValueError, match="max_steps"):
         GreedyCheck(env, _trainer({"variant": "all"}, env).policy)(0)
+
+
+@pytest.mark.parametrize("given_keys", [False, True])
+def test_fast_check__an_env_with_a_range_sensor_takes_the_rollout(given_keys):
+    """The fast path steps the grid alone: with a sensor (known map) it must not apply, even
+    for a stack whose inputs were told to read the full grid."""
+    maps, rows, start = _maps("drawn")
+    keys = {"in_keys": ["grid", "position", "heading"]} if given_keys else {}
+    envs = [TransformedEnv(CleaningEnv(maps, rows, start=start, seed=5, sensor_radius=2),
+                           make_transforms([LocalTileRewards(**keys)])) for _ in range(2)]
+    trainer = _trainer({"variant": "no_dnut"}, envs[0])
+    check = GreedyCheck(envs[1], trainer.policy)
+    assert not check.fast
+    assert check(30) == greedy_episodes(envs[0], trainer.policy, 30)
