@@ -1,0 +1,1 @@
+"""Env speed: steps per second through TorchRL, collection options."""
