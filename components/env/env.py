@@ -82,8 +82,9 @@ class CleaningEnv(EnvBase):
         backend: ``"auto"`` (numba on CPU, torch elsewhere), ``"numba"`` or ``"torch"``.
         seed: seed of the env's own generator (starts and map draws).
         sensor_radius: None (default): the robot knows the full map, today's env exactly,
-            no ``"known"`` key. An integer ``r >= 1``: a range sensor of ``r`` tiles with
-            line of sight, and the known map it builds.
+            no ``"known"`` key. An integer ``r >= 1``: a range sensor of ``r`` tiles whose
+            rays, like a lidar's, show every tile up to the first obstacle, a bumper that
+            marks what the robot drives into, and the known map they build.
         sensor_metric: the sensor's footprint, ``"euclidean"`` (a disc,
             ``dr^2 + dc^2 <= r^2``) or ``"chebyshev"`` (a square, ``max(|dr|, |dc|) <= r``).
     """
@@ -120,7 +121,7 @@ class CleaningEnv(EnvBase):
         self.sensor_radius = None if self.sensor is None else self.sensor.radius
         if self.sensor is not None:
             self._rays = (torch.from_numpy(self.sensor.offsets).to(device),
-                          self.sensor.blocker_matrix(self.block_corner_cutting, device))
+                          *self.sensor.matrices(self.block_corner_cutting, device))
         self._rng = torch.Generator()
         self._set_seed(seed)
         self._make_specs()
@@ -317,7 +318,7 @@ class CleaningEnv(EnvBase):
             done = torch.empty_like(self._known_done)
             sensor_numba.sensor_reset_kernel(
                 mask.numpy(), self._grid.numpy(), self._pos.numpy(), self._dirty.numpy(), self.sensor.offsets,
-                self.sensor.bits(self.block_corner_cutting), self.sensor.n_bits, self.block_corner_cutting,
+                *self.sensor.bits(self.block_corner_cutting), self.sensor.n_bits, self.block_corner_cutting,
                 known.numpy(), done.numpy())
         else:
             done = sensor_torch.sensor_reset(mask, self._grid, self._pos, self._dirty, *self._rays,
@@ -331,7 +332,7 @@ class CleaningEnv(EnvBase):
             done = torch.empty_like(self._known_done)
             sensor_numba.sensor_step_kernel(
                 self._grid.numpy(), self._pos.numpy(), action.numpy(), collision.numpy(), self._dirty.numpy(),
-                self.sensor.offsets, self.sensor.bits(self.block_corner_cutting), self.sensor.n_bits,
+                self.sensor.offsets, *self.sensor.bits(self.block_corner_cutting), self.sensor.n_bits,
                 self.block_corner_cutting, known.numpy(), done.numpy())
         else:
             done = sensor_torch.sensor_step(self._grid, self._pos, action, collision, self._dirty, *self._rays,

@@ -50,6 +50,17 @@ def test_sensor__ray_through_a_corner_between_two_obstacles_follows_the_diagonal
     assert known[1, 1] == known[0, 0] == (0 if seen else U)
 
 
+@pytest.mark.parametrize("corner, seen", [(False, True), (True, False)])
+def test_sensor__a_tile_hidden_from_its_own_ray_is_seen_on_the_way_to_another(corner, seen):
+    # The ray to (1, 2) crosses the obstacle (1, 1); the ray to (1, 3) passes through (1, 2),
+    # grazing (1, 1) at a corner: it shows (1, 2) unless grazing an obstacle stops it.
+    room = draw(".....",
+                ".#...",
+                ".....", block_corner_cutting=corner)
+    (known,) = known_after(room, [], sensor_radius=3, sensor_metric="chebyshev")
+    assert known[1, 2] == (0 if seen else U) and known[1, 3] == (0 if seen else U)
+
+
 @pytest.mark.parametrize("metric, radius", [("euclidean", 1), ("euclidean", 2), ("euclidean", 3),
                                             ("chebyshev", 1), ("chebyshev", 2)])
 def test_sensor__open_room_sees_exactly_the_footprint(metric, radius):

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from components.env.constants import CLEAN, OBSTACLE, UNKNOWN
 from components.env.env import CleaningEnv
 from components.env.sensor.known_map import robot_knows_done
-from components.env.sensor.rays import footprint, ray_cells
+from components.env.sensor.rays import footprint, ray_path
 from test_env_properties import action_lists, maps, run
 
 sensors = st.tuples(st.integers(1, 4), st.sampled_from(["euclidean", "chebyshev"]))
@@ -20,29 +20,30 @@ def play(gmap, actions, radius, metric):
     return run(gmap, actions, seed=5, start="random", sensor_radius=radius, sensor_metric=metric)[1]
 
 
-def line_of_sight_view(grid: np.ndarray, pos, radius: int, metric: str, strict: bool) -> np.ndarray:
-    """The known map of a start pose straight from the definition: a tile in range is seen
-    when no tile its ray crosses (or, with ``strict``, touches at a corner) is an obstacle."""
+def lidar_view(grid: np.ndarray, pos, radius: int, metric: str, strict: bool) -> np.ndarray:
+    """The known map of a start pose straight from the definition: each ray to a footprint
+    tile shows the tiles it meets up to and including the first obstacle (outside the map
+    counts as one and stops it)."""
     h, w = grid.shape
     out = np.full((h, w), UNKNOWN, dtype=np.int8)
-    blocked = lambda r, c: not (0 <= r < h and 0 <= c < w) or grid[r, c] == OBSTACLE  # noqa: E731
-    for dr, dc in footprint(radius, metric):
-        r, c = pos[0] + dr, pos[1] + dc
-        if not (0 <= r < h and 0 <= c < w):
-            continue
-        crossed, grazed = ray_cells(int(dr), int(dc))
-        if not any(blocked(pos[0] + a, pos[1] + b) for a, b in crossed + (grazed if strict else [])):
-            out[r, c] = grid[r, c]
+    for target in footprint(radius, metric).tolist():
+        for step in ray_path(*target, strict) + [(tuple(target),)]:
+            cells = [(pos[0] + a, pos[1] + b) for a, b in step]
+            inside = [(r, c) for r, c in cells if 0 <= r < h and 0 <= c < w]
+            for r, c in inside:
+                out[r, c] = grid[r, c]
+            if len(inside) < len(cells) or any(grid[r, c] == OBSTACLE for r, c in inside):
+                break
     return out
 
 
 @settings(max_examples=60, deadline=None)
 @given(gmap=maps(), sensor=sensors)
-def test_sensor__start_view_is_the_line_of_sight_definition(gmap, sensor):
+def test_sensor__start_view_is_what_the_rays_show(gmap, sensor):
     td = play(gmap, [[0, 0, 0]], *sensor)[0]
     for i in range(3):
         pos = td["position"][i].tolist()
-        want = line_of_sight_view(td["grid"][i].numpy(), pos, *sensor, gmap.block_corner_cutting)
+        want = lidar_view(td["grid"][i].numpy(), pos, *sensor, gmap.block_corner_cutting)
         assert np.array_equal(td["known"][i].numpy(), want)
 
 

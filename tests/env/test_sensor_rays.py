@@ -10,7 +10,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.env.sensor.rays import SensorRays, footprint, ray_cells
+from components.env.sensor.rays import SensorRays, footprint, ray_cells, ray_path
 
 HALF = Fraction(1, 2)
 
@@ -79,18 +79,43 @@ def test_rays__radius_boundary_euclidean_two_sees_the_diagonal_not_the_knight_mo
     assert (1, 1) not in {tuple(o) for o in footprint(1, "euclidean")}
 
 
-@pytest.mark.parametrize("metric", ["euclidean", "chebyshev"])
-@pytest.mark.parametrize("radius", [1, 3, 8])
-def test_rays__bit_sets_and_matrix_hold_the_same_blockers(metric, radius):
+def test_rays__path_meets_the_corner_tiles_together_only_without_corner_cutting():
+    assert ray_path(1, 3) == [((0, 1),), ((1, 2),)]
+    assert ray_path(1, 3, True) == [((0, 1),), ((1, 1), (0, 2)), ((1, 2),)]
+    assert ray_path(1, 1, True) == [((1, 0), (0, 1))] and ray_path(1, 1) == []
+
+
+def lidar_view(offsets: np.ndarray, wall: np.ndarray, strict: bool) -> np.ndarray:
+    """Which footprint tiles some ray shows: walk every ray, showing what it meets up to and
+    including the first obstacle (``wall[k]``: offset ``k`` is an obstacle)."""
+    index = {tuple(o): k for k, o in enumerate(offsets.tolist())}
+    shown = np.zeros(len(offsets), dtype=bool)
+    for target in offsets.tolist():
+        for step in ray_path(*target, strict) + [(tuple(target),)]:
+            ks = [index[cell] for cell in step]
+            shown[ks] = True
+            if wall[ks].any():
+                break
+    return shown
+
+
+@settings(max_examples=200, deadline=None)
+@given(radius=st.integers(1, 6), metric=st.sampled_from(["euclidean", "chebyshev"]), strict=st.booleans(),
+       seed=st.integers(0, 2**31 - 1))
+def test_rays__minimal_sets_and_their_bits_show_what_the_rays_show(radius, metric, strict, seed):
     rays = SensorRays.build(radius, metric)
-    for strict in (False, True):
-        bits, matrix = rays.bits(strict), rays.blocker_matrix(strict)
-        for k in range(rays.size):
-            want = set(rays.crossed[k]) | (set(rays.grazed[k]) if strict else set())
-            got = {j for j in range(rays.n_bits) if int(bits[k, j // 64]) >> (j % 64) & 1}
-            assert got == want
-            assert set(torch.nonzero(matrix[:, k]).flatten().tolist()) == want
-            assert all(j < rays.n_bits for j in want)
+    wall = np.random.default_rng(seed).random(rays.size) < 0.3
+    wall[0] = False
+    want = lidar_view(rays.offsets, wall, strict)
+    sets = rays.sets[strict]
+    assert [any(not wall[sorted(s)].any() for s in tile) for tile in sets] == want.tolist()
+    start, bits = rays.bits(strict)
+    decoded = [[{j for j in range(rays.n_bits) if int(bits[row, j // 64]) >> (j % 64) & 1}
+                for row in range(start[k], start[k + 1])] for k in range(rays.size)]
+    assert decoded == [[set(s) for s in tile] for tile in sets]
+    tiles, owner = rays.matrices(strict)
+    counts = torch.from_numpy(wall[: rays.n_bits]).float() @ tiles
+    assert (((counts < 0.5).float() @ owner) > 0.5).tolist() == want.tolist()
 
 
 @pytest.mark.parametrize("bad", [0, -1, 1.5, True, "4"])

@@ -37,18 +37,33 @@ def _first_unknown(known, r, c, h, w, offsets, flat, interior):
 
 
 @numba.njit(inline="always")
-def _sense(g, known, r, c, h, w, offsets, flat, reach, bits, n_bits, scratch):
+def _shown(k, start, bits, scratch):
+    """Whether one of footprint tile ``k``'s sets (rows ``start[k]..`` of ``bits``) holds no
+    obstacle marked in ``scratch``."""
+    for s in range(start[k], start[k + 1]):
+        clear = True
+        for j in range(bits.shape[1]):
+            if bits[s, j] & scratch[j] != _ZERO:
+                clear = False
+                break
+        if clear:
+            return True
+    return False
+
+
+@numba.njit(inline="always")
+def _sense(g, known, r, c, h, w, offsets, flat, reach, start, bits, n_bits, scratch):
     """Write into ``known`` (one env's flat ``[H*W]`` row) every footprint tile seen from ``(r, c)``.
 
     A seen tile's code never changes but where the robot stands (cleaned when entered), so
     only that tile and the footprint's unknown tiles are looked at: when none is unknown
     (most steps, once a room is explored) that is one read per footprint tile. Otherwise
     one pass marks which of the first ``n_bits`` footprint tiles are obstacles (outside the
-    grid counts as one), and each unknown tile's bit set of possible blockers is tested
-    against those marks (``rays.SensorRays``). ``g`` is the env's flat grid row, ``flat``
-    the offsets as flat steps, ``reach`` the footprint's half-width: where the whole
-    footprint lies inside the grid (most steps, in rooms of some size) a tile is one add
-    away and no bound is checked.
+    grid counts as one), and each unknown tile's sets of tiles that must be free
+    (``rays.SensorRays.bits``) are tested against those marks. ``g`` is the env's flat grid
+    row, ``flat`` the offsets as flat steps, ``reach`` the footprint's half-width: where
+    the whole footprint lies inside the grid (most steps, in rooms of some size) a tile is
+    one add away and no bound is checked.
     """
     p = r * w + c
     known[p] = g[p]
@@ -77,14 +92,7 @@ def _sense(g, known, r, c, h, w, offsets, flat, reach, bits, n_bits, scratch):
             if tr < 0 or tr >= h or tc < 0 or tc >= w:
                 continue
             q = tr * w + tc
-        if known[q] != UNKNOWN:
-            continue
-        hidden = False
-        for j in range(words):
-            if bits[k, j] & scratch[j] != _ZERO:
-                hidden = True
-                break
-        if not hidden:
+        if known[q] == UNKNOWN and _shown(k, start, bits, scratch):
             known[q] = g[q]
 
 
@@ -115,7 +123,7 @@ def _knows_done(known, dirty, block_corner_cutting, known_done):
 
 
 @numba.njit(inline="always")
-def _sense_rows(grid, pos, rows, want, offsets, bits, n_bits, known):
+def _sense_rows(grid, pos, rows, want, offsets, start, bits, n_bits, known):
     """``_sense`` for every row ``i`` where ``rows[i] == want``, in parallel chunks."""
     n, h, w = grid.shape
     flat, reach = offsets[:, 0] * w + offsets[:, 1], np.abs(offsets).max()
@@ -124,11 +132,11 @@ def _sense_rows(grid, pos, rows, want, offsets, bits, n_bits, known):
         scratch = np.empty(bits.shape[1], dtype=np.uint64)
         for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
             if rows[i] == want:
-                _sense(grid_flat[i], known_flat[i], pos[i, 0], pos[i, 1], h, w, offsets, flat, reach, bits, n_bits,
-                       scratch)
+                _sense(grid_flat[i], known_flat[i], pos[i, 0], pos[i, 1], h, w, offsets, flat, reach, start, bits,
+                       n_bits, scratch)
 
 
-def _reset(mask, grid, pos, dirty, offsets, bits, n_bits, block_corner_cutting, known, known_done):
+def _reset(mask, grid, pos, dirty, offsets, start, bits, n_bits, block_corner_cutting, known, known_done):
     """Rows where ``mask`` is True: ``known`` all unknown, then what the start pose sees.
 
     ``grid``, ``pos`` and ``dirty`` are the state after the env's reset; ``known`` (int8
@@ -137,27 +145,32 @@ def _reset(mask, grid, pos, dirty, offsets, bits, n_bits, block_corner_cutting, 
     for i in numba.prange(grid.shape[0]):
         if mask[i]:
             known[i, :, :] = UNKNOWN
-    _sense_rows(grid, pos, mask, True, offsets, bits, n_bits, known)
+    _sense_rows(grid, pos, mask, True, offsets, start, bits, n_bits, known)
     _knows_done(known, dirty, block_corner_cutting, known_done)
 
 
-def _step(grid, pos, action, collision, dirty, offsets, bits, n_bits, block_corner_cutting, known, known_done):
+def _step(grid, pos, action, collision, dirty, offsets, start, bits, n_bits, block_corner_cutting, known,
+          known_done):
     """Update ``known`` (a copy of the previous one) after an env step, in place.
 
     ``grid``, ``pos``, ``collision`` and ``dirty`` are the step's results. A row that moved
     senses from its new tile; a blocked row sees what it saw before, and its bumper marks
-    the obstacle it drove into (a tile inside the grid). ``known_done[i]``: no dirty tile
+    the obstacle tile that blocked it (inside the grid; not a target behind a side tile
+    that blocked the diagonal first). ``known_done[i]``: no dirty tile
     is left and the known map has no frontier; ``docs/sensor.md`` shows this is exactly
     "no known dirty tile and no frontier reachable over known free tiles". Three loops:
     with the bumper inside the sensing loop that loop ran 3x slower at radius 1.
     """
     n, h, w = grid.shape
-    _sense_rows(grid, pos, collision, False, offsets, bits, n_bits, known)
+    _sense_rows(grid, pos, collision, False, offsets, start, bits, n_bits, known)
     for i in numba.prange(n):
         if collision[i]:
-            tr = pos[i, 0] + _DELTAS[action[i], 0]
-            tc = pos[i, 1] + _DELTAS[action[i], 1]
-            if 0 <= tr < h and 0 <= tc < w and grid[i, tr, tc] == OBSTACLE:
+            r, c, a = pos[i, 0], pos[i, 1], action[i]
+            tr, tc = r + _DELTAS[a, 0], c + _DELTAS[a, 1]
+            # Blocked by a side tile first (no corner cutting), the robot never touched the target.
+            by_side = block_corner_cutting and (a & 1) == 1 and (grid[i, r, tc] == OBSTACLE
+                                                                  or grid[i, tr, c] == OBSTACLE)
+            if 0 <= tr < h and 0 <= tc < w and grid[i, tr, tc] == OBSTACLE and not by_side:
                 known[i, tr, tc] = OBSTACLE
     _knows_done(known, dirty, block_corner_cutting, known_done)
 

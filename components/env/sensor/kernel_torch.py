@@ -13,12 +13,12 @@ from components.env.kernel_torch import shift
 
 
 def sense(grid: torch.Tensor, pos: torch.Tensor, known: torch.Tensor, rows: torch.Tensor,
-          offsets: torch.Tensor, blockers: torch.Tensor) -> None:
+          offsets: torch.Tensor, tiles: torch.Tensor, owner: torch.Tensor) -> None:
     """Write into ``known [N, H, W]`` every footprint tile the rows ``rows`` see from ``pos``.
 
-    ``offsets`` int64 ``[K, 2]`` and ``blockers`` float32 ``[n_bits, K]`` are
-    ``SensorRays.offsets`` and ``SensorRays.blocker_matrix``: a tile is seen where no
-    obstacle (outside the grid counts as one) lies on its ray.
+    ``offsets`` int64 ``[K, 2]`` and the float32 matrices ``tiles [n_bits, S]`` and
+    ``owner [S, K]`` are ``SensorRays.offsets`` and ``SensorRays.matrices``: a tile is seen
+    where one of its sets holds no obstacle (outside the grid counts as one).
     """
     if rows.numel() == 0:
         return
@@ -28,23 +28,34 @@ def sense(grid: torch.Tensor, pos: torch.Tensor, known: torch.Tensor, rows: torc
     inside = (tr >= 0) & (tr < h) & (tc >= 0) & (tc < w)
     flat = tr.clamp(0, h - 1) * w + tc.clamp(0, w - 1)
     codes = torch.gather(grid.reshape(n, h * w)[rows], 1, flat)
-    obstacle = (~inside | (codes == OBSTACLE))[:, :blockers.shape[0]]
-    seen = inside & ((obstacle.to(torch.float32) @ blockers) < 0.5)
+    obstacle = (~inside | (codes == OBSTACLE))[:, :tiles.shape[0]]
+    clear = ((obstacle.to(torch.float32) @ tiles) < 0.5).to(torch.float32)
+    seen = inside & ((clear @ owner) > 0.5)
     who = rows.unsqueeze(-1).expand_as(flat)
     known.view(n, h * w)[who[seen], flat[seen]] = codes[seen]
 
 
 def bump(grid: torch.Tensor, pos: torch.Tensor, action: torch.Tensor, collision: torch.Tensor,
-         known: torch.Tensor) -> None:
-    """Mark in ``known`` the obstacle tile (inside the grid) each blocked row drove into."""
+         known: torch.Tensor, block_corner_cutting: bool) -> None:
+    """Mark in ``known`` the obstacle tile (inside the grid) that blocked each blocked row,
+    unless a side tile blocked its diagonal first (``block_corner_cutting``)."""
     n, h, w = grid.shape
     deltas = torch.tensor(DELTAS, dtype=torch.long, device=grid.device)
     target = pos + deltas[action]
     tr, tc = target[:, 0], target[:, 1]
-    inside = (tr >= 0) & (tr < h) & (tc >= 0) & (tc < w)
-    flat = tr.clamp(0, h - 1) * w + tc.clamp(0, w - 1)
     rows = torch.arange(n, device=grid.device)
-    hit = collision & inside & (grid.reshape(n, h * w)[rows, flat] == OBSTACLE)
+    flat_grid = grid.reshape(n, h * w)
+
+    def tile(r: torch.Tensor, c: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        flat = r.clamp(0, h - 1) * w + c.clamp(0, w - 1)
+        return inside & (flat_grid[rows, flat] == OBSTACLE), flat
+
+    hit, flat = tile(tr, tc)
+    hit &= collision
+    if block_corner_cutting:
+        by_side = tile(pos[:, 0], tc)[0] | tile(tr, pos[:, 1])[0]
+        hit &= ~((action % 2 == 1) & by_side)
     known.view(n, h * w)[rows[hit], flat[hit]] = OBSTACLE
 
 
@@ -74,19 +85,19 @@ def known_done(known: torch.Tensor, dirty: torch.Tensor, block_corner_cutting: b
 
 
 def sensor_reset(mask: torch.Tensor, grid: torch.Tensor, pos: torch.Tensor, dirty: torch.Tensor,
-                 offsets: torch.Tensor, blockers: torch.Tensor, block_corner_cutting: bool,
+                 offsets: torch.Tensor, tiles: torch.Tensor, owner: torch.Tensor, block_corner_cutting: bool,
                  known: torch.Tensor) -> torch.Tensor:
     """Rows of ``mask``: ``known`` all unknown, then the start view; returns ``known_done``."""
     rows = mask.nonzero().squeeze(-1)
     known[rows] = UNKNOWN
-    sense(grid, pos, known, rows, offsets, blockers)
+    sense(grid, pos, known, rows, offsets, tiles, owner)
     return known_done(known, dirty, block_corner_cutting)
 
 
 def sensor_step(grid: torch.Tensor, pos: torch.Tensor, action: torch.Tensor, collision: torch.Tensor,
-                dirty: torch.Tensor, offsets: torch.Tensor, blockers: torch.Tensor, block_corner_cutting: bool,
-                known: torch.Tensor) -> torch.Tensor:
+                dirty: torch.Tensor, offsets: torch.Tensor, tiles: torch.Tensor, owner: torch.Tensor,
+                block_corner_cutting: bool, known: torch.Tensor) -> torch.Tensor:
     """After a step: moved rows sense, blocked rows bump; returns ``known_done``."""
-    bump(grid, pos, action, collision, known)
-    sense(grid, pos, known, (~collision).nonzero().squeeze(-1), offsets, blockers)
+    bump(grid, pos, action, collision, known, block_corner_cutting)
+    sense(grid, pos, known, (~collision).nonzero().squeeze(-1), offsets, tiles, owner)
     return known_done(known, dirty, block_corner_cutting)

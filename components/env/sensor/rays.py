@@ -1,20 +1,26 @@
-"""The range sensor's geometry: the tiles it reaches, and the tiles that can hide each one.
+"""The range sensor's geometry: its rays, and which tiles must be free for each tile to be seen.
 
-Line of sight is exact: tile ``o`` (an offset from the robot's tile) is seen when the
-straight segment from the robot's tile centre to ``o``'s centre crosses no obstacle tile.
-``o`` itself may be an obstacle (walls are seen). Where the segment passes exactly
-through a corner point shared by four tiles, it touches the two tiles beside its path
-there only at that point; they count as the env's diagonal-move rule counts the side
-tiles of a diagonal move: by default they never block (a ray squeezes between two
-diagonally touching obstacles, as a diagonal move does), with ``block_corner_cutting``
-either of them blocks.
+The sensor casts a ray, a straight segment from the centre of the robot's tile, to the
+centre of every tile of its footprint. Like a lidar beam, a ray shows every tile it passes
+through up to and including the first obstacle it meets, and nothing beyond. So a tile
+is seen when it lies on some ray (as its target or on the way) and every tile that ray
+meets before it is free; walls and furniture are seen, what they hide is not, and a tile
+counts as seen only through tiles that were seen too (which keeps every input honest: it
+depends on seen tiles alone).
+
+Where a ray passes exactly through a corner point shared by four tiles, it touches the two
+tiles beside its path there only at that point. They count as the env's diagonal-move
+rule counts the side tiles of a diagonal move: by default they neither stop the ray nor
+are seen by it (a ray squeezes between two diagonally touching obstacles, as a diagonal
+move does); with ``block_corner_cutting`` the ray meets both there, and either one, an
+obstacle, stops it.
 
 Everything here depends on the radius and metric only, so it is built once per sensor:
-the footprint's offsets, and for each offset the set of offsets that can hide it, as a
-bit set (``bits``) for the numba kernel and as a 0/1 matrix (``blocker_matrix``) for the
-torch one. A step then costs ``K`` tile reads to find which footprint tiles are
-obstacles, and ``K`` bit-set tests (``K * W`` words, ``W = ceil(n_bits / 64)``) to find
-which tiles are seen; one word up to 64 offsets (Euclidean radius 4 has 49).
+the footprint's offsets, and for each offset the minimal sets of tiles that must be free
+for it to be seen (one per ray that meets it), as bit sets over the footprint (``bits``)
+for the numba kernel and as 0/1 matrices (``matrices``) for the torch one. A step then
+costs ``K`` tile reads to mark which footprint tiles are obstacles, and per unknown tile
+a few bit-set tests of ``W = ceil(n_bits / 64)`` words (one word up to Euclidean radius 5).
 """
 
 from __future__ import annotations
@@ -32,35 +38,42 @@ SENSOR_METRICS = ("euclidean", "chebyshev")
 Cell = tuple[int, int]
 
 
-def ray_cells(d_row: int, d_col: int) -> tuple[list[Cell], list[Cell]]:
-    """The tiles the segment from ``(0, 0)`` to ``(d_row, d_col)`` (tile centres) meets on its way.
+def ray_path(d_row: int, d_col: int, block_corner_cutting: bool = False) -> list[tuple[Cell, ...]]:
+    """The tiles the ray from ``(0, 0)`` to ``(d_row, d_col)`` meets before its target, in order.
 
-    Returns ``(crossed, grazed)``: the tiles whose inside the segment crosses (the two end
-    tiles left out) in order, and the tiles it only touches at a corner point. Exact
-    integer arithmetic: with its length scaled to ``2 |d_row| |d_col|``, the segment crosses
-    the row borders at ``(2k + 1) |d_col|`` and the column borders at ``(2m + 1) |d_row|``;
-    a row and a column border crossed at once is a corner point.
+    Each step of the list is one crossed tile, or, with ``block_corner_cutting``, the two
+    tiles a corner point touches (met at once). Exact integer arithmetic: with its length
+    scaled to ``2 |d_row| |d_col|``, the segment crosses the row borders at
+    ``(2k + 1) |d_col|`` and the column borders at ``(2m + 1) |d_row|``; a row and a
+    column border crossed at once is a corner point.
     """
     a, b = abs(d_row), abs(d_col)
     sr, sc = (d_row > 0) - (d_row < 0), (d_col > 0) - (d_col < 0)
     # max(., 1): a straight ray has borders of one kind only, which must not tie.
     events = sorted([((2 * k + 1) * max(b, 1), 0) for k in range(a)]
                     + [((2 * m + 1) * max(a, 1), 1) for m in range(b)])
-    crossed: list[Cell] = []
-    grazed: list[Cell] = []
+    path: list[tuple[Cell, ...]] = []
     r = c = 0
     i = 0
     while i < len(events):
-        t = events[i][0]
-        if i + 1 < len(events) and events[i + 1][0] == t:  # a row and a column border at once
-            grazed += [(r + sr, c), (r, c + sc)]
+        if i + 1 < len(events) and events[i + 1][0] == events[i][0]:  # a corner point
+            if block_corner_cutting:
+                path.append(((r + sr, c), (r, c + sc)))
             r, c = r + sr, c + sc
             i += 2
         else:
             r, c = (r + sr, c) if events[i][1] == 0 else (r, c + sc)
             i += 1
-        crossed.append((r, c))
-    return crossed[:-1], grazed  # the last tile entered is the target
+        path.append(((r, c),))
+    return path[:-1]  # the last tile entered is the target
+
+
+def ray_cells(d_row: int, d_col: int) -> tuple[list[Cell], list[Cell]]:
+    """``(crossed, grazed)``: the tiles whose inside the ray crosses (in order, the end tiles
+    left out) and the tiles it only touches at a corner point."""
+    crossed = [step[0] for step in ray_path(d_row, d_col)]
+    grazed = [cell for step in ray_path(d_row, d_col, True) if len(step) == 2 for cell in step]
+    return crossed, grazed
 
 
 def footprint(radius: int, metric: str) -> np.ndarray:
@@ -74,6 +87,29 @@ def footprint(radius: int, metric: str) -> np.ndarray:
     return np.ascontiguousarray(np.stack((dr[order], dc[order]), axis=-1).astype(np.int64))
 
 
+def reveal_sets(offsets: np.ndarray, block_corner_cutting: bool) -> list[list[frozenset[int]]]:
+    """Per offset, the minimal sets of offsets that must all be free for a ray to show it.
+
+    Every ray of the footprint contributes, for each tile it meets (its target included),
+    the set of tiles it meets before that one; a set that holds another set of the same
+    tile is left out (the smaller one shows the tile whenever the larger does).
+    """
+    index = {(int(r), int(c)): k for k, (r, c) in enumerate(offsets)}
+    found: list[set[frozenset[int]]] = [set() for _ in offsets]
+    for r, c in offsets:
+        # Every tile a ray meets lies in the box spanned by the ray, nearer than its target:
+        # inside the footprint for both metrics.
+        path = [tuple(index[cell] for cell in step) for step in ray_path(int(r), int(c), block_corner_cutting)]
+        path.append((index[(int(r), int(c))],))
+        before: frozenset[int] = frozenset()
+        for step in path:
+            for k in step:
+                found[k].add(before)
+            before = before | frozenset(step)
+    return [sorted((s for s in sets if not any(o < s for o in sets)), key=lambda s: (len(s), sorted(s)))
+            for sets in found]
+
+
 @dataclass(frozen=True, eq=False)
 class SensorRays:
     """The precomputed rays of one ``(radius, metric)``; see the module docstring.
@@ -82,42 +118,42 @@ class SensorRays:
         radius: the range in tiles (>= 1).
         metric: ``"euclidean"`` or ``"chebyshev"``.
         offsets: int64 ``[K, 2]`` ``(d_row, d_col)``, ``offsets[0] = (0, 0)``.
-        crossed, grazed: per offset, the indices (into ``offsets``) of the tiles its ray
-            crosses and touches at a corner (``ray_cells``).
-        n_bits: offsets ``0 .. n_bits - 1`` include every tile that can hide another.
-        bits_default, bits_strict: uint64 ``[K, W]``: bit ``j`` of offset ``k`` is set when
-            offset ``j`` hides ``k`` if it is an obstacle, without and with
-            ``block_corner_cutting`` (the latter adds the grazed tiles).
+        sets: per diagonal rule (False, True), per offset, its minimal sets of tiles that
+            must be free (``reveal_sets``), as indices into ``offsets``.
+        n_bits: offsets ``0 .. n_bits - 1`` hold every tile of every set.
     """
 
     radius: int
     metric: str
     offsets: np.ndarray
-    crossed: tuple[tuple[int, ...], ...]
-    grazed: tuple[tuple[int, ...], ...]
+    sets: tuple[list[list[frozenset[int]]], list[list[frozenset[int]]]]
     n_bits: int
-    bits_default: np.ndarray
-    bits_strict: np.ndarray
 
     @property
     def size(self) -> int:
         """``K``, the tiles of the footprint (the robot's own included)."""
         return int(self.offsets.shape[0])
 
-    def bits(self, block_corner_cutting: bool) -> np.ndarray:
-        """The bit sets of the env's diagonal rule."""
-        return self.bits_strict if block_corner_cutting else self.bits_default
+    def bits(self, block_corner_cutting: bool) -> tuple[np.ndarray, np.ndarray]:
+        """``(start, bits)`` for the numba kernel: offset ``k``'s sets are rows
+        ``start[k] .. start[k+1] - 1`` of ``bits`` (uint64 ``[S, W]``, bit ``j`` = offset ``j``)."""
+        return _packed(self, bool(block_corner_cutting))
 
-    def blocker_matrix(self, block_corner_cutting: bool, device: torch.device | str = "cpu") -> torch.Tensor:
-        """float32 ``[n_bits, K]``: 1 where offset ``j`` (row) hides offset ``k`` (column).
+    def matrices(self, block_corner_cutting: bool, device: torch.device | str = "cpu"
+                 ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(tiles, owner)`` for the torch kernel, float32: ``tiles [n_bits, S]`` is 1 where
+        offset ``j`` belongs to set ``s``, ``owner [S, K]`` 1 where set ``s`` is offset ``k``'s.
 
-        ``obstacle [N, n_bits] @ matrix`` counts the obstacles on each ray, exactly (small
-        integers), so a tile is seen where the count is 0."""
-        out = torch.zeros((self.n_bits, self.size), dtype=torch.float32)
-        for k in range(self.size):
-            for j in self.crossed[k] + (self.grazed[k] if block_corner_cutting else ()):
-                out[j, k] = 1.0
-        return out.to(device)
+        ``obstacle [N, n_bits] @ tiles`` counts the obstacles in each set exactly (small
+        integers); a tile is seen where one of its sets counts none."""
+        sets = self.sets[bool(block_corner_cutting)]
+        flat = [(k, s) for k, tile_sets in enumerate(sets) for s in tile_sets]
+        tiles = torch.zeros((self.n_bits, len(flat)), dtype=torch.float32)
+        owner = torch.zeros((len(flat), self.size), dtype=torch.float32)
+        for i, (k, s) in enumerate(flat):
+            tiles[sorted(s), i] = 1.0
+            owner[i, k] = 1.0
+        return tiles.to(device), owner.to(device)
 
     @classmethod
     def build(cls, radius: int, metric: str = "euclidean") -> "SensorRays":
@@ -137,23 +173,18 @@ class SensorRays:
 @cache
 def _build(radius: int, metric: str) -> SensorRays:
     offsets = footprint(radius, metric)
-    index = {(int(r), int(c)): k for k, (r, c) in enumerate(offsets)}
-    crossed, grazed = [], []
-    for r, c in offsets:
-        through, corners = ray_cells(int(r), int(c))
-        # Every tile a ray meets lies in the box spanned by the ray, nearer than its target:
-        # inside the footprint for both metrics.
-        crossed.append(tuple(index[cell] for cell in through))
-        grazed.append(tuple(index[cell] for cell in corners))
-    n_bits = 1 + max((j for ray in crossed + grazed for j in ray), default=0)
-    words = (n_bits + 63) // 64
+    sets = (reveal_sets(offsets, False), reveal_sets(offsets, True))
+    n_bits = 1 + max((j for rule in sets for tile in rule for s in tile for j in s), default=0)
+    return SensorRays(radius, metric, offsets, sets, n_bits)
 
-    def pack(rays: list[tuple[int, ...]]) -> np.ndarray:
-        bits = np.zeros((len(offsets), words), dtype=np.uint64)
-        for k, ray in enumerate(rays):
-            for j in ray:
-                bits[k, j // 64] |= np.uint64(1) << np.uint64(j % 64)
-        return bits
 
-    strict = [a + b for a, b in zip(crossed, grazed)]
-    return SensorRays(radius, metric, offsets, tuple(crossed), tuple(grazed), n_bits, pack(crossed), pack(strict))
+@cache
+def _packed(rays: SensorRays, block_corner_cutting: bool) -> tuple[np.ndarray, np.ndarray]:
+    sets = rays.sets[block_corner_cutting]
+    start = np.zeros(rays.size + 1, dtype=np.int64)
+    start[1:] = np.cumsum([len(s) for s in sets])
+    bits = np.zeros((int(start[-1]), (rays.n_bits + 63) // 64), dtype=np.uint64)
+    for row, s in enumerate(s for tile in sets for s in tile):
+        for j in s:
+            bits[row, j // 64] |= np.uint64(1) << np.uint64(j % 64)
+    return start, bits
