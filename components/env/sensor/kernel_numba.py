@@ -115,16 +115,18 @@ def _no_frontier(known, block_corner_cutting):
 @numba.njit(inline="always")
 def _knows_done(known, dirty, block_corner_cutting, known_done):
     """``known_done``: no dirty tile left and no frontier. A loop of its own: folded into
-    the sensing loop it cost 27 ns a row even where nothing is left to check."""
-    for i in numba.prange(known.shape[0]):
+    the sensing loop it cost 27 ns a row even where nothing is left to check; serial: a
+    parallel region of its own costs more than the rare rows with nothing dirty left."""
+    for i in range(known.shape[0]):
         known_done[i] = False
         if dirty[i] == 0:
             known_done[i] = _no_frontier(known[i], block_corner_cutting)
 
 
 @numba.njit(inline="always")
-def _sense_rows(grid, pos, rows, want, offsets, start, bits, n_bits, known):
-    """``_sense`` for every row ``i`` where ``rows[i] == want``, in parallel chunks."""
+def _sense_rows(grid, pos, rows, want, fill, offsets, start, bits, n_bits, known):
+    """``_sense`` for every row ``i`` where ``rows[i] == want``, in parallel chunks; with
+    ``fill`` the row's known map is first made all unknown (a reset)."""
     n, h, w = grid.shape
     flat, reach = offsets[:, 0] * w + offsets[:, 1], np.abs(offsets).max()
     grid_flat, known_flat = grid.reshape(n, h * w), known.reshape(n, h * w)
@@ -132,6 +134,8 @@ def _sense_rows(grid, pos, rows, want, offsets, start, bits, n_bits, known):
         scratch = np.empty(bits.shape[1], dtype=np.uint64)
         for i in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
             if rows[i] == want:
+                if fill:
+                    known[i, :, :] = UNKNOWN
                 _sense(grid_flat[i], known_flat[i], pos[i, 0], pos[i, 1], h, w, offsets, flat, reach, start, bits,
                        n_bits, scratch)
 
@@ -142,10 +146,7 @@ def _reset(mask, grid, pos, dirty, offsets, start, bits, n_bits, block_corner_cu
     ``grid``, ``pos`` and ``dirty`` are the state after the env's reset; ``known`` (int8
     ``[N, H, W]``, a copy of the previous one) and ``known_done`` (bool ``[N]``) are written.
     """
-    for i in numba.prange(grid.shape[0]):
-        if mask[i]:
-            known[i, :, :] = UNKNOWN
-    _sense_rows(grid, pos, mask, True, offsets, start, bits, n_bits, known)
+    _sense_rows(grid, pos, mask, True, True, offsets, start, bits, n_bits, known)
     _knows_done(known, dirty, block_corner_cutting, known_done)
 
 
@@ -158,12 +159,13 @@ def _step(grid, pos, action, collision, dirty, offsets, start, bits, n_bits, blo
     the obstacle tile that blocked it (inside the grid; not a target behind a side tile
     that blocked the diagonal first). ``known_done[i]``: no dirty tile
     is left and the known map has no frontier; ``docs/sensor.md`` shows this is exactly
-    "no known dirty tile and no frontier reachable over known free tiles". Three loops:
-    with the bumper inside the sensing loop that loop ran 3x slower at radius 1.
+    "no known dirty tile and no frontier reachable over known free tiles". Three loops,
+    one parallel: with the bumper inside the sensing loop that loop ran 3x slower at
+    radius 1, and a parallel region of their own costs the cheap loops more than they do.
     """
     n, h, w = grid.shape
-    _sense_rows(grid, pos, collision, False, offsets, start, bits, n_bits, known)
-    for i in numba.prange(n):
+    _sense_rows(grid, pos, collision, False, False, offsets, start, bits, n_bits, known)
+    for i in range(n):
         if collision[i]:
             r, c, a = pos[i, 0], pos[i, 1], action[i]
             tr, tc = r + _DELTAS[a, 0], c + _DELTAS[a, 1]
