@@ -157,8 +157,8 @@ def _step(grid, pos, action, collision, dirty, offsets, start, bits, n_bits, blo
     ``grid``, ``pos``, ``collision`` and ``dirty`` are the step's results. A row that moved
     senses from its new tile; a blocked row sees what it saw before, and its bumper marks
     the obstacle tile that blocked it (inside the grid; not a target behind a side tile
-    that blocked the diagonal first). ``known_done[i]``: no dirty tile
-    is left and the known map has no frontier; ``docs/sensor.md`` shows this is exactly
+    that blocked the diagonal first). ``known_done[i]``: no dirty tile is left and the
+    known map has no frontier; ``docs/sensor.md`` shows this is exactly
     "no known dirty tile and no frontier reachable over known free tiles". Three loops,
     one parallel: with the bumper inside the sensing loop that loop ran 3x slower at
     radius 1, and a parallel region of their own costs the cheap loops more than they do.
@@ -169,10 +169,11 @@ def _step(grid, pos, action, collision, dirty, offsets, start, bits, n_bits, blo
         if collision[i]:
             r, c, a = pos[i, 0], pos[i, 1], action[i]
             tr, tc = r + _DELTAS[a, 0], c + _DELTAS[a, 1]
+            if not (0 <= tr < h and 0 <= tc < w) or grid[i, tr, tc] != OBSTACLE:
+                continue
             # Blocked by a side tile first (no corner cutting), the robot never touched the target.
-            by_side = block_corner_cutting and (a & 1) == 1 and (grid[i, r, tc] == OBSTACLE
-                                                                  or grid[i, tr, c] == OBSTACLE)
-            if 0 <= tr < h and 0 <= tc < w and grid[i, tr, tc] == OBSTACLE and not by_side:
+            if not (block_corner_cutting and (a & 1) == 1
+                    and (grid[i, r, tc] == OBSTACLE or grid[i, tr, c] == OBSTACLE)):
                 known[i, tr, tc] = OBSTACLE
     _knows_done(known, dirty, block_corner_cutting, known_done)
 
