@@ -12,11 +12,10 @@ import numpy as np
 
 from components.env.constants import CLEAN, DELTAS, DIRTY, OBSTACLE, UNKNOWN
 from components.env.kernel_numba import move_blocked
+from components.transforms._kernels import CHUNK as _CHUNK
 from components.transforms._kernels import _serial_or_parallel
 
 _DELTAS = np.array(DELTAS, dtype=np.int64)
-#: Envs per parallel task: scratch is allocated once per chunk, not once per env.
-_CHUNK = 64
 
 
 @numba.njit(inline="always")

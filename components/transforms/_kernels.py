@@ -37,6 +37,9 @@ PARALLEL_MIN_ENVS = 256
 #: rooms the serial TL and DNUT kernels took 7-12 us a call against 21-23 us parallel
 #: (issue 19); the env's kernels use the same bound (``kernel_numba.PARALLEL_MIN_CELLS``).
 PARALLEL_MIN_CELLS = 2**18
+#: Envs per parallel task of the searching kernels: their scratch is allocated once per
+#: chunk and restored after each env, not allocated and filled for every env.
+CHUNK = 64
 
 
 def _serial_or_parallel(fn):
@@ -224,6 +227,50 @@ def nearest_by_offsets(grid, pos, offsets, block_corner_cutting, mode, scale, ou
         _encode(out, i, float(dr), float(dc), math.sqrt(dr * dr + dc * dc), found, mode, scale)
 
 
+@numba.njit(inline="always")
+def _nearest_one(g, r0, c0, block_corner_cutting, mode, scale, out, i, d, queue):
+    """``nearest_by_bfs`` for env ``i``; ``d`` (all -1) and ``queue`` are scratch, ``d`` left all -1."""
+    h, w = g.shape
+    p = r0 * w + c0
+    d[p] = 0
+    queue[0] = p
+    head, tail = 0, 1
+    best = p if g[r0, c0] == DIRTY else -1
+    best_d = 0
+    front = -1
+    front_d = 0
+    while head < tail:
+        u = queue[head]
+        head += 1
+        if best >= 0 and d[u] >= best_d:
+            break
+        r, c = u // w, u % w
+        for a in range(8):
+            if not move_blocked(g, r, c, a, block_corner_cutting):
+                v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
+                code = g[v // w, v % w]
+                if code == UNKNOWN:
+                    # Levels only grow along the queue: the first one found is the nearest.
+                    if front < 0 or (d[u] + 1 == front_d and v < front):
+                        front = v
+                        front_d = d[u] + 1
+                elif d[v] < 0:
+                    d[v] = d[u] + 1
+                    queue[tail] = v
+                    tail += 1
+                    if code == DIRTY and (best < 0 or v < best):
+                        best = v
+                        best_d = d[v]
+    for j in range(tail):
+        d[queue[j]] = -1
+    if best < 0 and front >= 0:
+        best, best_d = front, front_d
+    if best >= 0:
+        _encode(out, i, float(best // w - r0), float(best % w - c0), float(best_d), True, mode, scale)
+    else:
+        _encode(out, i, 0.0, 0.0, 0.0, False, mode, scale)
+
+
 @_serial_or_parallel
 def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
     """Nearest dirty tile by path distance: a BFS per env that stops after the first level
@@ -232,48 +279,56 @@ def nearest_by_bfs(grid, pos, block_corner_cutting, mode, scale, out):
     known free tiles it reaches)."""
     n, h, w = grid.shape
     f = h * w
-    for i in numba.prange(n):
-        g = grid[i]
-        r0 = pos[i, 0]
-        c0 = pos[i, 1]
-        p = r0 * w + c0
+    for chunk in numba.prange((n + CHUNK - 1) // CHUNK):
         d = np.full(f, -1, dtype=np.int32)
         queue = np.empty(f, dtype=np.int32)
-        d[p] = 0
-        queue[0] = p
-        head, tail = 0, 1
-        best = p if g[r0, c0] == DIRTY else -1
-        best_d = 0
-        front = -1
-        front_d = 0
-        while head < tail:
-            u = queue[head]
-            head += 1
-            if best >= 0 and d[u] >= best_d:
-                break
-            r, c = u // w, u % w
-            for a in range(8):
-                if not move_blocked(g, r, c, a, block_corner_cutting):
-                    v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
-                    code = g[v // w, v % w]
-                    if code == UNKNOWN:
-                        # Levels only grow along the queue: the first one found is the nearest.
-                        if front < 0 or (d[u] + 1 == front_d and v < front):
-                            front = v
-                            front_d = d[u] + 1
-                    elif d[v] < 0:
-                        d[v] = d[u] + 1
-                        queue[tail] = v
-                        tail += 1
-                        if code == DIRTY and (best < 0 or v < best):
-                            best = v
-                            best_d = d[v]
-        if best < 0 and front >= 0:
-            best, best_d = front, front_d
-        if best >= 0:
-            _encode(out, i, float(best // w - r0), float(best % w - c0), float(best_d), True, mode, scale)
-        else:
-            _encode(out, i, 0.0, 0.0, 0.0, False, mode, scale)
+        for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
+            _nearest_one(grid[i], pos[i, 0], pos[i, 1], block_corner_cutting, mode, scale, out, i, d, queue)
+
+
+@numba.njit(inline="always")
+def _step_one(g, r0, c0, block_corner_cutting, scale, out, i, level, queue):
+    """``step_toward`` for env ``i``; ``level`` (all -1) and ``queue`` are scratch, ``level``
+    left all -1."""
+    h, w = g.shape
+    d = int(out[i, 2])
+    off_r = out[i, 0]
+    off_c = out[i, 1]
+    t = (r0 + int(off_r)) * w + c0 + int(off_c)
+    level[t] = 0
+    queue[0] = t
+    head, tail = 0, 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        if level[u] >= d - 1:
+            break
+        r, c = u // w, u % w
+        for a in range(8):
+            if not move_blocked(g, r, c, a, block_corner_cutting):
+                v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
+                if level[v] < 0 and g[v // w, v % w] != UNKNOWN:
+                    level[v] = level[u] + 1
+                    queue[tail] = v
+                    tail += 1
+    best = -1
+    best_score = -np.inf
+    for a in range(8):
+        if move_blocked(g, r0, c0, a, block_corner_cutting):
+            continue
+        q = (r0 + _DELTAS[a, 0]) * w + c0 + _DELTAS[a, 1]
+        if level[q] != d - 1:
+            continue
+        score = (_DELTAS[a, 0] * off_r + _DELTAS[a, 1] * off_c) / math.sqrt(
+            float(_DELTAS[a, 0] * _DELTAS[a, 0] + _DELTAS[a, 1] * _DELTAS[a, 1]))
+        if score > best_score:
+            best = a
+            best_score = score
+    for j in range(tail):
+        level[queue[j]] = -1
+    out[i, 0] = float(_DELTAS[best, 0])
+    out[i, 1] = float(_DELTAS[best, 1])
+    out[i, 2] = d / (d + scale)
 
 
 @_serial_or_parallel
@@ -287,48 +342,9 @@ def step_toward(grid, pos, block_corner_cutting, scale, out):
     over known free tiles only (the target itself may be a frontier target).
     """
     n, h, w = grid.shape
-    f = h * w
-    for i in numba.prange(n):
-        d = int(out[i, 2])
-        if d <= 0:
-            continue
-        g = grid[i]
-        r0 = pos[i, 0]
-        c0 = pos[i, 1]
-        off_r = out[i, 0]
-        off_c = out[i, 1]
-        level = np.full(f, -1, dtype=np.int32)
-        queue = np.empty(f, dtype=np.int32)
-        t = (r0 + int(off_r)) * w + c0 + int(off_c)
-        level[t] = 0
-        queue[0] = t
-        head, tail = 0, 1
-        while head < tail:
-            u = queue[head]
-            head += 1
-            if level[u] >= d - 1:
-                break
-            r, c = u // w, u % w
-            for a in range(8):
-                if not move_blocked(g, r, c, a, block_corner_cutting):
-                    v = (r + _DELTAS[a, 0]) * w + c + _DELTAS[a, 1]
-                    if level[v] < 0 and g[v // w, v % w] != UNKNOWN:
-                        level[v] = level[u] + 1
-                        queue[tail] = v
-                        tail += 1
-        best = -1
-        best_score = -np.inf
-        for a in range(8):
-            if move_blocked(g, r0, c0, a, block_corner_cutting):
-                continue
-            q = (r0 + _DELTAS[a, 0]) * w + c0 + _DELTAS[a, 1]
-            if level[q] != d - 1:
-                continue
-            score = (_DELTAS[a, 0] * off_r + _DELTAS[a, 1] * off_c) / math.sqrt(
-                float(_DELTAS[a, 0] * _DELTAS[a, 0] + _DELTAS[a, 1] * _DELTAS[a, 1]))
-            if score > best_score:
-                best = a
-                best_score = score
-        out[i, 0] = float(_DELTAS[best, 0])
-        out[i, 1] = float(_DELTAS[best, 1])
-        out[i, 2] = d / (d + scale)
+    for chunk in numba.prange((n + CHUNK - 1) // CHUNK):
+        level = np.full(h * w, -1, dtype=np.int32)
+        queue = np.empty(h * w, dtype=np.int32)
+        for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
+            if out[i, 2] > 0:
+                _step_one(grid[i], pos[i, 0], pos[i, 1], block_corner_cutting, scale, out, i, level, queue)
