@@ -4,9 +4,10 @@ Usage: ``python benchmarks/env/sensor_throughput.py [--quick] [--vs-tree /path/t
 
 - ``case: env``: ``CleaningEnv`` on ``living20``, N = 4096, random actions through
   ``step_and_maybe_reset`` (the EnvBase API), at sensor radius off (the full map), 1, 2, 4
-  and 8 (Euclidean; Chebyshev 4 too). The cases take turns within each repeat and the
-  median of the repeats is printed, so ``x_full`` (the ratio to the sensor-off env of the
-  same run) compares like with like on a shared machine.
+  and 8 (Euclidean; Chebyshev 4 too). The cases take turns within each repeat; the
+  median of the repeats is printed, and ``x_full``, the median over the repeats of the
+  ratio to the sensor-off env timed in the same repeat, compares like with like on a
+  shared machine.
 - ``case: variant_all``: the same through ``variant=all``'s observation stack (TL and
   DNUT by path with the ``step`` encoding, as the pipeline's default), sensor off and at
   radius 4: whole steps/s, and the milliseconds of one batched call of each transform
@@ -65,13 +66,16 @@ class Loop:
         return steps * self.env.batch_size.numel() / elapsed
 
 
-def in_turn(loops: dict[str, Loop], seconds: float, repeats: int) -> dict[str, float]:
-    """Median steps/s of each loop, the loops taking turns within every repeat."""
+def in_turn(loops: dict[str, Loop], seconds: float, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Median steps/s of each loop, the loops taking turns within every repeat, and the
+    median over the repeats of each loop's ratio to the first loop's rate in that repeat."""
     rates: dict[str, list[float]] = {name: [] for name in loops}
     for _ in range(repeats):
         for name, loop in loops.items():
             rates[name].append(loop.rate(seconds))
-    return {name: statistics.median(r) for name, r in rates.items()}
+    first = rates[next(iter(loops))]
+    ratios = {name: statistics.median(a / b for a, b in zip(r, first)) for name, r in rates.items()}
+    return {name: statistics.median(r) for name, r in rates.items()}, ratios
 
 
 def env_cases(seconds: float, repeats: int, quick: bool) -> None:
@@ -79,12 +83,11 @@ def env_cases(seconds: float, repeats: int, quick: bool) -> None:
     sensors = SENSORS[:4] if quick else SENSORS
     loops = {f"{r}/{m}": Loop(CleaningEnv(gmap, N_ENVS, seed=0, sensor_radius=r, sensor_metric=m))
              for r, m in sensors}
-    rates = in_turn(loops, seconds, repeats)
-    full = rates["None/euclidean"]
-    for (radius, metric), rate in zip(sensors, rates.values()):
+    rates, ratios = in_turn(loops, seconds, repeats)
+    for (radius, metric), name in zip(sensors, loops):
         row = {"case": "env", "map": MAP, "n_envs": N_ENVS, "sensor_radius": radius,
-               "sensor_metric": metric if radius else None, "steps_per_s": round(rate, 1),
-               "x_full": round(rate / full, 3)}
+               "sensor_metric": metric if radius else None, "steps_per_s": round(rates[name], 1),
+               "x_full": round(ratios[name], 3)}
         print(json.dumps(row), flush=True)
 
 
@@ -107,13 +110,13 @@ def call_ms(transform, td, repeats: int = 20) -> float:
 
 def variant_cases(seconds: float, repeats: int) -> None:
     loops = {"full": Loop(stack_env(None)), "radius 4": Loop(stack_env(4))}
-    rates = in_turn(loops, seconds, repeats)
-    for (name, loop), rate in zip(loops.items(), rates.values()):
+    rates, ratios = in_turn(loops, seconds, repeats)
+    for name, loop in loops.items():
         loop.run(200)  # an explored state, as in training
         state = loop.env.base_env._pack({})
         per = {type(t).__name__: round(call_ms(t, state), 3) for t in loop.env.transform if policy_keys([t])}
         row = {"case": "variant_all", "map": MAP, "n_envs": N_ENVS, "sensor_radius": 4 if name != "full" else None,
-               "steps_per_s": round(rate, 1), "x_full": round(rate / rates["full"], 3), "call_ms": per}
+               "steps_per_s": round(rates[name], 1), "x_full": round(ratios[name], 3), "call_ms": per}
         print(json.dumps(row), flush=True)
 
 

@@ -285,7 +285,7 @@ class CleaningEnv(EnvBase):
         self._grid, self._pos, self._heading = out.pop("grid"), out.pop("pos"), out.pop("heading")
         self._steps, self._dirty = out.pop("steps"), out.pop("dirty")
         if self.sensor is not None:
-            self._sense_step(action, out["collision"])
+            self._sense_step(action, out["collision"], out["new_tile"])
         out = {k: v.unsqueeze(-1) for k, v in out.items()}
         out["done"] = out["terminated"] | out["truncated"]
         return self._pack(out)
@@ -325,16 +325,16 @@ class CleaningEnv(EnvBase):
                                              self.block_corner_cutting, known)
         self._known, self._known_done = known, done
 
-    def _sense_step(self, action: torch.Tensor, collision: torch.Tensor) -> None:
-        """The known map after a step of the new state: seen from each new pose, bumps added."""
+    def _sense_step(self, action: torch.Tensor, collision: torch.Tensor, new_tile: torch.Tensor) -> None:
+        """The known map after a step of the new state: seen from each new tile, bumps added."""
         known = self._known.clone()
         if self.backend == "numba":
             done = torch.empty_like(self._known_done)
             sensor_numba.sensor_step_kernel(
-                self._grid.numpy(), self._pos.numpy(), action.numpy(), collision.numpy(), self._dirty.numpy(),
-                self.sensor.offsets, *self.sensor.bits(self.block_corner_cutting), self.sensor.n_bits,
-                self.block_corner_cutting, known.numpy(), done.numpy())
+                self._grid.numpy(), self._pos.numpy(), action.numpy(), collision.numpy(), new_tile.numpy(),
+                self._dirty.numpy(), self.sensor.offsets, *self.sensor.bits(self.block_corner_cutting),
+                self.sensor.n_bits, self.block_corner_cutting, known.numpy(), done.numpy())
         else:
-            done = sensor_torch.sensor_step(self._grid, self._pos, action, collision, self._dirty, *self._rays,
-                                            self.block_corner_cutting, known)
+            done = sensor_torch.sensor_step(self._grid, self._pos, action, collision, new_tile, self._dirty,
+                                            *self._rays, self.block_corner_cutting, known)
         self._known, self._known_done = known, done

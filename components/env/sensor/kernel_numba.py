@@ -150,21 +150,24 @@ def _reset(mask, grid, pos, dirty, offsets, start, bits, n_bits, block_corner_cu
     _knows_done(known, dirty, block_corner_cutting, known_done)
 
 
-def _step(grid, pos, action, collision, dirty, offsets, start, bits, n_bits, block_corner_cutting, known,
+def _step(grid, pos, action, collision, new_tile, dirty, offsets, start, bits, n_bits, block_corner_cutting, known,
           known_done):
     """Update ``known`` (a copy of the previous one) after an env step, in place.
 
-    ``grid``, ``pos``, ``collision`` and ``dirty`` are the step's results. A row that moved
-    senses from its new tile; a blocked row sees what it saw before, and its bumper marks
-    the obstacle tile that blocked it (inside the grid; not a target behind a side tile
-    that blocked the diagonal first). ``known_done[i]``: no dirty tile is left and the
+    ``grid``, ``pos``, ``collision``, ``new_tile`` and ``dirty`` are the step's results. A
+    row that entered a new tile senses from it. Any other row learns nothing new by
+    looking: what a pose sees depends on the obstacles alone, which never change, and a
+    tile that is already clean is one the robot stood on and looked from before (it
+    stays clean in the known map). A blocked row's bumper marks the obstacle tile that
+    blocked it (inside the grid; not a target behind a side tile that blocked the
+    diagonal first). ``known_done[i]``: no dirty tile is left and the
     known map has no frontier; ``docs/sensor.md`` shows this is exactly
     "no known dirty tile and no frontier reachable over known free tiles". Three loops,
     one parallel: with the bumper inside the sensing loop that loop ran 3x slower at
     radius 1, and a parallel region of their own costs the cheap loops more than they do.
     """
     n, h, w = grid.shape
-    _sense_rows(grid, pos, collision, False, False, offsets, start, bits, n_bits, known)
+    _sense_rows(grid, pos, new_tile, True, False, offsets, start, bits, n_bits, known)
     for i in range(n):
         if collision[i]:
             r, c, a = pos[i, 0], pos[i, 1], action[i]

@@ -95,9 +95,10 @@ def sensor_reset(mask: torch.Tensor, grid: torch.Tensor, pos: torch.Tensor, dirt
 
 
 def sensor_step(grid: torch.Tensor, pos: torch.Tensor, action: torch.Tensor, collision: torch.Tensor,
-                dirty: torch.Tensor, offsets: torch.Tensor, tiles: torch.Tensor, owner: torch.Tensor,
-                block_corner_cutting: bool, known: torch.Tensor) -> torch.Tensor:
-    """After a step: moved rows sense, blocked rows bump; returns ``known_done``."""
+                new_tile: torch.Tensor, dirty: torch.Tensor, offsets: torch.Tensor, tiles: torch.Tensor,
+                owner: torch.Tensor, block_corner_cutting: bool, known: torch.Tensor) -> torch.Tensor:
+    """After a step: rows on a new tile sense (the others saw it all before), blocked rows
+    bump; returns ``known_done``."""
     bump(grid, pos, action, collision, known, block_corner_cutting)
-    sense(grid, pos, known, (~collision).nonzero().squeeze(-1), offsets, tiles, owner)
+    sense(grid, pos, known, new_tile.nonzero().squeeze(-1), offsets, tiles, owner)
     return known_done(known, dirty, block_corner_cutting)
