@@ -7,7 +7,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from components.env.constants import CLEAN, OBSTACLE, UNKNOWN
+from components.env.constants import CLEAN, DELTAS, OBSTACLE, UNKNOWN
 from components.env.env import CleaningEnv
 from components.env.sensor.known_map import robot_knows_done
 from components.env.sensor.rays import footprint, ray_path
@@ -79,3 +79,32 @@ def test_sensor__known_done_is_its_definition_and_implies_terminated(gmap, actio
         assert not (done & (left > 0)).any()
         if sees_neighbours:
             assert torch.equal(done, left == 0)
+
+
+def bumped(grid: np.ndarray, pos, action: int, strict: bool):
+    """The tile a blocked move drove into, if an obstacle inside the grid blocked it first."""
+    h, w = grid.shape
+    dr, dc = DELTAS[action]
+    r, c = pos[0] + dr, pos[1] + dc
+    if not (0 <= r < h and 0 <= c < w) or grid[r, c] != OBSTACLE:
+        return None
+    if strict and dr and dc and OBSTACLE in (grid[pos[0], c], grid[r, pos[1]]):
+        return None
+    return r, c
+
+
+@settings(max_examples=40, deadline=None)
+@given(gmap=maps(max_side=6), actions=action_lists, sensor=sensors)
+def test_sensor__known_map_is_every_view_from_every_tile_stood_on_and_every_bump(gmap, actions, sensor):
+    frames = play(gmap, actions, *sensor)
+    strict = gmap.block_corner_cutting
+    for i in range(3):
+        seen = np.zeros(frames[0]["grid"][i].shape, dtype=bool)
+        for t, td in enumerate(frames):
+            grid = td["grid"][i].numpy()
+            seen |= lidar_view(grid, td["position"][i].tolist(), *sensor, strict) != UNKNOWN
+            if t and td["collision"][i].item():
+                hit = bumped(grid, frames[t - 1]["position"][i].tolist(), actions[t - 1][i], strict)
+                if hit is not None:
+                    seen[hit] = True
+            assert np.array_equal(td["known"][i].numpy(), np.where(seen, grid, UNKNOWN))
