@@ -40,7 +40,8 @@ def base_env(env: EnvSettings, maps: GridMap | Sequence[GridMap], *, n_envs: int
         return CleaningEnv(rooms, n, max_steps=env.max_steps if max_steps is None else max_steps, start=env.start,
                            map_sampling=map_sampling, block_corner_cutting=env.block_corner_cutting,
                            reward_dirty=r.dirty, reward_clean=r.clean, reward_obstacle=r.obstacle,
-                           reward_per_turn=r.per_turn, device=env.device, seed=seed)
+                           reward_per_turn=r.per_turn, device=env.device, seed=seed,
+                           sensor_radius=env.sensor_radius, sensor_metric=env.sensor_metric)
     except (ValueError, TypeError) as err:
         raise ConfigError(f"env: {err}") from err
 

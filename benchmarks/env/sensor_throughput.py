@@ -4,7 +4,7 @@ Usage: ``python benchmarks/env/sensor_throughput.py [--quick] [--vs-tree /path/t
 
 - ``case: env``: ``CleaningEnv`` on ``living20``, N = 4096, random actions through
   ``step_and_maybe_reset`` (the EnvBase API), at sensor radius off (the full map), 1, 2, 4
-  and 8 (Euclidean; Chebyshev 4 too). The cases take turns within each repeat; the
+  and 8 (the default lidar footprint; Euclidean and Chebyshev 4 too). The cases take turns within each repeat; the
   median of the repeats is printed, and ``x_full``, the median over the repeats of the
   ratio to the sensor-off env timed in the same repeat, compares like with like on a
   shared machine.
@@ -40,7 +40,7 @@ from components.env.maps.loader import load_map  # noqa: E402
 from components.transforms.compose import make_transforms, policy_keys, variant_transforms  # noqa: E402
 
 MAP, N_ENVS = "living20", 4096
-SENSORS = ((None, "euclidean"), (1, "euclidean"), (2, "euclidean"), (4, "euclidean"), (8, "euclidean"),
+SENSORS = ((None, "lidar"), (1, "lidar"), (2, "lidar"), (4, "lidar"), (8, "lidar"), (4, "euclidean"),
            (4, "chebyshev"))
 
 

@@ -86,7 +86,9 @@ class CleaningEnv(EnvBase):
             no ``"known"`` key. An integer ``r >= 1``: a range sensor of ``r`` tiles whose
             rays, like a lidar's, show every tile up to the first obstacle, a bumper that
             marks what the robot drives into, and the known map they build.
-        sensor_metric: the sensor's footprint, ``"euclidean"`` (a disc,
+        sensor_metric: the sensor's footprint: ``"lidar"`` (the default: every tile a disc of
+            radius ``r`` around the robot's centre reaches into, so radius 1 holds the 8 tiles
+            a move can enter), ``"euclidean"`` (the tiles whose centre is within the disc,
             ``dr^2 + dc^2 <= r^2``) or ``"chebyshev"`` (a square, ``max(|dr|, |dc|) <= r``).
     """
 
@@ -97,7 +99,7 @@ class CleaningEnv(EnvBase):
                  reward_obstacle: float = REWARD_OBSTACLE, reward_per_turn: float = REWARD_PER_TURN,
                  pad_to: tuple[int, int] | None = None, device: torch.device | str | None = None,
                  backend: str = "auto", seed: int | None = None, sensor_radius: int | None = None,
-                 sensor_metric: str = "euclidean") -> None:
+                 sensor_metric: str = "lidar") -> None:
         if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
             raise ValueError(f"n_envs: expected a positive integer, got {n_envs!r}")
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:

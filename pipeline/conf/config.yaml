@@ -24,6 +24,15 @@ env:
   # env.start (fixed: each map's own start; random: a tile and heading drawn at every reset;
   # or a tile [row,col]) is set by the task: random for task=train, fixed for the others.
   block_corner_cutting: false
+  # What the robot knows of the room (docs/sensor.md). radius: full, the whole map from the
+  # start (the paper's setting, and the env exactly as before the sensor); or a range in tiles
+  # (1: the 8 tiles one move reaches, a bumper and a short range; 4: about 2 m of lidar at
+  # 0.5 m tiles): the robot sees what a ray reaches and builds its known map ("known") as it
+  # goes. metric: lidar (every tile the disc of that radius reaches into), euclidean (the
+  # tiles whose centre it holds: radius 1 sees no diagonal) or chebyshev (a square).
+  sensor:
+    radius: full
+    metric: lidar
   rewards:
     dirty: 0.0
     clean: -1.0

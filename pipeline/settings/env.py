@@ -9,15 +9,16 @@ from typing import Any
 import numpy as np
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
-from omegaconf import DictConfig, ListConfig
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from components.env.env import STARTS
 from components.env.maps.errors import StartError
 from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
 from components.env.maps.suites import is_suite, training_room_seeds
+from components.env.sensor import SENSOR_METRICS
 from components.env.memory import BYTES_PER_ROW, BYTES_PER_TILE, available_memory_bytes, env_memory_bytes, gib
-from pipeline.settings.errors import ConfigError, boolean, positive_int
+from pipeline.settings.errors import ConfigError, boolean, choice, positive_int
 
 #: ``env.map`` value that trains on generated rooms (a new bank of rooms drawn by seed).
 GENERATED = "generated"
@@ -50,6 +51,8 @@ class EnvSettings:
         generator: the room generator (only with ``map=generated``).
         generator_bank: how many generated rooms a training bank holds.
         device: torch device of every env.
+        sensor_radius: the range sensor's radius in tiles, or None: the full map (``full``).
+        sensor_metric: the sensor's footprint: ``lidar``, ``euclidean`` or ``chebyshev`` (docs/sensor.md).
     """
 
     map: str
@@ -63,6 +66,8 @@ class EnvSettings:
     generator: Any | None
     generator_bank: int
     device: str
+    sensor_radius: int | None = None
+    sensor_metric: str = "lidar"
 
     def with_start(self, start: str) -> EnvSettings:
         """These settings with another start mode (the zero-shot rooms play their own start)."""
@@ -115,6 +120,21 @@ def _map_spec(value: object) -> str:
     return value
 
 
+def _sensor(section: Any) -> tuple[int | None, str]:
+    """``env.sensor`` as (radius or None for the full map, metric); ``env.sensor=full`` is the full map."""
+    if section is None or section == "full":
+        return None, "lidar"
+    if not OmegaConf.is_dict(section):
+        raise ConfigError(f"env.sensor: expected 'full' or a mapping such as {{radius: 4, metric: lidar}} "
+                          f"(env.sensor.radius=4), got {section!r}")
+    radius, metric = section.get("radius", "full"), section.get("metric", "lidar")
+    if radius in ("full", None):
+        radius = None
+    elif isinstance(radius, bool) or not isinstance(radius, int) or radius < 1:
+        raise ConfigError(f"env.sensor.radius: expected 'full' or a range in tiles >= 1, got {radius!r}")
+    return radius, choice(metric, "env.sensor.metric", SENSOR_METRICS)
+
+
 def _reward(value: object, key: str) -> float:
     # Any float, NaN included: a NaN reward is how the tests make a training diverge on purpose.
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -134,6 +154,7 @@ def load_env(section: DictConfig, device: str, *, max_steps_given: bool = False)
     """The checked ``env`` section (``device``: the root key, already checked)."""
     start, tile = parse_start(section.start)
     spec = _map_spec(section.map)
+    radius, metric = _sensor(section.get("sensor"))
     rewards = section.rewards
     table = Rewards(*(_reward(rewards[k], f"env.rewards.{k}") for k in ("dirty", "clean", "obstacle", "per_turn")))
     return EnvSettings(
@@ -143,7 +164,8 @@ def load_env(section: DictConfig, device: str, *, max_steps_given: bool = False)
         block_corner_cutting=boolean(section.block_corner_cutting, "env.block_corner_cutting"),
         rewards=table,  # type: ignore[arg-type]
         generator=instantiate_node(section.generator, "env.generator") if spec == GENERATED else None,
-        generator_bank=positive_int(section.generator_bank, "env.generator_bank"), device=device)
+        generator_bank=positive_int(section.generator_bank, "env.generator_bank"), device=device,
+        sensor_radius=radius, sensor_metric=metric)
 
 
 def training_maps(env: EnvSettings, seed: int) -> tuple[GridMap, ...]:

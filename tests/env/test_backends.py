@@ -38,7 +38,7 @@ def test_backends__identical_trajectories(a, b, seed, start, corner):
 
 @settings(max_examples=40, deadline=None)
 @given(a=maps(), b=maps(), seed=st.integers(0, 1000), corner=st.booleans(), radius=st.integers(1, 5),
-       metric=st.sampled_from(["euclidean", "chebyshev"]))
+       metric=st.sampled_from(["lidar", "euclidean", "chebyshev"]))
 def test_backends__identical_known_maps_with_the_sensor(a, b, seed, corner, radius, metric):
     actions = torch.from_numpy(np.random.default_rng(seed).integers(0, 8, size=(60, 5)))
     kw = dict(max_steps=25, start="random", block_corner_cutting=corner, map_sampling="random",

@@ -31,7 +31,7 @@ def test_sensor__pillar_hides_the_tile_behind_it_not_the_ones_beside():
     room = draw("......",
                 "..#...",
                 "......", start=(1, 0))
-    (known,) = known_after(room, [], sensor_radius=3)
+    (known,) = known_after(room, [], sensor_radius=3, sensor_metric="euclidean")
     assert known.tolist() == [[0, 0, 0, U, U, U],
                               [1, 0, 2, U, U, U],
                               [0, 0, 0, U, U, U]]
@@ -80,7 +80,7 @@ def test_sensor__known_map_grows_with_every_step_and_shows_cleaned_tiles():
                 "...#...",
                 "...#...",
                 ".......", start=(1, 0))
-    frames = known_after(room, [0, 0, 7, 1], sensor_radius=2)  # E, E, SE (into the wall), NE
+    frames = known_after(room, [0, 0, 7, 1], sensor_radius=2, sensor_metric="euclidean")  # E, E, SE (into the wall), NE
     assert frames[0].tolist() == [[0, 0, U, U, U, U, U],
                                   [1, 0, 0, U, U, U, U],
                                   [0, 0, U, U, U, U, U],
@@ -125,7 +125,7 @@ def test_sensor__a_free_tile_the_start_cannot_reach_is_never_seen():
 @pytest.mark.parametrize("backend", ["numba", "torch"])
 def test_sensor__reset_mask_resets_only_its_rows(backend):
     room = draw("........", "........", "........", start=(1, 0))
-    env = CleaningEnv(room, 3, sensor_radius=1, backend=backend, seed=0)
+    env = CleaningEnv(room, 3, sensor_radius=1, sensor_metric="euclidean", backend=backend, seed=0)
     start = env.reset()["known"].clone()
     td = env.reset()
     for _ in range(3):
@@ -140,7 +140,7 @@ def test_sensor__reset_mask_resets_only_its_rows(backend):
 
 
 def test_sensor__step_and_maybe_reset_keeps_the_terminal_known_map():
-    env = CleaningEnv(draw("..", ".."), 2, sensor_radius=1)
+    env = CleaningEnv(draw("..", ".."), 2, sensor_radius=1, sensor_metric="euclidean")
     td = env.reset()
     for actions in ((0, 6), (6, 0), (4, 4)):  # row 0 cleans all; row 1 ends on a revisit
         td["action"] = torch.tensor(actions)
@@ -167,7 +167,7 @@ def test_sensor__euclidean_radius_one_knows_it_is_done_only_once_its_bumper_felt
     # One free tile; its diagonal (1, 1) is out of a 1-tile disc. Driving into it (SE) marks it;
     # driving into a known wall (E) does not, and the robot cannot tell it is done.
     room = draw(".#", "##")
-    env = CleaningEnv(room, 1, sensor_radius=1, max_steps=100)
+    env = CleaningEnv(room, 1, sensor_radius=1, sensor_metric="euclidean", max_steps=100)
     td = env.reset()
     assert td["known"][0].tolist() == [[1, 2], [2, U]] and not td["known_done"].item()
     td["action"] = torch.tensor([action])
@@ -185,13 +185,13 @@ def test_sensor__a_one_tile_room_is_known_done_at_reset_before_terminating():
 
 def test_sensor__no_corner_cutting_leaves_no_frontier_through_a_blocked_diagonal():
     room = draw(".#", "##", block_corner_cutting=True)
-    env = CleaningEnv(room, 1, sensor_radius=1, block_corner_cutting=True)
+    env = CleaningEnv(room, 1, sensor_radius=1, sensor_metric="euclidean", block_corner_cutting=True)
     assert env.reset()["known_done"].item()  # the unknown diagonal cannot be entered
 
 
 @pytest.mark.parametrize("backend", ["numba", "torch"])
 def test_sensor__check_env_specs_passes_with_the_sensor_on(backend):
-    env = CleaningEnv([draw("....#", ".#...", "....."), draw("..", "..")], 16, sensor_radius=2,
+    env = CleaningEnv([draw("....#", ".#...", "....."), draw("..", "..")], 16, sensor_radius=2, sensor_metric="euclidean",
                       backend=backend, map_sampling="random", start="random", max_steps=7, seed=0)
     check_env_specs(env, seed=0)
     spec = env.observation_spec

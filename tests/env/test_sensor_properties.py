@@ -13,7 +13,7 @@ from components.env.sensor.known_map import robot_knows_done
 from components.env.sensor.rays import footprint, ray_path
 from test_env_properties import action_lists, maps, run
 
-sensors = st.tuples(st.integers(1, 4), st.sampled_from(["euclidean", "chebyshev"]))
+sensors = st.tuples(st.integers(1, 4), st.sampled_from(["lidar", "euclidean", "chebyshev"]))
 
 
 def play(gmap, actions, radius, metric):

@@ -72,6 +72,16 @@ def test_rays__footprint_holds_the_disc_or_the_square(metric, radius, size):
         assert np.abs(off).max() == radius
 
 
+@pytest.mark.parametrize("radius, size", [(1, 9), (2, 21), (4, 69), (8, 241)])
+def test_rays__lidar_footprint_holds_every_tile_the_disc_reaches_into(radius, size):
+    off = footprint(radius, "lidar")
+    assert off.shape == (size, 2) and tuple(off[0]) == (0, 0)
+    near = np.maximum(np.abs(off) - 0.5, 0.0)
+    assert ((near ** 2).sum(axis=1) <= radius ** 2).all()
+    assert radius == 1 or (radius, radius) not in {tuple(o) for o in off}  # past radius 1 the corner lies beyond
+    assert {(1, 1), (-1, 1), (0, 1)} <= {tuple(o) for o in footprint(1, "lidar")}  # radius 1: every tile a move enters
+
+
 def test_rays__radius_boundary_euclidean_two_sees_the_diagonal_not_the_knight_move():
     off = {tuple(o) for o in footprint(2, "euclidean")}
     assert (1, 1) in off and (0, 2) in off and (-2, 0) in off
@@ -100,7 +110,7 @@ def lidar_view(offsets: np.ndarray, wall: np.ndarray, strict: bool) -> np.ndarra
 
 
 @settings(max_examples=200, deadline=None)
-@given(radius=st.integers(1, 6), metric=st.sampled_from(["euclidean", "chebyshev"]), strict=st.booleans(),
+@given(radius=st.integers(1, 6), metric=st.sampled_from(["lidar", "euclidean", "chebyshev"]), strict=st.booleans(),
        seed=st.integers(0, 2**31 - 1))
 def test_rays__minimal_sets_and_their_bits_show_what_the_rays_show(radius, metric, strict, seed):
     rays = SensorRays.build(radius, metric)
@@ -125,5 +135,5 @@ def test_rays__bad_radius_says_what_is_expected(bad):
 
 
 def test_rays__unknown_metric_names_the_options():
-    with pytest.raises(ValueError, match=r"sensor_metric: expected one of \['euclidean', 'chebyshev'\]"):
+    with pytest.raises(ValueError, match=r"sensor_metric: expected one of \['lidar', 'euclidean', 'chebyshev'\]"):
         SensorRays.build(2, "manhattan")

@@ -28,7 +28,7 @@ from components.transforms.local_view import LocalTileRewards
 from components.transforms.move_mask import MoveMask
 from components.transforms.nearest_dirty import NearestDirty
 
-sensors = st.tuples(st.integers(1, 4), st.sampled_from(["euclidean", "chebyshev"]))
+sensors = st.tuples(st.integers(1, 4), st.sampled_from(["lidar", "euclidean", "chebyshev"]))
 
 
 @st.composite

@@ -66,7 +66,8 @@ def test_inputs__coarse_maps_add_an_unknown_channel_on_the_known_map():
 
 
 def test_tl__unknown_tiles_read_their_own_value():
-    env = TransformedEnv(CleaningEnv(draw("...", "..."), 1, sensor_radius=1), LocalTileRewards())
+    env = TransformedEnv(CleaningEnv(draw("...", "..."), 1, sensor_radius=1, sensor_metric="euclidean"),
+                         LocalTileRewards())
     td = env.reset()  # Euclidean radius 1 from (0, 0): the diagonal (1, 1) is out of range
     assert td["known"][0].tolist() == [[1, 0, U], [0, U, U]]
     assert td["local_rewards"][0].tolist() == [0.0, -2.0, -2.0, -2.0, -2.0, -2.0, 0.0, -0.5]

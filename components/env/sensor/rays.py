@@ -33,7 +33,7 @@ import torch
 
 #: Footprint shapes: a Euclidean disc ``dr^2 + dc^2 <= r^2`` or a Chebyshev square
 #: ``max(|dr|, |dc|) <= r``.
-SENSOR_METRICS = ("euclidean", "chebyshev")
+SENSOR_METRICS = ("lidar", "euclidean", "chebyshev")
 
 Cell = tuple[int, int]
 
@@ -78,10 +78,21 @@ def ray_cells(d_row: int, d_col: int) -> tuple[list[Cell], list[Cell]]:
 
 def footprint(radius: int, metric: str) -> np.ndarray:
     """int64 ``[K, 2]``: every offset the sensor reaches, the robot's own tile first, then by
-    (squared length, d_row, d_col)."""
+    (squared length, d_row, d_col).
+
+    ``lidar``: the tiles a disc of radius ``radius`` around the robot's centre reaches into
+    (the nearest point of the tile within range, tile sides 1); ``euclidean``: the tiles whose
+    centre is within range; ``chebyshev``: the square of side ``2 * radius + 1``.
+    """
     span = np.arange(-radius, radius + 1)
     dr, dc = (a.ravel() for a in np.meshgrid(span, span, indexing="ij"))
-    keep = dr * dr + dc * dc <= radius * radius if metric == "euclidean" else np.ones_like(dr, dtype=bool)
+    if metric == "lidar":
+        near_r, near_c = np.maximum(np.abs(dr) - 0.5, 0.0), np.maximum(np.abs(dc) - 0.5, 0.0)
+        keep = near_r * near_r + near_c * near_c <= radius * radius
+    elif metric == "euclidean":
+        keep = dr * dr + dc * dc <= radius * radius
+    else:
+        keep = np.ones_like(dr, dtype=bool)
     dr, dc = dr[keep], dc[keep]
     order = np.lexsort((dc, dr, dr * dr + dc * dc))
     return np.ascontiguousarray(np.stack((dr[order], dc[order]), axis=-1).astype(np.int64))
@@ -116,7 +127,7 @@ class SensorRays:
 
     Attributes:
         radius: the range in tiles (>= 1).
-        metric: ``"euclidean"`` or ``"chebyshev"``.
+        metric: ``"lidar"``, ``"euclidean"`` or ``"chebyshev"`` (see :func:`footprint`).
         offsets: int64 ``[K, 2]`` ``(d_row, d_col)``, ``offsets[0] = (0, 0)``.
         sets: per diagonal rule (False, True), per offset, its minimal sets of tiles that
             must be free (``reveal_sets``), as indices into ``offsets``.
@@ -156,7 +167,7 @@ class SensorRays:
         return tiles.to(device), owner.to(device)
 
     @classmethod
-    def build(cls, radius: int, metric: str = "euclidean") -> "SensorRays":
+    def build(cls, radius: int, metric: str = "lidar") -> "SensorRays":
         """The rays of a sensor (cached: one build per ``(radius, metric)`` and process).
 
         Raises:
