@@ -29,8 +29,8 @@ import torch
 from torchrl.envs import ActionMask, CatTensors, EnvBase, Transform, TransformedEnv
 
 from components.env.env import CleaningEnv
-from components.transforms import _kernels
-from components.transforms._common import GridPositionObservation, block_corner_cutting_of
+from components.transforms.ops import observations_numba
+from components.transforms.ops.common import GridPositionObservation, block_corner_cutting_of
 from components.transforms.compose import _flatten
 from components.transforms.dirt_progress import DirtProgress
 from components.transforms.distance_cost import DistanceCost
@@ -104,7 +104,7 @@ def _local_view(t: LocalTileRewards, s: BatchState, numba: bool) -> Observer:
     args = (a["grid"], a["pos"], a["heading"], values.numpy(), block, t._offsets_np, rewards.numpy(), onehot.numpy())
 
     def kernel() -> dict[str, torch.Tensor]:
-        _kernels.local_view_kernel(*args)
+        observations_numba.local_view_kernel(*args)
         return result
     return kernel
 
@@ -121,17 +121,17 @@ def _nearest_dirty(t: NearestDirty, s: BatchState, numba: bool) -> Observer:
     block = block_corner_cutting_of(t, t._block_given)
     calls: list[tuple[Callable, tuple]] = []
     if t.metric == "euclidean":
-        calls.append((_kernels.nearest_by_offsets, (a["grid"], a["pos"], t._euclidean_offsets(h, w), block, mode,
+        calls.append((observations_numba.nearest_by_offsets, (a["grid"], a["pos"], t._euclidean_offsets(h, w), block, mode,
                                                     scale, o)))
     else:
         tables = t.path_tables()
         if tables is not None:
-            calls.append((_kernels.nearest_by_table, (a["grid"].reshape(n, h * w), a["pos"], a["map_id"],
+            calls.append((observations_numba.nearest_by_table, (a["grid"].reshape(n, h * w), a["pos"], a["map_id"],
                                                       tables.order.numpy(), tables.dist.numpy(), w, mode, scale, o)))
         else:
-            calls.append((_kernels.nearest_by_bfs, (a["grid"], a["pos"], block, mode, scale, o)))
+            calls.append((observations_numba.nearest_by_bfs, (a["grid"], a["pos"], block, mode, scale, o)))
         if t.encoding == "step":
-            calls.append((_kernels.step_toward, (a["grid"], a["pos"], block, scale, o)))
+            calls.append((observations_numba.step_toward, (a["grid"], a["pos"], block, scale, o)))
     result = {key: out}
 
     def kernel() -> dict[str, torch.Tensor]:

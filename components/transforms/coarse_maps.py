@@ -8,8 +8,8 @@ import numpy as np
 import torch
 from torchrl.data import Bounded, Composite
 
-from components.transforms import _coverage_kernels
-from components.transforms._common import GridPositionObservation, flat_cpu, reads_known
+from components.transforms.ops import coverage_numba
+from components.transforms.ops.common import GridPositionObservation, flat_cpu, reads_known
 
 
 class CoarseMaps(GridPositionObservation):
@@ -69,7 +69,7 @@ class CoarseMaps(GridPositionObservation):
         lead, device, g, p = flat_cpu(grid, pos)
         k = self.window
         out = torch.empty((g.shape[0], len(self.scales), self.channels, k, k), dtype=torch.float32)
-        _coverage_kernels.coarse_maps_kernel(g.numpy(), p.numpy(), self._scales_np, k, out.numpy())
+        coverage_numba.coarse_maps_kernel(g.numpy(), p.numpy(), self._scales_np, k, out.numpy())
         return out.reshape(*lead, self.size).to(device)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:

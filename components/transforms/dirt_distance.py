@@ -7,8 +7,8 @@ from collections.abc import Sequence
 import torch
 from torchrl.data import Bounded, Composite
 
-from components.transforms import _coverage_kernels
-from components.transforms._common import GridPositionObservation, block_corner_cutting_of, flat_cpu, reads_known
+from components.transforms.ops import coverage_numba
+from components.transforms.ops.common import GridPositionObservation, block_corner_cutting_of, flat_cpu, reads_known
 
 
 class DirtDistance(GridPositionObservation):
@@ -62,7 +62,7 @@ class DirtDistance(GridPositionObservation):
         lead, device, g, p = flat_cpu(grid, pos)
         raw = torch.empty((g.shape[0], 9), dtype=torch.int32)
         block = block_corner_cutting_of(self, self._block_given)
-        _coverage_kernels.dirt_distance_kernel(g.numpy(), p.numpy(), block, reads_known(self), raw.numpy())
+        coverage_numba.dirt_distance_kernel(g.numpy(), p.numpy(), block, reads_known(self), raw.numpy())
         centre = raw[:, 8:].float()
         rel = torch.where(raw[:, :8] < 0, torch.full_like(centre, 2.0), raw[:, :8].float() - centre)
         squashed = centre / (centre + self.scale)

@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Transform
 
-from components.transforms._common import batch_rows
+from components.transforms.ops.common import batch_rows
 
 #: Where the moves to the nearest dirt of the current state are kept between steps.
 MOVES_KEY = "dirt_moves"

@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
-from components.transforms._common import batch_rows
+from components.transforms.ops.common import batch_rows
 
 
 class EliteSet(Transform):

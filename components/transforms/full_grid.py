@@ -10,7 +10,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 
-from components.transforms._common import (
+from components.transforms.ops.common import (
     GRID_KEY,
     REWARD_UNKNOWN,
     StateObservation,

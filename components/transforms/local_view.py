@@ -12,8 +12,8 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 
 from components.env.constants import DELTAS, N_HEADINGS
-from components.transforms import _kernels, _torch_ops
-from components.transforms._common import (
+from components.transforms.ops import observations_numba, observations_torch
+from components.transforms.ops.common import (
     BACKENDS,
     GRID_KEY,
     REWARD_UNKNOWN,
@@ -140,13 +140,13 @@ class LocalTileRewards(StateObservation):
         if use_numba(self.backend, grid.device):
             rewards = torch.empty((n, self.size), dtype=torch.float32)
             onehot = torch.empty((n, N_HEADINGS if self.with_heading else 0), dtype=torch.float32)
-            _kernels.local_view_kernel(grid.numpy(), pos.numpy(), heading.numpy(), values.numpy(), block,
+            observations_numba.local_view_kernel(grid.numpy(), pos.numpy(), heading.numpy(), values.numpy(), block,
                                        self._offsets_np, rewards.numpy(), onehot.numpy())
             onehot = onehot if self.with_heading else None
         else:
             if self._offsets.device != grid.device:
                 self._offsets = self._offsets.to(grid.device)
-            rewards, onehot = _torch_ops.local_view(grid, pos, heading.long(), values, block, self._offsets,
+            rewards, onehot = observations_torch.local_view(grid, pos, heading.long(), values, block, self._offsets,
                                                     self.with_heading)
         if len(lead) != 1:
             rewards = rewards.reshape(*lead, self.size)

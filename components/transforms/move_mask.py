@@ -8,8 +8,8 @@ import torch
 from torchrl.data import Binary, Composite
 
 from components.env.constants import N_HEADINGS
-from components.transforms import _coverage_kernels
-from components.transforms._common import GridPositionObservation, block_corner_cutting_of, flat_cpu
+from components.transforms.ops import coverage_numba
+from components.transforms.ops.common import GridPositionObservation, block_corner_cutting_of, flat_cpu
 
 
 class MoveMask(GridPositionObservation):
@@ -52,7 +52,7 @@ class MoveMask(GridPositionObservation):
         lead, device, g, p = flat_cpu(grid, pos)
         out = torch.empty((g.shape[0], N_HEADINGS), dtype=torch.bool)
         block = block_corner_cutting_of(self, self._block_given)
-        _coverage_kernels.move_mask_kernel(g.numpy(), p.numpy(), block, out.numpy())
+        coverage_numba.move_mask_kernel(g.numpy(), p.numpy(), block, out.numpy())
         return out.reshape(*lead, N_HEADINGS).to(device)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:

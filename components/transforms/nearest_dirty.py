@@ -11,8 +11,8 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 
-from components.transforms import _kernels, _torch_ops
-from components.transforms._common import (
+from components.transforms.ops import observations_numba, observations_torch
+from components.transforms.ops.common import (
     BACKENDS,
     GRID_KEY,
     StateObservation,
@@ -40,7 +40,7 @@ def euclidean_offsets(height: int, width: int) -> np.ndarray:
 
 
 class _PathTables:
-    """All-pairs path tables of one map bank (see ``_kernels.build_path_tables``)."""
+    """All-pairs path tables of one map bank (see ``observations_numba.build_path_tables``)."""
 
     def __init__(self, bank, block_corner_cutting: bool) -> None:
         grid = bank.grid.cpu().numpy()
@@ -48,7 +48,7 @@ class _PathTables:
         self.bank, self.block = bank, block_corner_cutting
         self.dist = torch.full((m, h * w, h * w), -1, dtype=torch.int16)
         self.order = torch.full((m, h * w, h * w), -1, dtype=torch.int16)
-        _kernels.build_path_tables(grid, block_corner_cutting, self.dist.numpy(), self.order.numpy())
+        observations_numba.build_path_tables(grid, block_corner_cutting, self.dist.numpy(), self.order.numpy())
         self._on_device: dict[torch.device, torch.Tensor] = {}
 
     def dist_on(self, device: torch.device) -> torch.Tensor:
@@ -187,34 +187,34 @@ class NearestDirty(StateObservation):
         out = torch.empty((n, self.size), dtype=torch.float32)
         mode, scale = _MODES[self.encoding], self.distance_scale
         if self.metric == "euclidean":
-            _kernels.nearest_by_offsets(grid.numpy(), pos.numpy(), self._euclidean_offsets(h, w),
+            observations_numba.nearest_by_offsets(grid.numpy(), pos.numpy(), self._euclidean_offsets(h, w),
                                         block_corner_cutting_of(self, self._block_given), mode, scale, out.numpy())
             return out
         tables = self.path_tables()
         if tables is not None:
-            _kernels.nearest_by_table(grid.reshape(n, h * w).numpy(), pos.numpy(), map_id.numpy(),
+            observations_numba.nearest_by_table(grid.reshape(n, h * w).numpy(), pos.numpy(), map_id.numpy(),
                                       tables.order.numpy(), tables.dist.numpy(), w, mode, scale, out.numpy())
         else:
             block = block_corner_cutting_of(self, self._block_given)
-            _kernels.nearest_by_bfs(grid.numpy(), pos.numpy(), block, mode, scale, out.numpy())
+            observations_numba.nearest_by_bfs(grid.numpy(), pos.numpy(), block, mode, scale, out.numpy())
         if self.encoding == "step":
-            _kernels.step_toward(grid.numpy(), pos.numpy(), block_corner_cutting_of(self, self._block_given),
+            observations_numba.step_toward(grid.numpy(), pos.numpy(), block_corner_cutting_of(self, self._block_given),
                                  scale, out.numpy())
         return out
 
     def _compute_torch(self, grid: torch.Tensor, pos: torch.Tensor, map_id: torch.Tensor) -> torch.Tensor:
         if self.metric == "euclidean":
-            target, dist = _torch_ops.nearest_by_euclid(grid, pos, block_corner_cutting_of(self, self._block_given))
+            target, dist = observations_torch.nearest_by_euclid(grid, pos, block_corner_cutting_of(self, self._block_given))
         else:
             tables = self.path_tables()
             if tables is not None:
-                target, dist = _torch_ops.nearest_by_table(grid, pos, map_id, tables.dist_on(grid.device))
+                target, dist = observations_torch.nearest_by_table(grid, pos, map_id, tables.dist_on(grid.device))
             else:
                 block = block_corner_cutting_of(self, self._block_given)
-                target, dist = _torch_ops.nearest_by_bfs(grid, pos, block)
-        out = _torch_ops.encode(target, dist, pos, grid.shape[-1], _MODES[self.encoding], self.distance_scale)
+                target, dist = observations_torch.nearest_by_bfs(grid, pos, block)
+        out = observations_torch.encode(target, dist, pos, grid.shape[-1], _MODES[self.encoding], self.distance_scale)
         if self.encoding == "step":
-            out = _torch_ops.step_toward(grid, pos, out, block_corner_cutting_of(self, self._block_given),
+            out = observations_torch.step_toward(grid, pos, out, block_corner_cutting_of(self, self._block_given),
                                          self.distance_scale)
         return out
 

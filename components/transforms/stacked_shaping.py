@@ -12,8 +12,8 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Transform
 
-from components.transforms._common import batch_rows, check_choice
-from components.transforms._reward_kernels import stacked_value_step
+from components.transforms.ops.common import batch_rows, check_choice
+from components.transforms.ops.shaping_numba import stacked_value_step
 
 STREAK_SOURCES = ("reward", "tile")
 _F32_MAX = float(torch.finfo(torch.float32).max)

@@ -12,7 +12,7 @@ from torchrl.envs.utils import check_env_specs
 
 from components.env.env import CleaningEnv
 from components.env.maps.generator import generate_room
-from components.transforms import _coverage_kernels
+from components.transforms.ops import coverage_numba
 from components.transforms.coarse_maps import CoarseMaps
 from components.transforms.compose import make_transforms
 from components.transforms.dirt_distance import DirtDistance
@@ -69,7 +69,7 @@ def test_coarse_maps__summed_area_tables_match_a_direct_count(seed, scale):
     grid = rng.integers(0, 3, (4, h, w)).astype(np.int8)
     pos = np.stack([rng.integers(0, h, 4), rng.integers(0, w, 4)], -1).astype(np.int64)
     out = np.empty((4, 1, 2, 3, 3), np.float32)
-    _coverage_kernels.coarse_maps_kernel(grid, pos, np.array([scale]), 3, out)
+    coverage_numba.coarse_maps_kernel(grid, pos, np.array([scale]), 3, out)
     padded = np.full((4, h + 6 * scale, w + 6 * scale), 2, np.int8)
     padded[:, 3 * scale:3 * scale + h, 3 * scale:3 * scale + w] = grid
     for i in range(4):

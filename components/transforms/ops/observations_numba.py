@@ -1,4 +1,4 @@
-"""Numba kernels of the observation transforms (the CPU path; ``_torch_ops`` is the rest).
+"""Numba kernels of the observation transforms (the CPU path; ``observations_torch`` is the rest).
 
 Like ``components.env.kernel_numba``: a parallel ``prange`` over envs, called on
 ``tensor.numpy()`` views, writing into output arrays the caller allocated with torch.

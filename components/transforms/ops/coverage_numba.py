@@ -1,8 +1,8 @@
 """Numba kernels of the coverage observations: dirt distances, coarse maps, the move mask.
 
-Same conventions as ``_kernels``: a ``prange`` over envs on ``tensor.numpy()`` views,
+Same conventions as ``observations_numba``: a ``prange`` over envs on ``tensor.numpy()`` views,
 outputs allocated by the caller, the move rule of ``kernel_numba.move_blocked``, and on
-the known map of a range sensor paths over known free tiles only (``_kernels``).
+the known map of a range sensor paths over known free tiles only (``observations_numba``).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import numpy as np
 
 from components.env.constants import CLEAN, DELTAS, DIRTY, OBSTACLE, UNKNOWN
 from components.env.kernel_numba import move_blocked
-from components.transforms._kernels import CHUNK as _CHUNK
-from components.transforms._kernels import _serial_or_parallel
+from components.transforms.ops.observations_numba import CHUNK as _CHUNK
+from components.transforms.ops.observations_numba import _serial_or_parallel
 
 _DELTAS = np.array(DELTAS, dtype=np.int64)
 

@@ -1,6 +1,6 @@
 """The observation kernels in vectorised torch: the path for non-CPU devices.
 
-Same contracts as ``_kernels`` (and tested to agree with them): ties by distance, then
+Same contracts as ``observations_numba`` (and tested to agree with them): ties by distance, then
 row, then col; the same encodings; zeros where no dirty tile is left; on the known map
 paths over known free tiles and frontier targets where no known dirty tile is left.
 """
@@ -25,7 +25,7 @@ def _tile_codes(grid: torch.Tensor, rows: torch.Tensor, cols: torch.Tensor) -> t
 def local_view(grid: torch.Tensor, pos: torch.Tensor, heading: torch.Tensor, values: torch.Tensor,
                block_corner_cutting: bool, offsets: torch.Tensor, with_heading: bool
                ) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """``_kernels.local_view_kernel`` in torch: ``([N, K] rewards, [N, 8] one-hot or None)``."""
+    """``observations_numba.local_view_kernel`` in torch: ``([N, K] rewards, [N, 8] one-hot or None)``."""
     rows = pos[:, :1] + offsets[:, 0]
     cols = pos[:, 1:] + offsets[:, 1]
     codes = _tile_codes(grid, rows, cols).long()
@@ -116,7 +116,7 @@ def frontier_targets(grid: torch.Tensor, block_corner_cutting: bool) -> torch.Te
 
 def step_toward(grid: torch.Tensor, pos: torch.Tensor, raw: torch.Tensor, block_corner_cutting: bool,
                 scale: float) -> torch.Tensor:
-    """``_kernels.step_toward`` in torch: ``raw [N, 3]`` (offset, distance) to ``(s_row, s_col, d/(d+scale))``."""
+    """``observations_numba.step_toward`` in torch: ``raw [N, 3]`` (offset, distance) to ``(s_row, s_col, d/(d+scale))``."""
     n, h, w = grid.shape
     d = raw[:, 2].long()
     found = d > 0
