@@ -16,7 +16,7 @@ from torchrl.objectives.value import GAE
 from components.training.fast_policy import sampler_for
 from components.training.kl_anchor import KLAnchor
 from components.training.networks import ExportedPolicy, make_actor, make_critic
-from components.training.ppo_batch import gae_keys, loss_keys, write_values
+from components.training.ppo_batch import gae_keys, loss_keys, minibatches, write_values
 
 #: ClipPPOLoss outputs logged (as ``losses/<name>``).
 _LOGGED = {"loss_objective": "objective", "loss_critic": "critic", "loss_entropy": "entropy_bonus",
@@ -178,23 +178,20 @@ class PPOTrainer:
         logged: list[torch.Tensor] = []
         names: list[str] = []
         params = list(self.loss.parameters())
-        for _ in range(self.config.epochs):
-            perm = torch.randperm(size, device=flat.device)
-            for start in range(0, size - mb + 1, mb):
-                minibatch = flat[perm[start:start + mb]]
-                out = self.loss(minibatch)
-                total = out["loss_critic"]
-                if self._actor_learns:
-                    total = total + out["loss_objective"] + out["loss_entropy"]
-                    if self.anchor.active:
-                        out["loss_anchor"] = self.anchor.loss(minibatch)
-                        total = total + out["loss_anchor"]
-                self.optim.zero_grad(set_to_none=True)
-                total.backward()
-                nn.utils.clip_grad_norm_(params, self.config.max_grad_norm)
-                self.optim.step()
-                names = [k for k in _LOGGED if k in out.keys()]
-                logged.append(torch.stack([out[k].detach().float().reshape(()) for k in names]))
+        for minibatch in minibatches(flat, mb, self.config.epochs):
+            out = self.loss(minibatch)
+            total = out["loss_critic"]
+            if self._actor_learns:
+                total = total + out["loss_objective"] + out["loss_entropy"]
+                if self.anchor.active:
+                    out["loss_anchor"] = self.anchor.loss(minibatch)
+                    total = total + out["loss_anchor"]
+            self.optim.zero_grad(set_to_none=True)
+            total.backward()
+            nn.utils.clip_grad_norm_(params, self.config.max_grad_norm)
+            self.optim.step()
+            names = [k for k in _LOGGED if k in out.keys()]
+            logged.append(torch.stack([out[k].detach().float().reshape(()) for k in names]))
         # One conversion at the end: a float() per loss term and minibatch cost more than the term.
         means = torch.stack(logged).mean(0).tolist()
         return {_LOGGED[k]: v for k, v in zip(names, means)}

@@ -9,6 +9,8 @@ computes the values GAE needs without TorchRL's default two critic passes over r
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -59,3 +61,22 @@ def write_values(batch: TensorDictBase, critic: TensorDictModuleBase, value_key:
     batch.set(value_key, value)
     batch.set(("next", value_key), next_value)
     return batch
+
+
+def minibatches(flat: TensorDictBase, size: int, epochs: int) -> Iterator[TensorDictBase]:
+    """``epochs`` passes over ``flat`` ``[B]`` in minibatches of ``size`` rows, each pass in a
+    new random order (``torch.randperm``, drawn at the start of the pass); the last rows of a
+    pass that fill no whole minibatch are left out.
+
+    Each pass gathers its rows once, one tensor per key, and hands out slices of it: a
+    TensorDict index per minibatch (about 1 ms at 4096 rows, for every key) becomes one per
+    pass, and the minibatches are views. The rows and their order are those of indexing
+    ``flat[perm[start:start + size]]`` minibatch by minibatch.
+    """
+    rows = flat.numel()
+    whole = rows - rows % size
+    for _ in range(epochs):
+        perm = torch.randperm(rows, device=flat.device)
+        shuffled = flat[perm[:whole]]
+        for start in range(0, whole, size):
+            yield shuffled[start:start + size]
