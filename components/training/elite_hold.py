@@ -11,7 +11,8 @@ collected in earlier batches), a truncated one is dropped whole (SPEC section 6)
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
+from tensordict.utils import NestedKey
 
 
 class EliteHold:
@@ -38,7 +39,7 @@ class EliteHold:
         self.n_envs = n_envs
         self.keys = (done_key, truncated_key, terminated_key)
         self._episode = torch.zeros(n_envs, dtype=torch.int64)
-        self._held: TensorDictBase | None = None
+        self._held: dict[NestedKey, torch.Tensor] = {}
         self._held_uid = torch.zeros(0, dtype=torch.int64)
         self.episodes_kept = self.episodes_dropped = self.transitions_dropped = 0
         self.batch_kept = self.batch_dropped = self.batch_released = self.batch_discarded = 0
@@ -72,26 +73,43 @@ class EliteHold:
         uid = self._uids(done)
         ended, ended_cut = uid[done], cut[done]
         self._episode = self._episode.to(done.device) + done.sum(-1)
-        flat, flat_uid = batch.reshape(-1), uid.reshape(-1)
-        if self._held is not None and self.held:
-            flat = torch.cat([self._held, flat])
+        rows = batch.numel()
+        fresh = {k: v.reshape(rows, *v.shape[2:]) for k, v in batch.items(True, True)}
+        flat_uid = uid.reshape(-1)
+        if self.held:
             flat_uid = torch.cat([self._held_uid.to(flat_uid.device), flat_uid])
         release = torch.isin(flat_uid, ended[~ended_cut])
         discard = torch.isin(flat_uid, ended[ended_cut])
-        keep_back = ~(release | discard)
-        self._held, self._held_uid = flat[keep_back], flat_uid[keep_back]
+        keep_back = (~(release | discard)).nonzero().squeeze(-1)
+        out = release.nonzero().squeeze(-1)
         # A stable sort by episode keeps each episode contiguous and in time order.
-        order = torch.sort(flat_uid[release], stable=True).indices
-        out = flat[release][order]
+        out = out[torch.sort(flat_uid[out], stable=True).indices]
+        # Plain tensors, one gather per key for each side: the TensorDict cat and three
+        # indexings of every batch took most of the hold's time.
+        held, released = {}, {}
+        for key, value in fresh.items():
+            if self.held:
+                value = torch.cat([self._held[key], value])
+            held[key], released[key] = value[keep_back], value[out].unsqueeze(0)
+        self._held, self._held_uid = held, flat_uid[keep_back]
         self.batch_kept, self.batch_dropped = int((~ended_cut).sum()), int(ended_cut.sum())
         self.batch_released, self.batch_discarded = int(release.sum()), int(discard.sum())
         self.episodes_kept += self.batch_kept
         self.episodes_dropped += self.batch_dropped
         self.transitions_dropped += self.batch_discarded
-        return out.unsqueeze(0)
+        return _nested(released, torch.Size([1, out.numel()]), batch.device)
 
     def reset(self) -> None:
         """Forget held transitions (a new run, or envs reset from outside)."""
-        self._held, self._held_uid = None, torch.zeros(0, dtype=torch.int64)
+        self._held, self._held_uid = {}, torch.zeros(0, dtype=torch.int64)
         self._episode.zero_()
 
+
+
+def _nested(leaves: dict[NestedKey, torch.Tensor], batch_size: torch.Size,
+            device: torch.device | None) -> TensorDictBase:
+    """A TensorDict of ``batch_size`` holding ``leaves`` under their (possibly nested) keys."""
+    out = TensorDict(batch_size=batch_size, device=device)
+    for key, value in leaves.items():
+        out.set(key, value)
+    return out
