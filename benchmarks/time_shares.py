@@ -11,7 +11,10 @@ metrics, checkpoints); the shares are of the loop's wall time (``loop_s``; ``sec
 whole ``train`` call, with its run set-up and final logging). One JSON line per seed;
 ``--mode steady`` times the fixed 400k-frame run without checks.
 
-Usage: ``python benchmarks/time_shares.py [--seeds 0 1 2] [--mode solve|steady]``.
+``--clock cpu`` sums the thread's CPU time instead of wall time (for a busy machine; with
+``OMP_NUM_THREADS=1``).
+
+Usage: ``python benchmarks/time_shares.py [--seeds 0 1 2] [--mode solve|steady] [--clock wall|cpu]``.
 """
 
 from __future__ import annotations
@@ -37,12 +40,16 @@ from components.training.fast_policy import CategoricalSampler  # noqa: E402
 from components.training.ppo import PPOTrainer  # noqa: E402
 from pipeline.train import train  # noqa: E402
 
+#: ``wall``: elapsed time; ``cpu``: this thread's CPU time, which leaves out the time other
+#: jobs hold the cores (compare parts on a busy machine with it, and run with
+#: ``OMP_NUM_THREADS=1`` so that one thread does all the work).
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
 PARTS = {"env_step": (EnvBase, "step_and_maybe_reset"), "policy": (CategoricalSampler, "forward"),
          "es_hold": (EliteHold, "__call__"), "update": (PPOTrainer, "update"),
          "greedy_check": (GreedyCheck, "__call__")}
 
 
-def _timed(spent: dict[str, float], name: str, fn, active: list[str]):
+def _timed(spent: dict[str, float], name: str, fn, active: list[str], clock=time.perf_counter):
     """``fn`` with its wall time added to ``spent[name]``; a call inside another timed part
     (the policy inside the greedy check) counts for the outer part only."""
     @functools.wraps(fn)
@@ -50,29 +57,31 @@ def _timed(spent: dict[str, float], name: str, fn, active: list[str]):
         if active:
             return fn(*args, **kwargs)
         active.append(name)
-        start = time.perf_counter()
+        start = clock()
         try:
             return fn(*args, **kwargs)
         finally:
-            spent[name] += time.perf_counter() - start
+            spent[name] += clock() - start
             active.pop()
     return wrapper
 
 
-def shares(tmp: Path, seed: int, mode: str) -> dict:
-    """Seconds per part of one run (``mode``: ``solve`` or ``steady``) and their shares."""
+def shares(tmp: Path, seed: int, mode: str, clock: str = "wall") -> dict:
+    """Seconds per part of one run (``mode``: ``solve`` or ``steady``) and their shares, on the
+    ``clock`` (``CLOCKS``)."""
     p = plan(TASKS["empty5x5"], tiny=False)
     extra = {"solve": ["train.eval_every=1", f"train.frames={p.solve_frames}"],
              "steady": ["train.eval_every=0", f"train.frames={p.steady_frames}", "tracking.run_suffix=-s"]}[mode]
     spent: dict[str, float] = defaultdict(float)
     active: list[str] = []
     originals = {name: getattr(cls, attr) for name, (cls, attr) in PARTS.items()}
+    tick = CLOCKS[clock]
     for name, (cls, attr) in PARTS.items():
-        setattr(cls, attr, _timed(spent, name, originals[name], active))
+        setattr(cls, attr, _timed(spent, name, originals[name], active, tick))
     import pipeline.train as train_module
 
     loop = train_module.train_loop
-    train_module.train_loop = _timed(spent, "loop", loop, [])  # its own guard: the parts run inside it
+    train_module.train_loop = _timed(spent, "loop", loop, [], tick)  # its own guard: the parts run inside it
     try:
         start = time.perf_counter()
         result = train(_config(tmp, seed, p.overrides + extra + [f"tracking.run_suffix=-shares-{mode}-{seed}"]))
@@ -85,7 +94,8 @@ def shares(tmp: Path, seed: int, mode: str) -> dict:
     s = result["summary"]
     parts = {k: round(spent[k], 3) for k in PARTS}
     parts["other"] = round(spent["loop"] - sum(spent[k] for k in PARTS), 3)
-    return {"bench": "time_shares", "task": "empty5x5", "mode": mode, "seed": seed, "seconds": round(total, 2),
+    return {"bench": "time_shares", "task": "empty5x5", "mode": mode, "clock": clock, "seed": seed,
+            "seconds": round(total, 2),
             "loop_s": round(spent["loop"], 3), "frames": s["frames"], "solved_at_s": s["solved_at_s"],
             "parts_s": parts, "shares": {k: round(v / spent["loop"], 3) for k, v in parts.items()}}
 
@@ -94,12 +104,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--mode", choices=["solve", "steady"], default="solve")
+    parser.add_argument("--clock", choices=list(CLOCKS), default="wall")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as name:
         tmp = Path(name)
         warm_up(tmp, plan(TASKS["empty5x5"], tiny=False), "this")
         for seed in args.seeds:
-            print(json.dumps(shares(tmp, seed, args.mode)), flush=True)
+            print(json.dumps(shares(tmp, seed, args.mode, args.clock)), flush=True)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
@@ -59,6 +59,13 @@ class LoopConfig:
         progress: show a progress bar.
         episodes: stop once this many training episodes have ended (``None``: no episode
             budget). The paper counts its budgets in episodes (10,000 and 50,000).
+        collect_threads: torch's intra-op threads while collecting and during greedy checks
+            (the policy's forward and the transforms' ops on a few hundred rows: a second
+            thread costs more in hand-offs than it saves, and on a busy machine it waits for
+            a core). ``None`` keeps the count the loop started with. The count changes no
+            result (measured bit for bit with 1 and 2 threads: ``benchmarks/data_digests.py``).
+        update_threads: torch's intra-op threads during the learning update (minibatches of
+            thousands of rows); ``None`` keeps the count the loop started with.
     """
 
     frames: int
@@ -69,6 +76,8 @@ class LoopConfig:
     checkpoint_every: int = 10
     progress: bool = True
     episodes: int | None = None
+    collect_threads: int | None = 1
+    update_threads: int | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.frames, bool) or not isinstance(self.frames, int) or self.frames < 1:
@@ -76,6 +85,10 @@ class LoopConfig:
         if self.episodes is not None and (isinstance(self.episodes, bool) or not isinstance(self.episodes, int)
                                           or self.episodes < 1):
             raise ValueError(f"train.episodes: expected a positive integer or null, got {self.episodes!r}")
+        for name in ("collect_threads", "update_threads"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+                raise ValueError(f"train.{name}: expected a positive integer or null, got {value!r}")
 
 
 @dataclass
@@ -108,11 +121,44 @@ def _iteration_metrics(stats: dict[str, float], losses: dict[str, float], episod
     return finite(out)
 
 
+class _Threads:
+    """torch's intra-op thread count per phase of the loop (``LoopConfig.collect_threads`` and
+    ``update_threads``), set anew at the start of every phase, and restored at the end.
+
+    Set every time, not once: a numba kernel's first parallel region (the env's path tables at
+    its first reset) sets OpenMP's thread count, which torch reads, to numba's own count.
+    """
+
+    def __init__(self, config: LoopConfig) -> None:
+        self.initial = torch.get_num_threads()
+        self._collect = config.collect_threads or self.initial
+        self._update = config.update_threads or self.initial
+
+    def collecting(self) -> None:
+        torch.set_num_threads(self._collect)
+
+    def updating(self) -> None:
+        torch.set_num_threads(self._update)
+
+    def restore(self) -> None:
+        torch.set_num_threads(self.initial)
+
+
+def make_collector(env: EnvBase, trainer: Trainer) -> Collector:
+    """The single-process collector: ``trainer.collect_policy`` on ``env``, batches of
+    ``trainer.frames_per_batch`` frames, time last (``[N, T]``)."""
+    # The batch is used up before the next one is collected: no copy of it (return_same_td),
+    # and no trajectory ids (nothing reads them).
+    return Collector(env, trainer.collect_policy, frames_per_batch=trainer.frames_per_batch, total_frames=-1,
+                     auto_register_policy_transforms=False, return_same_td=True, track_traj_ids=False)
+
+
 def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: LoopState | None = None,
                eval_env: EnvBase | None = None, elite: EliteHold | None = None,
                on_metrics: Callable[[dict[str, float], int], None] | None = None,
                on_checkpoint: Callable[[dict[str, Any]], None] | None = None,
-               checkpoint_due: Callable[[], bool] | None = None) -> LoopState:
+               checkpoint_due: Callable[[], bool] | None = None,
+               collector: Iterable[TensorDictBase] | None = None) -> LoopState:
     """Train ``trainer`` on ``env`` until the budget, the time limit or the target is reached.
 
     Args:
@@ -129,6 +175,9 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
         on_checkpoint: called with the loop's part of a checkpoint (trainer, counters).
         checkpoint_due: asked after every iteration; True writes a checkpoint then too (the
             tracked run checkpoints whenever its metrics are due to be sent).
+        collector: what yields the ``[N, T]`` batches of ``env`` (a TorchRL collector; the
+            caller keeps it and shuts it down); ``None``: the loop makes
+            :func:`make_collector`'s and shuts it down at the end.
 
     A ``state`` that already meets a stop condition (a resumed run whose training had
     finished) is returned as it is: no batch is collected, nothing is logged.
@@ -136,11 +185,10 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
     state = state or LoopState()
     if _should_stop(config, state):
         return state
-    # The batch is used up before the next one is collected: no copy of it (return_same_td),
-    # and no trajectory ids (nothing reads them).
-    collector = Collector(env, trainer.collect_policy, frames_per_batch=trainer.frames_per_batch,
-                          total_frames=-1, auto_register_policy_transforms=False, return_same_td=True,
-                          track_traj_ids=False)
+    threads = _Threads(config)
+    own = collector is None
+    collector = make_collector(env, trainer) if own else collector
+    threads.collecting()
     tracker = EpisodeTracker(env.batch_size[0], env.base_env.bank.reachable)
     check = GreedyCheck(eval_env, trainer.policy) if eval_env is not None else None
     bar = tqdm(total=config.frames, initial=state.frames, unit="frames", disable=not config.progress,
@@ -148,9 +196,12 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
     start = time.perf_counter() - state.wall_s
     try:
         for batch in collector:
+            threads.updating()
             metrics, stats = _learn(batch, trainer, tracker, elite, state, start)
+            threads.collecting()  # the greedy check plays a few rows a step, as collection does
             if _solved(check, config, state, metrics):
                 state.solved_at_s, state.solved_at_frames = state.wall_s, state.frames
+            threads.collecting()  # again: the check's first reset may have started numba's threads
             state.last_metrics = metrics
             if on_metrics is not None:
                 on_metrics(metrics, state.frames)
@@ -165,8 +216,10 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
             if stop:
                 break
     finally:
-        collector.shutdown()
+        if own:
+            collector.shutdown()
         bar.close()
+        threads.restore()
     return state
 
 
