@@ -113,12 +113,15 @@ class PPOTrainer:
             self.critic = config.networks.critic(obs_dim).to(device)
         # functional=False: the loss calls the networks as they are instead of swapping
         # their parameters in at every call (TorchRL's option; up to 2x per minibatch here).
+        # No explained variance: nothing logs it, and it costs two variances a minibatch.
         self.loss = ClipPPOLoss(self.actor, self.critic, clip_epsilon=config.clip_epsilon,
                                 entropy_coeff=config.entropy_coeff, critic_coeff=config.critic_coeff,
-                                normalize_advantage=True, functional=False)
+                                normalize_advantage=True, functional=False, log_explained_variance=False)
         # No value network: ``write_values`` gives GAE the values in one critic pass.
         self.gae = GAE(gamma=config.gamma, lmbda=config.lmbda, value_network=None, average_gae=False)
-        self.optim = torch.optim.Adam(self.loss.parameters(), lr=config.lr)
+        # foreach: one C++ loop over the parameter tensors instead of a Python one (the same arithmetic,
+        # bit for bit; fused=True is faster still but rounds differently).
+        self.optim = torch.optim.Adam(self.loss.parameters(), lr=config.lr, foreach=True)
         self._actor_learns = config.critic_warmup <= 0
         self._sampler = sampler_for(self.actor)
         self.anchor = KLAnchor(self.actor, self._sampler, config.anchor_coeff)
