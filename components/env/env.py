@@ -100,6 +100,9 @@ class CleaningEnv(EnvBase):
         self._rewards_arr = np.array(self.rewards, dtype=np.float64)
         maps = (maps,) if isinstance(maps, GridMap) else tuple(maps)
         self.bank = MapBank.build(maps, self.block_corner_cutting, pad_to, device)
+        # (row, col) of each map's reachable tiles, on the CPU where the random starts are drawn.
+        free, width = self.bank.free_index.cpu(), self.bank.shape[1]
+        self._free_tiles = torch.stack((free // width, free % width), dim=-1)
         self._rng = torch.Generator()
         self._set_seed(seed)
         self._make_specs()
@@ -168,14 +171,12 @@ class CleaningEnv(EnvBase):
             drawn = torch.randint(len(bank), (rows.numel(),), generator=self._rng)
             self._map_id[rows] = drawn.to(self.device)
         m = self._map_id
-        start, heading = bank.start[m].clone(), bank.heading[m].clone()
+        start, heading = bank.start[m], bank.heading[m]  # indexing copies: the bank stays as it is
         if self.start_mode == "random" and rows.numel():
             mr = m[rows].cpu()
             u = torch.rand(rows.numel(), generator=self._rng, dtype=torch.float64)
             pick = (u * bank.reachable.cpu()[mr]).long()
-            flat = bank.free_index.cpu()[mr, pick].to(self.device)
-            w = bank.shape[1]
-            start[rows] = torch.stack((flat // w, flat % w), dim=-1)
+            start[rows] = self._free_tiles[mr, pick].to(self.device)
             heading[rows] = torch.randint(N_HEADINGS, (rows.numel(),), generator=self._rng).to(self.device)
         return start, heading
 
