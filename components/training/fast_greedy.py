@@ -45,13 +45,13 @@ from tensordict.nn import (
     TensorDictSequential,
 )
 from torch import nn
-from torch.nn import functional as F
 from torchrl.envs import EnvBase
-from torchrl.modules import MLP, MaskedCategorical, QValueModule
+from torchrl.modules import MaskedCategorical, QValueModule
 
 from components.env import kernel_numba, kernel_torch
 from components.env.env import CleaningEnv
 from components.training.fast_observers import BatchState, bind_observers, supported_stack
+from components.training.fast_policy import lean_forward
 from components.training.greedy_eval import greedy_episodes
 
 #: The greedy action ``[N]`` from the keys the policy reads.
@@ -59,38 +59,6 @@ Actor = Callable[[dict[str, torch.Tensor]], torch.Tensor]
 #: One env step on the state in place, from the actions: numpy ``terminated``, ``truncated``
 #: (bool ``[N]``), ``steps`` and ``dirty`` (int64 ``[N]``) after it.
 Stepper = Callable[[torch.Tensor], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
-
-
-def _hooked(module: nn.Module) -> bool:
-    return bool(module._forward_hooks or module._forward_pre_hooks or nn.modules.module._global_forward_hooks
-                or nn.modules.module._global_forward_pre_hooks)
-
-
-def lean_forward(module: nn.Module) -> Callable[..., torch.Tensor]:
-    """``module``'s forward with ``nn.Module.__call__``'s overhead left out along plain chains.
-
-    An ``nn.Sequential`` (or TorchRL's ``MLP`` with an integer output size) of ``nn.Linear``
-    and ``nn.ReLU`` layers becomes the same ``F.linear`` and ``torch.relu`` calls their
-    ``forward`` makes (a 3-layer MLP on one row: about 40% of its time was the calls'
-    overhead); any other module, or one with hooks, is called as it is.
-    """
-    if _hooked(module):
-        return module
-    if type(module) in (nn.Sequential, MLP) and not getattr(module, "_reshape_out", False):
-        layers, concat = [lean_forward(m) for m in module], type(module) is MLP
-
-        def chain(*x: torch.Tensor) -> torch.Tensor:
-            out = torch.cat([*x], -1) if concat and len(x) > 1 else x[0]  # as MLP joins several inputs
-            for layer in layers:
-                out = layer(out)
-            return out
-        return chain
-    if type(module) is nn.Linear:
-        params = module._parameters  # read at every call: the optimiser updates them in place
-        return lambda x: F.linear(x, params["weight"], params["bias"])
-    if type(module) is nn.ReLU and not module.inplace:
-        return torch.relu
-    return module
 
 
 def _categorical_actor(policy: ProbabilisticTensorDictSequential) -> Actor | None:

@@ -15,11 +15,48 @@ TorchRL's ``MaskedCategorical`` does. Learning still goes through the actor itse
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictModuleBase
 from tensordict.utils import NestedKey
+from torch import nn
+from torch.nn import functional as F
 from torchrl.envs.utils import ExplorationType, exploration_type
+from torchrl.modules import MLP
+
+
+def _hooked(module: nn.Module) -> bool:
+    return bool(module._forward_hooks or module._forward_pre_hooks or nn.modules.module._global_forward_hooks
+                or nn.modules.module._global_forward_pre_hooks)
+
+
+def lean_forward(module: nn.Module) -> Callable[..., torch.Tensor]:
+    """``module``'s forward with ``nn.Module.__call__``'s overhead left out along plain chains.
+
+    An ``nn.Sequential`` (or TorchRL's ``MLP`` with an integer output size) of ``nn.Linear``
+    and ``nn.ReLU`` layers becomes the same ``F.linear`` and ``torch.relu`` calls their
+    ``forward`` makes (a 3-layer MLP on one row: about 40% of its time was the calls'
+    overhead); any other module, or one with hooks, is called as it is.
+    """
+    if _hooked(module):
+        return module
+    if type(module) in (nn.Sequential, MLP) and not getattr(module, "_reshape_out", False):
+        layers, concat = [lean_forward(m) for m in module], type(module) is MLP
+
+        def chain(*x: torch.Tensor) -> torch.Tensor:
+            out = torch.cat([*x], -1) if concat and len(x) > 1 else x[0]  # as MLP joins several inputs
+            for layer in layers:
+                out = layer(out)
+            return out
+        return chain
+    if type(module) is nn.Linear:
+        params = module._parameters  # read at every call: the optimiser updates them in place
+        return lambda x: F.linear(x, params["weight"], params["bias"])
+    if type(module) is nn.ReLU and not module.inplace:
+        return torch.relu
+    return module
 
 
 class CategoricalSampler(TensorDictModuleBase):
@@ -37,13 +74,16 @@ class CategoricalSampler(TensorDictModuleBase):
         if len(net.out_keys) != 1:
             raise ValueError(f"net: expected a module with one logits out_key, got {net.out_keys}")
         self.net = net
+        # The network's own layer calls without nn.Module's per-call overhead (15% of a
+        # 512-row draw); hooks added to the network after this are not seen.
+        self._logits = lean_forward(net.module)
         self.mask_key = mask_key
         self.in_keys = list(net.in_keys) + ([mask_key] if mask_key is not None else [])
         self.out_keys = [net.out_keys[0], action_key, log_prob_key]
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        logits = self.net.module(*(tensordict.get(k) for k in self.net.in_keys))
+        logits = self._logits(*(tensordict.get(k) for k in self.net.in_keys))
         if self.mask_key is not None:
             logits = logits.masked_fill(~tensordict.get(self.mask_key), float("-inf"))
         log_p = torch.log_softmax(logits, dim=-1)
