@@ -148,9 +148,12 @@ def make_collector(env: EnvBase, trainer: Trainer) -> Collector:
     """The single-process collector: ``trainer.collect_policy`` on ``env``, batches of
     ``trainer.frames_per_batch`` frames, time last (``[N, T]``)."""
     # The batch is used up before the next one is collected: no copy of it (return_same_td),
-    # and no trajectory ids (nothing reads them).
+    # and no trajectory ids (nothing reads them). The env's device given as the collector's:
+    # left unset, the collector strips the device from its carried tensordict and casts it
+    # back to the env's at every step (a TensorDict.to of every key, about 3% of a batch).
     return Collector(env, trainer.collect_policy, frames_per_batch=trainer.frames_per_batch, total_frames=-1,
-                     auto_register_policy_transforms=False, return_same_td=True, track_traj_ids=False)
+                     device=env.device, auto_register_policy_transforms=False, return_same_td=True,
+                     track_traj_ids=False)
 
 
 def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: LoopState | None = None,
