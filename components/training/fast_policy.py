@@ -38,9 +38,10 @@ def lean_forward(module: nn.Module) -> Callable[..., torch.Tensor]:
     An ``nn.Sequential`` (or TorchRL's ``MLP`` with an integer output size) of ``nn.Linear``
     and ``nn.ReLU`` layers becomes the same ``F.linear`` and ``torch.relu`` calls their
     ``forward`` makes (a 3-layer MLP on one row: about 40% of its time was the calls'
-    overhead); any other module, or one with hooks, is called as it is.
+    overhead); any other module, one with hooks or one compiled in place
+    (``nn.Module.compile``), is called as it is.
     """
-    if _hooked(module):
+    if _hooked(module) or getattr(module, "_compiled_call_impl", None) is not None:
         return module
     if type(module) in (nn.Sequential, MLP) and not getattr(module, "_reshape_out", False):
         layers, concat = [lean_forward(m) for m in module], type(module) is MLP
