@@ -58,13 +58,22 @@ seeds on 2 cores (500k frames a run at about 20k frames/s either side, plus a wa
 building 256 rooms a run). ``--tiny`` makes every run a few batches (``cleaner``: 64 envs,
 1024 frames a batch), a smoke test that gives no figures.
 
-Usage: ``python benchmarks/vs_peers.py [--tasks empty5x5 cleaner] [--seeds 0 1 2] [--tiny]``.
+``--against-tree DIR`` also runs the trainer of another copy of this project (e.g. an older
+commit: ``git archive COMMIT | tar -x -C DIR``) as the stack ``this-base`` (trainer
+``this-base``), right after ``this`` in each seed's order, from that tree's own
+``vs_peers.py --one this``: before and after a change in one invocation, under the same
+load. It is no peer; the summary gives its medians (``base``), its ratios to the fastest
+peer (``base_solve_time_vs_sb3_best``, ``base_frames_per_s_vs_sb3_best``) and ours to it
+(``this_vs_base``: the medians' ratios of seconds to solve and of frames/s).
+
+Usage: ``python benchmarks/vs_peers.py [--tasks empty5x5 cleaner] [--seeds 0 1 2] [--tiny] [--against-tree DIR]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -136,6 +145,8 @@ TASKS: dict[str, Task] = {
 #: stack that this project's trainer steps too (through ``components.peers``); ``numba``, the
 #: peers' own env (``benchmarks/peer_env.py``).
 SB3_ENVS = {"transforms": [], "numba": []}
+#: The stack of ``--against-tree``: this project's trainer from another copy of the project.
+BASE_STACK = "this-base"
 #: Every stack a task may run: ``(trainer, env)``, the row's names (its group in the summary).
 STACKS = {"this": ("this", "default"), "sb3": ("sb3", "transforms"), "sb3-numba": ("sb3", "numba"),
           "cleanrl": ("cleanrl", "numba"), "cleanrl-es": ("cleanrl-es", "numba")}
@@ -368,6 +379,7 @@ def summary(task: str, rows: list[dict]) -> dict:
     groups: dict[str, list[dict]] = {}
     for r in rows:
         groups.setdefault(f"{r['trainer']}/{r['env']}", []).append(r)
+    base_rows = groups.pop(f"{BASE_STACK}/default", None)  # another tree of ours (--against-tree): no peer
     if "this/default" not in groups or len(groups) < 2:
         raise ValueError(f"rows: expected runs of this project's trainer and of a peer, got {sorted(groups)}")
     med = {name: {k: _median(g, k) for k in ("seconds_to_solve", "frames_to_solve", "frames_per_s")}
@@ -382,12 +394,19 @@ def summary(task: str, rows: list[dict]) -> dict:
     ratio: Callable[[float | None, float | None], float | None] = (
         lambda a, b: None if a is None or b is None else round(a / b, 3))
     algos = sorted({r["algo"] for r in rows if r["trainer"] == "sb3" and "algo" in r})
-    return {"bench": "vs_peers", "task": task, "seeds": len(groups["this/default"]), "this": ours,
-            **{name.replace("/", "_"): m for name, m in med.items()}, "sb3_algo": "/".join(algos) or None,
-            "peers": med, "best_peer_solve": best_solve, "best_peer_frames_per_s": best_rate,
-            "sb3_best_seconds_to_solve": best_time, "sb3_best_frames_per_s": best_fps,
-            "solve_time_vs_sb3_best": ratio(ours["seconds_to_solve"], best_time),
-            "frames_per_s_vs_sb3_best": ratio(ours["frames_per_s"], best_fps)}
+    out = {"bench": "vs_peers", "task": task, "seeds": len(groups["this/default"]), "this": ours,
+           **{name.replace("/", "_"): m for name, m in med.items()}, "sb3_algo": "/".join(algos) or None,
+           "peers": med, "best_peer_solve": best_solve, "best_peer_frames_per_s": best_rate,
+           "sb3_best_seconds_to_solve": best_time, "sb3_best_frames_per_s": best_fps,
+           "solve_time_vs_sb3_best": ratio(ours["seconds_to_solve"], best_time),
+           "frames_per_s_vs_sb3_best": ratio(ours["frames_per_s"], best_fps)}
+    if base_rows:
+        base = {k: _median(base_rows, k) for k in ("seconds_to_solve", "frames_to_solve", "frames_per_s")}
+        out.update(base=base, base_solve_time_vs_sb3_best=ratio(base["seconds_to_solve"], best_time),
+                   base_frames_per_s_vs_sb3_best=ratio(base["frames_per_s"], best_fps),
+                   this_vs_base={"seconds_to_solve": ratio(ours["seconds_to_solve"], base["seconds_to_solve"]),
+                                 "frames_per_s": ratio(ours["frames_per_s"], base["frames_per_s"])})
+    return out
 
 
 def warm_up(tmp: Path, p: Plan, stack: str) -> None:
@@ -407,16 +426,21 @@ def _peers_missing(tasks: list[str]) -> str | None:
     return None
 
 
-def _one_run(tmp: Path, task: str, stack: str, seed: int, tiny: bool) -> dict:
-    """``stack``'s run on ``task`` in a fresh process (``--one``): warmed up there, then timed."""
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--one", stack, "--tasks", task, "--seeds", str(seed),
-           "--tmp", str(tmp), *(["--tiny"] if tiny else [])]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+def _one_run(tmp: Path, task: str, stack: str, seed: int, tiny: bool, tree: Path | None = None) -> dict:
+    """``stack``'s run on ``task`` in a fresh process (``--one``): warmed up there, then timed.
+    ``BASE_STACK`` is ``this`` from the project copy at ``tree``, run by that copy's own script."""
+    script = Path(__file__).resolve() if stack != BASE_STACK else tree / "benchmarks" / "vs_peers.py"
+    cmd = [sys.executable, str(script), "--one", "this" if stack == BASE_STACK else stack, "--tasks", task,
+           "--seeds", str(seed), "--tmp", str(tmp), *(["--tiny"] if tiny else [])]
+    env = None if stack != BASE_STACK else {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(tree), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=None if stack != BASE_STACK else tree)
     lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
     if proc.returncode != 0 or not lines:
         raise RuntimeError(f"vs_peers: the {stack} run of {task}, seed {seed}, failed (exit {proc.returncode}):\n"
                            f"{proc.stderr[-3000:]}")
-    return json.loads(lines[-1])
+    row = json.loads(lines[-1])
+    return {**row, "stack": BASE_STACK, "trainer": BASE_STACK} if stack == BASE_STACK else row
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -424,6 +448,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--tiny", action="store_true", help="a few batches per run (a smoke test, no figures)")
+    parser.add_argument("--against-tree", type=Path, default=None,
+                        help="another copy of this project whose trainer runs too, as the stack this-base")
     parser.add_argument("--one", choices=list(STACKS), help=argparse.SUPPRESS)  # a child's one run
     parser.add_argument("--tmp", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -439,11 +465,13 @@ def main(argv: list[str] | None = None) -> None:
         tmp = Path(tmp_name)
         for task in args.tasks:
             stacks = list(TASKS[task].stacks)
+            if args.against_tree is not None:
+                stacks.insert(1, BASE_STACK)
             rows = []
             for seed in args.seeds:
                 for stack in stacks if seed % 2 == 0 else stacks[::-1]:
                     row = {"bench": "vs_peers", "task": task, "seed": seed,
-                           **_one_run(tmp, task, stack, seed, args.tiny)}
+                           **_one_run(tmp, task, stack, seed, args.tiny, args.against_tree)}
                     rows.append(row)
                     print(json.dumps(row), flush=True)
             print(json.dumps(summary(task, rows)), flush=True)

@@ -125,3 +125,21 @@ def test_vs_peers__tiny_cleaner_is_a_few_small_batches_of_the_recipe_without_war
     five = vp._config(Path("/nonexistent"), 0, vp.plan(vp.TASKS["empty5x5"], tiny=False).overrides)
     assert five.train.target_steps == vp.TASKS["empty5x5"].target_steps == 26
     assert cfg.train.target_steps is None
+
+
+def test_vs_peers__summary_keeps_the_other_tree_out_of_the_peers_and_compares_ours_to_it():
+    vp = _vs_peers()
+
+    def rows(trainer, env, times, fps):
+        return [{"trainer": trainer, "env": env, "seconds_to_solve": t, "frames_to_solve": 1000,
+                 "frames_per_s": f} for t, f in zip(times, fps)]
+
+    s = vp.summary("empty5x5", rows("this", "default", (1.0, 1.2, 1.4), (90.0, 100.0, 110.0))
+                   + rows(vp.BASE_STACK, "default", (2.0, 2.4, 2.8), (40.0, 50.0, 60.0))
+                   + rows("cleanrl-es", "numba", (0.5, 0.6, 0.7), (190.0, 200.0, 210.0)))
+    # The slower copy of ours is neither the fastest peer nor a peer at all.
+    assert set(s["peers"]) == {"cleanrl-es/numba"} and s["sb3_best_frames_per_s"] == 200.0
+    assert s["base"] == {"seconds_to_solve": 2.4, "frames_to_solve": 1000, "frames_per_s": 50.0}
+    assert s["this_vs_base"] == {"seconds_to_solve": 0.5, "frames_per_s": 2.0}
+    assert s["base_frames_per_s_vs_sb3_best"] == 0.25 and s["frames_per_s_vs_sb3_best"] == 0.5
+    assert s["base_solve_time_vs_sb3_best"] == 4.0 and s["solve_time_vs_sb3_best"] == 2.0
