@@ -11,8 +11,9 @@ from components.env.env import CleaningEnv
 from components.training.checkpoint import load_checkpoint, load_latest, previous_path, save_checkpoint
 from components.training.dqn import DQNConfig, DQNTrainer
 from components.training.episode_stats import EpisodeTracker
-from components.training.loop import LoopConfig, LoopState, train_loop
+from components.training.loop import LoopConfig, LoopState, make_collector, train_loop
 from components.training.ppo import PPOConfig, PPOTrainer
+from components.training.ppo_batch import minibatches
 from components.transforms.compose import make_transforms
 from conftest import draw
 
@@ -239,3 +240,49 @@ def test_ppo_anchor__masked_moves_give_finite_gradients():
     loss.backward()
     assert torch.isfinite(loss) and loss.item() > 0
     assert all(torch.isfinite(p.grad).all() for p in net.module.parameters())
+
+
+def test_loop__collects_with_one_thread_updates_with_the_callers_count_and_restores_it():
+    env = tiny_env()
+    trainer = PPOTrainer(18, env.action_spec, PPOConfig(frames_per_batch=64, minibatch_size=32, epochs=1))
+    seen: dict[str, set[int]] = {"collect": set(), "update": set()}
+    update = trainer.update
+
+    def counted_update(batch, *args, **kwargs):
+        seen["update"].add(torch.get_num_threads())
+        return update(batch, *args, **kwargs)
+    trainer.update = counted_update
+    collector = make_collector(env, trainer)
+
+    def batches():  # resumed by the loop for each batch, so it sees the count the batch was collected with
+        for batch in collector:
+            seen["collect"].add(torch.get_num_threads())
+            yield batch
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        train_loop(env, trainer, LoopConfig(frames=192, progress=False), collector=batches())
+        assert seen == {"collect": {1}, "update": {2}} and torch.get_num_threads() == 2
+        next(iter(collector))  # a collector passed in is the caller's: the loop left it running
+    finally:
+        collector.shutdown()
+        torch.set_num_threads(before)
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True])
+def test_loop_config__thread_counts_must_be_positive_integers(bad):
+    with pytest.raises(ValueError, match="train.collect_threads: expected a positive integer or null"):
+        LoopConfig(frames=8, collect_threads=bad)
+    with pytest.raises(ValueError, match="train.update_threads: expected a positive integer or null"):
+        LoopConfig(frames=8, update_threads=bad)
+
+
+def test_ppo_minibatches__each_pass_is_one_permutation_cut_into_whole_minibatches():
+    flat = TensorDict({"i": torch.arange(10), "x": torch.arange(20.0).reshape(10, 2)}, [10])
+    torch.manual_seed(3)
+    got = [mb["i"].tolist() for mb in minibatches(flat, 4, epochs=2)]
+    torch.manual_seed(3)
+    perms = [torch.randperm(10), torch.randperm(10)]
+    # Two passes of two minibatches; the last 2 rows of each permutation fill no minibatch.
+    assert got == [p[s:s + 4].tolist() for p in perms for s in (0, 4)]
+    assert all(torch.equal(mb["x"], flat["x"][mb["i"]]) for mb in minibatches(flat, 4, epochs=1))
