@@ -242,7 +242,9 @@ def step_against(commit: str, repeats: int = 30, block: int = 20) -> list[dict]:
         equal = True
         for r in range(repeats + 2):  # 2 warm-up rounds
             outs = {}
-            for key, env in envs.items():
+            # In turn, the order swapped every round: the side stepped first ran up to 16% slower
+            # (the same code against itself, --against HEAD), so a fixed order biased the ratio.
+            for key, env in (list(envs.items()) if r % 2 == 0 else list(envs.items())[::-1]):
                 td, steps = tds[key], []
                 start = time.perf_counter()
                 for i in range(block):
