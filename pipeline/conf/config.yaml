@@ -82,6 +82,13 @@ train:
   checkpoint_dir: checkpoints
   checkpoint_every: 10
   eval_every: 2
+  # torch's intra-op threads while collecting (and in the greedy checks), and in the learning
+  # update (null: what torch found). Collection steps small tensors, where threads cost more
+  # than they give (measured: a batch 81 against 99 ms on a busy 2-core machine); the update's
+  # large minibatches use them. OMP_NUM_THREADS alone does not pin the count: numba's first
+  # parallel region resets it, so the loop sets it at every phase.
+  collect_threads: 1
+  update_threads: null
   # Cap of those greedy checks (null: just past target_steps, else 4 steps a tile).
   eval_max_steps: null
   progress: true

@@ -19,7 +19,8 @@ from hydra.utils import get_class
 from omegaconf import DictConfig, OmegaConf
 
 #: ``train`` keys that say how a run is operated, not what it computes.
-OPERATIONAL = {"resume", "resume_override", "progress", "checkpoint_dir", "checkpoint_every"}
+OPERATIONAL = {"resume", "resume_override", "progress", "checkpoint_dir", "checkpoint_every", "collect_threads",
+               "update_threads"}
 
 
 def _snake(name: str) -> str:
