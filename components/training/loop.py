@@ -19,6 +19,7 @@ from components.training.elite_hold import EliteHold
 from components.training.episode_stats import EpisodeTracker, finite
 from components.tracking.schema import greedy_metrics
 from components.training.fast_greedy import GreedyCheck
+from components.training.solved import check_solved
 
 
 class TrainingDiverged(FloatingPointError):
@@ -53,8 +54,10 @@ class LoopConfig:
         max_seconds: stop after this much wall time (``None``: no limit).
         eval_every: greedy evaluation every this many iterations (0: never).
         eval_max_steps: cap of a greedy evaluation episode.
-        target_steps: stop once a greedy evaluation cleans every row within this many
-            steps on average (``None``: train the whole budget).
+        target_steps: a greedy check counts as solved only within this many steps on
+            average (``None``: cleaning every training room is solved; :mod:`components.training.solved`).
+        stop_when_solved: stop at the first solve (``None``: when ``target_steps`` is set,
+            the paper's literal reading; otherwise train the whole budget and record the solve).
         checkpoint_every: write a checkpoint every this many iterations (and at the end).
         progress: show a progress bar.
         episodes: stop once this many training episodes have ended (``None``: no episode
@@ -66,6 +69,7 @@ class LoopConfig:
     eval_every: int = 2
     eval_max_steps: int = 100
     target_steps: float | None = None
+    stop_when_solved: bool | None = None
     checkpoint_every: int = 10
     progress: bool = True
     episodes: int | None = None
@@ -76,6 +80,11 @@ class LoopConfig:
         if self.episodes is not None and (isinstance(self.episodes, bool) or not isinstance(self.episodes, int)
                                           or self.episodes < 1):
             raise ValueError(f"train.episodes: expected a positive integer or null, got {self.episodes!r}")
+
+    @property
+    def stops_when_solved(self) -> bool:
+        """Whether the first solve ends the training (``stop_when_solved``, by default: a target is set)."""
+        return self.target_steps is not None if self.stop_when_solved is None else bool(self.stop_when_solved)
 
 
 @dataclass
@@ -155,8 +164,7 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
             if on_metrics is not None:
                 on_metrics(metrics, state.frames)
             bar.update(batch.numel())
-            bar.set_postfix(steps=f"{stats.get('episode_steps', float('nan')):.1f}",
-                            cleaned=f"{stats.get('cleaned_all', float('nan')):.2f}", refresh=False)
+            bar.set_postfix(progress_postfix(stats), refresh=False)
             stop = _should_stop(config, state)
             due = stop or state.iteration % config.checkpoint_every == 0 or (checkpoint_due is not None
                                                                             and checkpoint_due())
@@ -197,15 +205,24 @@ def _learn(batch: TensorDictBase, trainer: Trainer, tracker: EpisodeTracker,
     return {**_iteration_metrics(stats, losses, state.episodes, fps), **elite_stats}, stats
 
 
+def progress_postfix(stats: dict[str, float]) -> dict[str, str]:
+    """The progress bar's numbers: the training episodes' mean steps and cleaned share, once an
+    episode has ended (before that there is nothing to show, not ``nan``)."""
+    out = {}
+    if math.isfinite(stats.get("episode_steps", math.nan)):
+        out["steps"] = f"{stats['episode_steps']:.1f}"
+    if math.isfinite(stats.get("cleaned_all", math.nan)):
+        out["cleaned"] = f"{stats['cleaned_all']:.2f}"
+    return out
+
+
 def _solved(check: GreedyCheck | None, config: LoopConfig, state: LoopState, metrics: dict[str, float]) -> bool:
-    """Run the greedy check when one is due; whether it counts as the first solve."""
+    """Run the greedy check when one is due; whether it is the first solve (:mod:`components.training.solved`)."""
     if check is None or config.eval_every <= 0 or state.iteration % config.eval_every:
         return False
     result = check(config.eval_max_steps)
     metrics.update(greedy_metrics(result))  # no greedy/steps for a capped check: the cap is no result
-    target = config.target_steps
-    return (state.solved_at_s is None and target is not None and result["cleaned_all"] == 1.0
-            and result["steps"] <= target)
+    return state.solved_at_s is None and check_solved(result, config.target_steps)
 
 
 def _should_stop(config: LoopConfig, state: LoopState) -> bool:
@@ -215,7 +232,7 @@ def _should_stop(config: LoopConfig, state: LoopState) -> bool:
         return True
     if config.max_seconds is not None and state.wall_s >= config.max_seconds:
         return True
-    return state.solved_at_s is not None and config.target_steps is not None
+    return state.solved_at_s is not None and config.stops_when_solved
 
 
 def loop_checkpoint(trainer: Trainer, state: LoopState) -> dict[str, Any]:

@@ -39,16 +39,17 @@ def maps_fingerprint(maps: Sequence[GridMap]) -> str:
     return h.hexdigest()[:16]
 
 
-def _flat(node: Any, prefix: str) -> dict[str, Any]:
+def flat_settings(node: Any, prefix: str) -> dict[str, Any]:
+    """``node`` flattened to ``{"a.b.0.c": value}`` (lists by index, so each transform argument stands alone)."""
     if isinstance(node, Mapping):
         out: dict[str, Any] = {}
         for key, value in node.items():
-            out.update(_flat(value, f"{prefix}.{key}" if prefix else str(key)))
+            out.update(flat_settings(value, f"{prefix}.{key}" if prefix else str(key)))
         return out
     if isinstance(node, (list, tuple)):  # a variant's transform list: each argument on its own
         out = {}
         for i, value in enumerate(node):
-            out.update(_flat(value, f"{prefix}.{i}"))
+            out.update(flat_settings(value, f"{prefix}.{i}"))
         return out
     return {prefix: node}
 
@@ -58,25 +59,34 @@ def learning_settings(config: Mapping[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for section in LEARNING_SECTIONS:
         if section in config:
-            out.update(_flat(config[section], section))
+            out.update(flat_settings(config[section], section))
     if str(config.get("env", {}).get("map")) != "generated":  # the generator is not used then
         out = {k: v for k, v in out.items() if not k.startswith(("env.generator.", "env.generator_bank"))}
-    out.update({k: v for k, v in _flat(config.get("train", {}), "train").items()
+    out.update({k: v for k, v in flat_settings(config.get("train", {}), "train").items()
                 if k.split(".")[1] not in TRAIN_OPERATIONAL})
     return out
 
 
-def config_changes(saved: Mapping[str, Any], now: Mapping[str, Any]) -> list[str]:
-    """``key: saved -> now`` for each learning setting that differs (a key only one side has included)."""
-    before, after = learning_settings(saved), learning_settings(now)
+def flat_changes(before: Mapping[str, Any], after: Mapping[str, Any]) -> list[str]:
+    """``key: before -> after`` for each flattened setting that differs.
+
+    A key only one side has counts, unless the other side's value is null: a key added to
+    the config since (``train.stop_when_solved``), at its null default, changes nothing.
+    """
     missing = object()
     changes = []
     for key in sorted(set(before) | set(after)):
         old, new = before.get(key, missing), after.get(key, missing)
-        if old != new:
-            show = lambda v: "(unset)" if v is missing else repr(v)[-80:]  # noqa: E731 - a path's end names it
-            changes.append(f"{key}: {show(old)} -> {show(new)}")
+        if old == new or (old is missing and new is None) or (old is None and new is missing):
+            continue
+        show = lambda v: "(unset)" if v is missing else repr(v)[-80:]  # noqa: E731 - a path's end names it
+        changes.append(f"{key}: {show(old)} -> {show(new)}")
     return changes
+
+
+def config_changes(saved: Mapping[str, Any], now: Mapping[str, Any]) -> list[str]:
+    """``key: saved -> now`` for each learning setting that differs (:func:`flat_changes`)."""
+    return flat_changes(learning_settings(saved), learning_settings(now))
 
 
 def resume_changes(state: Mapping[str, Any], config: Mapping[str, Any], maps: Sequence[GridMap]) -> list[str]:

@@ -57,9 +57,12 @@ dnut:
 train:
   # Frame budget (a cap; the paper recipe stops at train.episodes first, ~1.6M frames).
   frames: 4000000
-  # Stop early once a greedy evaluation on the training map cleans it within this many
-  # steps on average (null: use the whole budget; 26 suits empty5x5, optimum 24).
+  # Solved (components/training/solved.py): a greedy check on the training rooms cleans every
+  # episode, within this many steps on average when set (26 suits empty5x5, optimum 24); each
+  # run records summary/solved and summary/frames_to_solve of its first solve.
   target_steps: null
+  # Stop at the first solve (null: when target_steps is set, else train the whole budget).
+  stop_when_solved: null
   # Stop once this many training episodes have ended (null: none): the paper's 50,000
   # (Fig. 10 also reports 10,000).
   episodes: 50000

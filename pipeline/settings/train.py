@@ -48,6 +48,7 @@ class TrainSettings:
 
     frames: int
     target_steps: float | None
+    stop_when_solved: bool | None
     episodes: int | None
     max_seconds: float | None
     resume: bool
@@ -92,6 +93,12 @@ def _checkpoint_dir(value: object, check: bool) -> Path:
     if check:
         writable_folder(value, "train.checkpoint_dir")
     return Path(str(value))  # as given: checkpoint paths in results and tags stay relative when it is
+
+
+def _optional_boolean(value: object, key: str) -> bool | None:
+    if value is not None and not isinstance(value, bool):
+        raise ConfigError(f"{key}: expected true, false or null, got {value!r}")
+    return value
 
 
 def _eval_maps(value: object) -> tuple[str, ...]:
@@ -155,6 +162,7 @@ def load_train(t: DictConfig, registry: list[str], frames_per_batch: int, *, che
                       allowed=[n for n in registry if n != POLICY], noun="planner")
     return TrainSettings(
         frames=frames, target_steps=number(t.target_steps, "train.target_steps", minimum=0, allow_none=True),
+        stop_when_solved=_optional_boolean(t.get("stop_when_solved"), "train.stop_when_solved"),
         episodes=optional_positive_int(t.get("episodes"), "train.episodes"),
         max_seconds=number(t.max_seconds, "train.max_seconds", minimum=0, allow_none=True, what="a number of seconds"),
         resume=boolean(t.resume, "train.resume"), resume_override=boolean(t.get("resume_override", False),

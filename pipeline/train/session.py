@@ -118,6 +118,7 @@ def loop_config(settings: Settings) -> LoopConfig:
     t = settings.train
     return LoopConfig(frames=t.frames, max_seconds=t.max_seconds, eval_every=t.eval_every,
                       eval_max_steps=greedy_cap(settings), target_steps=t.target_steps,
+                      stop_when_solved=t.stop_when_solved,
                       checkpoint_every=t.checkpoint_every, progress=t.progress, episodes=t.episodes)
 
 
