@@ -1,23 +1,30 @@
 """``study=ablation``: the paper's five variants x seeds (Figs. 9, 10, 11). A grid.
 
-Each trial trains one variant on one seed on ``env.map`` (stopping once solved unless
-``study.target_steps`` says otherwise), then runs the policy zero-shot on
-``study.zero_shot_map``. Objective (for Optuna's plots; nothing is searched): frames to
-solve as a share of the budget plus (1 - zero-shot coverage). A variant whose input cannot
-be fed the zero-shot map (``original``'s full grid) is "not run" there: one log line, the
-tag ``zeroshot`` on its run, "not run" in the tables and Fig. 10, and no coverage part in
-its objective (it is left out of the ranking).
+Each trial trains one variant on one seed on ``env.map`` (the whole budget unless
+``study.target_steps`` sets a step target, which also stops at the first solve), then runs
+the policy zero-shot on ``study.zero_shot_map``. Objective (Optuna's, per trial; nothing is
+searched): frames to solve as a share of the budget (budget + 1 when never), the paper's
+Fig. 9 quantity, which every variant has.
 
-Figures: ``fig9_steps.png`` (steps per episode while training, per variant),
-``fig10_tiles_left.png`` (zero-shot tiles left, the paper's ALL: 20),
+The answer (:meth:`AblationStudy.rankings`): the variants ranked by their median frames to
+solve over the seeds, with the range; then by their median zero-shot tiles left (Fig. 10).
+A variant whose input cannot be fed the zero-shot map (``original``'s full grid) is "not
+run" there: one log line, the tag ``zeroshot`` on its run, "not run" in the tables and
+Fig. 10, and it is left out of the zero-shot ranking (it is not scored as 0 coverage).
+
+Figures: ``fig9_steps.png`` (steps per episode while training, per variant, beside frames to
+solve per variant), ``fig10_tiles_left.png`` (zero-shot tiles left, the paper's ALL: 20),
 ``fig11_paths.png`` (each variant's zero-shot path, seed by seed the lowest), and
-``ablation.md`` (the table).
+``ablation.md`` (the rankings and the zero-shot numbers per variant).
 """
 
 from __future__ import annotations
 
 import logging
+import math
+from collections.abc import Mapping
 from pathlib import Path
+from statistics import median
 from typing import Any
 
 import optuna
@@ -28,10 +35,12 @@ from components.tracking.schema import FRAMES_SHARE
 from pipeline.settings.command_line import CONF_DIR
 from pipeline.settings.env import load_env, training_maps
 
-from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed
 from pipeline.settings.errors import listed
-from studies.figures import bars_figure, curves_figure, markdown_table, render_paths
-from studies.runs import frames_share, mean, result_row, train_seed, without_paths
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed
+from pipeline.study.ranking import Ranking, number, rank
+from studies.figures import markdown_table, render_paths
+from studies.ranking_figure import ranking_figure
+from studies.runs import first_zero_shot, frames_share, result_row, train_seed, without_paths
 
 log = logging.getLogger(__name__)
 
@@ -52,8 +61,9 @@ def transfers(cfg: DictConfig, variant: str, target: str) -> bool:
 class AblationStudy(StudyDefinition):
     """The variants grid; see the module docstring."""
 
-    objective_text = ("frames to solve / budget (budget + 1 when never) + (1 - zero-shot coverage), lower is "
-                      "better; a variant whose zero-shot is not run has no coverage part and is not ranked")
+    objective_text = ("frames to solve / budget (budget + 1 when never) of one variant on one seed, lower is "
+                      "better; the answer ranks the variants by their median over the seeds")
+    extends = ("variants", "seeds")
 
     def check(self, cfg: DictConfig) -> None:
         listed(cfg.study.variants, "study.variants", str)
@@ -77,56 +87,77 @@ class AblationStudy(StudyDefinition):
                             episodes=int(s.zero_shot_episodes), groups={"variant": variant})
         share = frames_share(record, budget)
         attrs: dict[str, Any] = {"seed_record": without_paths(record)}
-        # The objective adds (1 - coverage) only where the zero-shot ran: a policy that could
-        # not be run is not scored as if it had cleaned nothing (the table marks it "not run").
-        value = share
         if zero_shot:
-            z = record["zero_shot"][zero_shot[0]]
-            attrs["path"] = z["path"]
-            value += 1.0 - z["coverage"]
+            attrs["path"] = first_zero_shot(record)["path"]
         tags = {}
         if not_run:
             attrs["zero_shot_note"] = not_run
             tags["zeroshot"] = not_run
         row = result_row([record], str(s.zero_shot_map) if s.zero_shot_map else None, not_run)
-        return TrialResult(value, {FRAMES_SHARE: share}, attrs, row=row, tags=tags)
+        row.pop("not_run", None)  # the objective is whole: the trial is ranked; only the zero-shot part is apart
+        return TrialResult(share, {FRAMES_SHARE: share}, attrs, row=row, tags=tags)
 
-    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
+    def by_variant(self, study: optuna.Study, cfg: DictConfig) -> dict[str, list[optuna.trial.FrozenTrial]]:
         trials = completed(study)
-        if not trials:
-            return []
         variants = [v for v in cfg.study.variants if any(t.params["variant"] == v for t in trials)]
-        by = {v: sorted((t for t in trials if t.params["variant"] == v), key=lambda t: t.params["seed"])
-              for v in variants}
-        out = [curves_figure({v: [t.user_attrs["seed_record"]["curve"] for t in ts] for v, ts in by.items()},
-                             out_dir / "fig9_steps.png", f"Fig. 9 (ours): steps per episode on {cfg.env.map}",
-                             note="paper: ALL has the fewest steps per episode")]
+        variants += sorted({t.params["variant"] for t in trials} - set(variants))  # stored, no longer asked for
+        return {v: sorted((t for t in trials if t.params["variant"] == v), key=lambda t: t.params["seed"])
+                for v in variants}
+
+    def rankings(self, study: optuna.Study, cfg: DictConfig) -> list[Ranking]:
+        """Frames to solve per variant (median over the seeds; never = inf), then zero-shot tiles left."""
+        by = self.by_variant(study, cfg)
+        records = {v: [t.user_attrs["seed_record"] for t in ts] for v, ts in by.items()}
+        solve = rank({v: [math.inf if r["solved_at_frames"] is None else r["solved_at_frames"] for r in recs]
+                      for v, recs in records.items()}, what="variant", quantity=f"frames to solve on {cfg.env.map}",
+                     fmt=number(0), key="frames_to_solve")
         zero = cfg.study.zero_shot_map
-        rows = []
-        for v, ts in by.items():
-            recs = [t.user_attrs["seed_record"] for t in ts]
-            zs = [r["zero_shot"].get(str(zero), {}) for r in recs]
-            left = [z["reachable_tiles"] * (1 - z["coverage"]) for z in zs if z]
-            zero_cells: list[Any] = [mean([z["coverage"] for z in zs if z]), mean(left),
-                                     mean([z["steps"] for z in zs if z]), mean([z["distance_m"] for z in zs if z])]
-            if zero and not any(zs):
-                zero_cells = ["not run"] * 4
-            rows.append([v, len(ts), sum(r["solved_at_frames"] is not None for r in recs),
-                         mean([r["solved_at_frames"] for r in recs if r["solved_at_frames"] is not None]),
-                         *zero_cells])
-        head = ["variant", "seeds", "solved", "mean frames to solve", f"{zero} coverage", "tiles left",
-                "steps", "distance m"]
+        if not zero:
+            return [solve]
+        zs = {v: [first_zero_shot(r) for r in recs] for v, recs in records.items()}
+        left = {v: [tiles_left(z) for z in zl if z] for v, zl in zs.items()}
+        apart = {v: str(by[v][0].user_attrs.get("zero_shot_note", "not run")) for v, zl in zs.items() if not any(zl)}
+        return [solve, rank({v: x for v, x in left.items() if x}, what="variant",
+                            quantity=f"zero-shot tiles left on {zero}", apart=apart, fmt=number(1),
+                            key="zeroshot_tiles_left")]
+
+    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path,
+                  rankings: list[Ranking] | None = None) -> list[Path]:
+        by = self.by_variant(study, cfg)
+        if not by:
+            return []
+        rankings = rankings or self.rankings(study, cfg)
+        curves = {v: [t.user_attrs["seed_record"]["curve"] for t in ts] for v, ts in by.items()}
+        out = [ranking_figure(rankings[0], out_dir / "fig9_steps.png", f"Fig. 9 (ours): training on {cfg.env.map}",
+                              "frames to solve", curves=curves, note="paper: ALL has the fewest steps per episode")]
+        zero = cfg.study.zero_shot_map
         table = out_dir / "ablation.md"
-        table.write_text(markdown_table(head, rows))
-        out.append(table)
+        parts = [f"## {r.title}\n\n{r.sentence}\n\n" + markdown_table(r.head, r.rows()) for r in rankings]
         if zero:
-            zs = {v: [t.user_attrs["seed_record"]["zero_shot"].get(str(zero)) for t in ts] for v, ts in by.items()}
-            left = {v: [z["reachable_tiles"] * (1 - z["coverage"]) for z in zl if z] for v, zl in zs.items()}
-            out.append(bars_figure(left, out_dir / "fig10_tiles_left.png",
-                                   f"Fig. 10 (ours): tiles left zero-shot on {zero}", "tiles left",
-                                   paper=PAPER_TILES_LEFT))
+            parts.append(markdown_table(["variant", "seeds", f"{zero} coverage (median)", "steps (median)",
+                                         "distance m (median)"], zero_shot_rows(by)))
+            out.append(ranking_figure(rankings[1], out_dir / "fig10_tiles_left.png",
+                                      f"Fig. 10 (ours): zero-shot on {zero}", "tiles left", paper=PAPER_TILES_LEFT))
             paths = {v: ts[0].user_attrs["path"] for v, ts in by.items() if "path" in ts[0].user_attrs}
             if paths:
                 out.append(render_paths(str(zero), paths, out_dir / "fig11_paths.png",
                                         f"Fig. 11 (ours): zero-shot paths on {zero}"))
-        return out
+        table.write_text("\n".join(parts))
+        return [*out, table]
+
+
+def tiles_left(zero_shot: Mapping[str, Any]) -> float:
+    """Tiles a zero-shot episode left dirty (mean over its episodes): Fig. 10's quantity."""
+    return float(zero_shot["reachable_tiles"]) * (1.0 - float(zero_shot["coverage"]))
+
+
+def zero_shot_rows(by: Mapping[str, list[optuna.trial.FrozenTrial]]) -> list[list[Any]]:
+    """Per variant: its seeds and the median zero-shot coverage, steps and distance ("not run" where it did not)."""
+    rows = []
+    for v, ts in by.items():
+        zs = [first_zero_shot(t.user_attrs["seed_record"]) for t in ts]
+        zs = [z for z in zs if z]
+        cells: list[Any] = [median([z[k] for z in zs]) for k in ("coverage", "steps", "distance_m")] if zs else \
+            ["not run"] * 3
+        rows.append([v, len(ts), *cells])
+    return rows

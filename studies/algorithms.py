@@ -1,11 +1,16 @@
 """``study=algorithms``: PPO against DQN and Dueling DQN on ``env.map`` (Fig. 5). A grid.
 
 Each trial trains one algorithm (variant ``all``'s observation and rewards) on one seed
-for ``study.frames`` frames, stopping once the greedy policy solves the map. Objective:
-frames to solve as a share of the budget (budget + 1 when never).
+for ``study.frames`` frames (the whole budget, unless ``train.target_steps`` is set: then it
+stops at the first solve). Objective: frames to solve as a share of the budget (budget + 1
+when never).
 
-Figures: ``fig5_steps.png`` (steps per episode while training, per algorithm) and
-``algorithms.md`` (per algorithm: frames to solve per seed when ``train.target_steps`` is set,
+The answer: the algorithms ranked by their median frames to solve over the seeds, with the
+range and a verdict (:mod:`pipeline.study.ranking`).
+
+Figures: ``fig5_steps.png`` (steps per episode while training, per algorithm, beside frames to
+solve per algorithm) and ``algorithms.md`` (the ranking, then per algorithm: frames to solve
+per seed (solved: :mod:`components.training.solved`),
 the frames of the first greedy check that cleaned every episode within ``study.solve_steps``
 steps on average (read from the checks, so the recipe's runs train their whole budget), the
 last sampled steps per episode, and the share of the last greedy check's episodes that
@@ -14,6 +19,7 @@ cleaned their room: on the recipe's bank of furnished 5x5 rooms, 32 random start
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -22,15 +28,20 @@ from omegaconf import DictConfig
 
 from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed
 from pipeline.settings.errors import listed
-from studies.figures import curves_figure, markdown_table
+from studies.figures import markdown_table
+from studies.ranking_figure import ranking_figure
 from components.tracking.schema import FRAMES_SHARE
-from studies.runs import first_solve, frames_share, mean, result_row, train_seed
+from components.training.solved import first_solve
+from pipeline.study.ranking import Ranking, number, rank
+from studies.runs import frames_share, mean, result_row, train_seed
 
 
 class AlgorithmsStudy(StudyDefinition):
     """The algorithms grid; see the module docstring."""
 
-    objective_text = "frames to solve / budget (budget + 1 when never), lower is better"
+    objective_text = ("frames to solve / budget (budget + 1 when never) of one algorithm on one seed, lower is "
+                      "better; the answer ranks the algorithms by their median over the seeds")
+    extends = ("algos", "seeds")
 
     def check(self, cfg: DictConfig) -> None:
         listed(cfg.study.algos, "study.algos", str)
@@ -46,15 +57,30 @@ class AlgorithmsStudy(StudyDefinition):
         share = frames_share(record, frames)
         return TrialResult(share, {FRAMES_SHARE: share}, {"seed_record": record}, row=result_row([record], None))
 
-    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
+    def by_algo(self, study: optuna.Study, cfg: DictConfig) -> dict[str, list[optuna.trial.FrozenTrial]]:
         trials = completed(study)
-        if not trials:
-            return []
         algos = [a for a in cfg.study.algos if any(t.params["algo"] == a for t in trials)]
-        by = {a: sorted((t for t in trials if t.params["algo"] == a), key=lambda t: t.params["seed"]) for a in algos}
-        out = [curves_figure({a: [t.user_attrs["seed_record"]["curve"] for t in ts] for a, ts in by.items()},
-                             out_dir / "fig5_steps.png", f"Fig. 5 (ours): steps per episode on {cfg.env.map}",
-                             note="paper: PPO converges fastest")]
+        algos += sorted({t.params["algo"] for t in trials} - set(algos))
+        return {a: sorted((t for t in trials if t.params["algo"] == a), key=lambda t: t.params["seed"]) for a in algos}
+
+    def rankings(self, study: optuna.Study, cfg: DictConfig) -> list[Ranking]:
+        """Frames to solve per algorithm (median over the seeds; never = inf)."""
+        values = {a: [math.inf if t.user_attrs["seed_record"]["solved_at_frames"] is None
+                      else t.user_attrs["seed_record"]["solved_at_frames"] for t in ts]
+                  for a, ts in self.by_algo(study, cfg).items()}
+        return [rank(values, what="algorithm", quantity=f"frames to solve on {cfg.env.map}", fmt=number(0),
+                     key="frames_to_solve")]
+
+    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path,
+                  rankings: list[Ranking] | None = None) -> list[Path]:
+        by = self.by_algo(study, cfg)
+        if not by:
+            return []
+        rankings = rankings or self.rankings(study, cfg)
+        out = [ranking_figure(rankings[0], out_dir / "fig5_steps.png", f"Fig. 5 (ours): training on {cfg.env.map}",
+                              "frames to solve", curves={a: [t.user_attrs["seed_record"]["curve"] for t in ts]
+                                                         for a, ts in by.items()},
+                              note="paper: PPO converges fastest")]
         rows, target = [], float(cfg.study.get("solve_steps", 26))
         for a, ts in by.items():
             recs = [t.user_attrs["seed_record"] for t in ts]
@@ -64,13 +90,14 @@ class AlgorithmsStudy(StudyDefinition):
             first = [first_solve(r["checks"], target) for r in recs]
             rows.append([a, len(recs), sum(x is not None for x in solved),
                          ", ".join("-" if x is None else f"{x:,}" for x in solved),
-                         mean([x for x in solved if x is not None]),
                          ", ".join("-" if x is None else f"{x:,}" for x in first),
                          ", ".join(f"{x:.1f}" for x in steps),
                          ", ".join(f"{x:.2f}" for x in greedy), mean([r["frames"] for r in recs]),
                          mean([r["wall_s"] for r in recs])])
         table = out_dir / "algorithms.md"
-        table.write_text(markdown_table(["algo", "seeds", "solved", "frames to solve (per seed)", "mean frames",
+        answer = f"## {rankings[0].title}\n\n{rankings[0].sentence}\n\n" + markdown_table(rankings[0].head,
+                                                                                          rankings[0].rows())
+        table.write_text(answer + "\n" + markdown_table(["algo", "seeds", "solved", "frames to solve (per seed)",
                                          f"first greedy check within {target:g} steps (per seed)",
                                          "last sampled steps (per seed)", "last greedy cleaned share (per seed)",
                                          "mean frames trained", "mean wall s"], rows))

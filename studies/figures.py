@@ -14,10 +14,9 @@ import numpy as np  # noqa: E402
 COLOURS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 
 
-def curves_figure(curves: Mapping[str, Sequence[Sequence[Sequence[float]]]], path: Path, title: str,
-                  ylabel: str = "steps per episode (sampled)", note: str | None = None) -> Path:
-    """One colour per label, one thin line per seed's ``[[frames, value], ...]`` curve."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+def draw_curves(ax, curves: Mapping[str, Sequence[Sequence[Sequence[float]]]],
+                ylabel: str = "steps per episode (sampled)") -> None:
+    """One colour per label, one thin line per seed's ``[[frames, value], ...]`` curve, on ``ax``."""
     for i, (label, seeds) in enumerate(curves.items()):
         for k, curve in enumerate(seeds):
             if curve:
@@ -25,8 +24,15 @@ def curves_figure(curves: Mapping[str, Sequence[Sequence[Sequence[float]]]], pat
                 ax.plot(x, y, color=COLOURS[i % len(COLOURS)], alpha=0.8, lw=1.2, label=label if k == 0 else None)
     ax.set_xlabel("frames")
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
     ax.legend()
+
+
+def curves_figure(curves: Mapping[str, Sequence[Sequence[Sequence[float]]]], path: Path, title: str,
+                  ylabel: str = "steps per episode (sampled)", note: str | None = None) -> Path:
+    """:func:`draw_curves` as a figure of its own."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    draw_curves(ax, curves, ylabel)
+    ax.set_title(title)
     if note:
         fig.text(0.01, 0.01, note, fontsize=8, color="dimgray")
     fig.tight_layout(rect=(0, 0.04 if note else 0, 1, 1))

@@ -15,8 +15,8 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pipeline.settings.command_line import CONF_DIR, group_options
 from pipeline.settings.errors import ConfigError
-from pipeline.evaluate.zero_shot import evaluate_trained
-from pipeline.train import train
+from pipeline.evaluate.zero_shot import ZeroShot, evaluate_trained
+from pipeline.train import describe_run, train
 from pipeline.study.definition import TrialContext
 
 #: The greedy check's steps, as the training loop logs them (the pruner's signal), and whether it cleaned.
@@ -40,7 +40,13 @@ def with_groups(cfg: DictConfig, groups: Mapping[str, str]) -> DictConfig:
 
 def seed_config(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, zero_shot: Sequence[str],
                 episodes: int, groups: Mapping[str, str] | None = None) -> DictConfig:
-    """The trial's config for one seed: group options, overrides, the seed, nesting, zero-shot maps."""
+    """The trial's config for one seed: group options, overrides, the seed, nesting, zero-shot maps.
+
+    The zero-shot episodes are capped at ``study.zero_shot_steps_per_tile`` steps a reachable
+    tile (unless ``eval.max_steps`` sets a cap): a policy that needs more has not learned to
+    clean, and an untrained one would play ``living20`` to ``eval.max_steps_per_tile``'s
+    17,050 steps, a minute a trial.
+    """
     s = ctx.cfg.study
     out = OmegaConf.merge(with_groups(ctx.cfg, groups or {}), dict(overrides), {
         "seed": int(seed),
@@ -48,20 +54,17 @@ def seed_config(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, zero
                      "run_name": ctx.run_name(int(seed))},
         "train": {"eval_maps": list(zero_shot), "eval_planners": [], "eval_episodes": int(episodes),
                   "resume": False, "progress": False},
-        "eval": {"pictures": False},
+        "eval": {"pictures": False, "max_steps_per_tile": int(s.zero_shot_steps_per_tile)},
     })
     with open_dict(out):  # tracking.tags is an open mapping (the config's default is {})
         out.tracking.tags = ctx.run_tags()
     return out
 
 
-def frames_share(summary: Mapping[str, Any], budget: int, target: float | None = None) -> float:
-    """Frames until solved as a share of the budget; ``(budget + 1) / budget`` when never solved.
-
-    With ``target``, "solved" is read from the seed's greedy checks (:func:`first_solve`), so a
-    run that trained on past its first solve still says when that was.
-    """
-    solved = first_solve(summary["checks"], target) if target is not None else summary.get("solved_at_frames")
+def frames_share(summary: Mapping[str, Any], budget: int) -> float:
+    """Frames until solved (:mod:`components.training.solved`) as a share of the budget;
+    ``(budget + 1) / budget`` when never solved."""
+    solved = summary.get("solved_at_frames")
     return float(solved) / budget if solved is not None else (budget + 1) / budget
 
 
@@ -84,8 +87,11 @@ def train_seed(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, *, ze
     result = train(cfg, parent_run_id=ctx.parent_run_id, on_metrics=hook)
     summary, tracker = result["summary"], result["tracker"]
     try:
-        docs = evaluate_trained(result["settings"], Path(summary["checkpoint"]), ctx.out_dir / f"s{seed}", tracker,
-                                obs_dim=result["trainer"].obs_dim, frames=summary["frames"]).documents if zero_shot else []
+        zeroshot = evaluate_trained(result["settings"], Path(summary["checkpoint"]), ctx.out_dir / f"s{seed}",
+                                    tracker, obs_dim=result["trainer"].obs_dim,
+                                    frames=summary["frames"]) if zero_shot else ZeroShot()
+        docs = zeroshot.documents
+        describe_run(tracker, summary, zeroshot, result["settings"])
         tracker.finish()
     except BaseException:
         tracker.finish("FAILED")
@@ -100,15 +106,6 @@ def train_seed(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, *, ze
             "solved_at_frames": summary["solved_at_frames"], "wall_s": summary["wall_s"],
             "checkpoint": summary["checkpoint"], "curve": curve, "checks": checks, "zero_shot": zero,
             "last": {k: v for k, v in summary["metrics"].items() if k in LAST}}
-
-
-def first_solve(checks: Sequence[Sequence[Any]], target: float) -> int | None:
-    """Frames of the first greedy check (``[frames, mean steps or None, cleaned share]``) whose
-    episodes all cleaned their room within ``target`` steps on average; None when none did."""
-    for frames, steps, cleaned in checks:
-        if cleaned == 1.0 and steps is not None and steps <= target:
-            return int(frames)
-    return None
 
 
 def mean(values: Sequence[float]) -> float:
@@ -128,13 +125,18 @@ def result_row(records: Sequence[Mapping[str, Any]], zero_map: str | None,
     row: dict[str, Any] = {"frames_to_solve": mean(solved) if solved else None,
                            "solved": f"{len(solved)}/{len(records)}"}
     if zero_map:
-        zs = [r["zero_shot"].get(zero_map) for r in records]
+        zs = [first_zero_shot(r) for r in records]
         if not_run or not all(zs):
             row.update(zeroshot_coverage="not run", zeroshot_distance_m="not run", not_run=not_run or "not run")
         else:
             row.update(zeroshot_coverage=mean([z["coverage"] for z in zs]),
                        zeroshot_distance_m=mean([z["distance_m"] for z in zs]))
     return row
+
+
+def first_zero_shot(record: Mapping[str, Any]) -> dict[str, Any] | None:
+    """A seed's zero-shot numbers on its first zero-shot room (a map file is keyed by its room's name), or None."""
+    return next(iter(record["zero_shot"].values()), None)
 
 
 def without_paths(seed_record: Mapping[str, Any]) -> dict[str, Any]:

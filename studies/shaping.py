@@ -12,15 +12,25 @@ return: the mean over ``study.seeds`` of
 tuned on rooms nobody evaluates the project with, never on ``living20`` or ``suite:test``),
 of which the first ``study.zero_shot_rooms`` rooms are played; the coverage is their mean.
 
+Solved (:mod:`components.training.solved`): a greedy check cleans every training room within
+``study.target_steps`` steps; each seed trains its whole budget all the same
+(``train.stop_when_solved=false``), so the zero-shot rooms see the policy the recipe ships.
+
+The answer (:meth:`ShapingStudy.rankings`): the trials' R ranked by their objective (the mean
+over the seeds, Optuna's value too), each with its range over the seeds and a verdict (best,
+a tie, or no clear winner when the ranges overlap).
+
 Pruning: every greedy check during training reports its steps (capped at
 ``study.eval_max_steps``) at the trial's frame count so far (seed after seed), and a
 ``MedianPruner`` stops a trial that is behind the median of earlier trials there.
 
-Figure: the objective and its two parts against R, the paper's 1.5 marked.
+Figure: the objective and its two parts against R, the paper's 1.5 marked, the verdict as
+the caption.
 """
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +46,8 @@ from components.env.maps.suites import is_suite, suite_rooms  # noqa: E402
 from components.env.maps.text_format import write_text  # noqa: E402
 from pipeline.settings.errors import ConfigError  # noqa: E402
 from components.tracking.schema import FRAMES_SHARE, SOLVED_SEEDS  # noqa: E402
-from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, best_trials, completed  # noqa: E402
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed  # noqa: E402
+from pipeline.study.ranking import Ranking, number, rank  # noqa: E402
 from pipeline.settings.errors import listed  # noqa: E402
 from studies.runs import (GREEDY_CLEANED, GREEDY_STEPS, frames_share, mean, result_row,  # noqa: E402
                           train_seed, without_paths)
@@ -66,6 +77,8 @@ class ShapingStudy(StudyDefinition):
 
     objective_text = ("mean over the seeds of frames to solve / budget (budget + 1 when never) + "
                       "(1 - zero-shot coverage), lower is better")
+    extends = ("base_low", "base_high", "paper_first", "first_values", "pruner")
+    columns = ("params.`shaping.base`",)
 
     def check(self, cfg: DictConfig) -> None:
         s = cfg.study
@@ -105,9 +118,10 @@ class ShapingStudy(StudyDefinition):
     def run_trial(self, ctx: TrialContext) -> TrialResult:
         s, budget = ctx.cfg.study, int(ctx.cfg.train.frames)
         # Trained for the whole budget (train.episodes: the recipe), not stopped at the first solve:
-        # the zero-shot rooms see the policy the recipe ships; the first solve is read from the checks.
+        # the zero-shot rooms see the policy the recipe ships.
         overrides = {"shaping": {"base": ctx.params["shaping.base"]},
-                     "train": {"target_steps": None, "eval_max_steps": int(s.eval_max_steps)}}
+                     "train": {"target_steps": s.target_steps, "stop_when_solved": False,
+                               "eval_max_steps": int(s.eval_max_steps)}}
         zero_shot = zero_shot_maps(s.zero_shot_map, int(s.get("zero_shot_rooms", 1)), ctx.out_dir)
         seeds = []
         for k, seed in enumerate(s.seeds):
@@ -116,47 +130,60 @@ class ShapingStudy(StudyDefinition):
                     ctx.report(metrics.get(GREEDY_STEPS, float(s.eval_max_steps)), offset + frames)
             seeds.append(train_seed(ctx, overrides, int(seed), zero_shot=zero_shot,
                                     episodes=int(s.zero_shot_episodes), on_metrics=report))
-        solve = mean([frames_share(r, budget, float(s.target_steps)) for r in seeds])
-        coverage = mean([d["coverage"] for r in seeds for d in r["zero_shot"].values()]) if zero_shot else 1.0
+        shares = [frames_share(r, budget) for r in seeds]
+        covers = [mean([d["coverage"] for d in r["zero_shot"].values()]) if zero_shot else 1.0 for r in seeds]
+        solve, coverage = mean(shares), mean(covers)
         metrics = {FRAMES_SHARE: solve, SOLVED_SEEDS: sum(r["solved_at_frames"] is not None for r in seeds)}
-        attrs = {"seeds": [without_paths(r) for r in seeds], "frames_share": solve, "zero_shot_coverage": coverage}
+        attrs = {"seeds": [without_paths(r) for r in seeds], "frames_share": solve, "zero_shot_coverage": coverage,
+                 "seed_objectives": [a + 1.0 - c for a, c in zip(shares, covers)]}
         row = result_row(seeds, None)
         if zero_shot:
             played = [d for r in seeds for d in r["zero_shot"].values()]
             row.update(zeroshot_coverage=coverage, zeroshot_distance_m=mean([d["distance_m"] for d in played]),
                        zeroshot_rotations=mean([d["rotations"] for d in played]),
                        zeroshot_cleaned=f"{sum(d['cleaned_all'] == 1.0 for d in played)}/{len(played)}")
-        return TrialResult(solve + (1.0 - coverage), metrics, attrs, row=row)
+        return TrialResult(mean(attrs["seed_objectives"]), metrics, attrs, row=row)
 
     def trial_label(self, params: dict[str, Any], cfg: DictConfig) -> str:
         """``shaping-R<base>-s<seeds>`` (``shaping-R2.43-s0``)."""
         return f"shaping-R{params['shaping.base']:.3g}-s" + ",".join(str(v) for v in cfg.study.seeds)
 
-    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
+    def rankings(self, study: optuna.Study, cfg: DictConfig) -> list[Ranking]:
+        """Each trial's R by its objective: the mean over its seeds (Optuna's value), with their range."""
+        values = {r_name(t): t.user_attrs.get("seed_objectives", [t.value]) for t in completed(study)}
+        return [rank(values, what="R", quantity="objective", statistic="mean", fmt=number(4), key="objective")]
+
+    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path,
+                  rankings: list[Ranking] | None = None) -> list[Path]:
         trials = completed(study)
         if not trials:
             return []
+        rankings = rankings or self.rankings(study, cfg)
         r = [t.params["shaping.base"] for t in trials]
-        parts = [("objective", [t.value for t in trials]),
+        parts = [("objective (mean over seeds)", [t.value for t in trials]),
                  ("frames to solve / budget", [t.user_attrs.get("frames_share") for t in trials]),
                  (f"zero-shot coverage ({cfg.study.zero_shot_map})", [t.user_attrs.get("zero_shot_coverage")
                                                                       for t in trials])]
-        fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+        fig, axes = plt.subplots(1, 3, figsize=(12, 4.0))
         for ax, (label, values) in zip(axes, parts):
             ax.scatter(r, values, c=[t.number for t in trials], cmap="viridis")
             ax.axvline(PAPER_R, color="tab:red", ls="--", label="paper: R = 1.5")
             ax.set_xlabel("shaping base R")
             ax.set_title(label)
+        for t in trials:  # each seed's objective: the spread the verdict reads
+            seeds = t.user_attrs.get("seed_objectives", [])
+            if seeds:
+                axes[0].plot([t.params["shaping.base"]] * 2, [min(seeds), max(seeds)], color="gray", lw=1)
         axes[0].legend()
-        best = best_trials(study)
-        if len(best) > 1:
-            tied = ", ".join(f"{t.params['shaping.base']:.3g}" for t in best)
-            verdict = f"a tie: {len(best)} trials share the best objective {best[0].value:.4g} (R = {tied})"
-        else:
-            verdict = f"best R = {best[0].params['shaping.base']:.3f} (objective {best[0].value:.4g})"
-        fig.suptitle(f"study=shaping: {len(trials)} trials, {verdict}")
-        fig.tight_layout()
+        fig.suptitle(f"study=shaping: {len(trials)} trials")
+        fig.text(0.01, 0.01, textwrap.fill(rankings[0].sentence, 160), fontsize=8, color="dimgray", va="bottom")
+        fig.tight_layout(rect=(0, 0.08, 1, 1))
         path = out_dir / "shaping_R.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         return [path]
+
+
+def r_name(t: optuna.trial.FrozenTrial) -> str:
+    """A trial's R as the ranking names it: ``1.5 (trial 0)`` (two trials may draw nearly the same R)."""
+    return f"{t.params['shaping.base']:.3g} (trial {t.number})"

@@ -12,6 +12,8 @@ Figures: ``fig6_sizes.png`` (frames to solve against size, unsolved drawn at the
 
 from __future__ import annotations
 
+import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +27,7 @@ from omegaconf import DictConfig  # noqa: E402
 from pipeline.settings.errors import ConfigError  # noqa: E402
 from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed  # noqa: E402
 from pipeline.settings.errors import listed  # noqa: E402
+from pipeline.study.ranking import Ranking, number, rank  # noqa: E402
 from studies.figures import COLOURS, markdown_table  # noqa: E402
 from components.tracking.schema import FRAMES_SHARE  # noqa: E402
 from studies.runs import frames_share, result_row, train_seed  # noqa: E402
@@ -42,7 +45,9 @@ def empty_room(n: int, folder: Path) -> Path:
 class SizesStudy(StudyDefinition):
     """The sizes grid; see the module docstring."""
 
-    objective_text = "frames to solve / budget (budget + 1 when never), lower is better"
+    objective_text = ("frames to solve / budget (budget + 1 when never) of one variant on one room and seed, "
+                      "lower is better; the answer ranks the variants on each room by their median over the seeds")
+    extends = ("variants", "sizes", "seeds")
 
     def check(self, cfg: DictConfig) -> None:
         listed(cfg.study.variants, "study.variants", str)
@@ -63,10 +68,26 @@ class SizesStudy(StudyDefinition):
         share = frames_share(record, frames)
         return TrialResult(share, {FRAMES_SHARE: share}, {"seed_record": record}, row=result_row([record], None))
 
-    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
+    def rankings(self, study: optuna.Study, cfg: DictConfig) -> list[Ranking]:
+        """On each room, largest first (the paper: the full grid fails from 7x7), frames to solve per variant."""
+        trials = completed(study)
+        out = []
+        for n in sorted({t.params["size"] for t in trials}, reverse=True):
+            values: dict[str, list[float]] = {}
+            for t in sorted(trials, key=lambda t: t.params["seed"]):
+                if t.params["size"] == n:
+                    solved = t.user_attrs["seed_record"]["solved_at_frames"]
+                    values.setdefault(t.params["variant"], []).append(math.inf if solved is None else solved)
+            out.append(rank(values, what="variant", quantity=f"frames to solve on empty {n}x{n}", fmt=number(0),
+                            key=f"frames_to_solve_{n}x{n}"))
+        return out
+
+    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path,
+                  rankings: list[Ranking] | None = None) -> list[Path]:
         trials = completed(study)
         if not trials:
             return []
+        rankings = rankings or self.rankings(study, cfg)
         frames = int(cfg.study.frames)
         fig, ax = plt.subplots(figsize=(6, 4))
         rows = []
@@ -88,12 +109,16 @@ class SizesStudy(StudyDefinition):
         ax.set_xlabel("room side n (empty n x n)")
         ax.set_ylabel("frames until solved")
         ax.set_title("Fig. 6 (ours); paper: full grid fails from 7x7")
+        fig.text(0.01, 0.01, textwrap.fill(f"{rankings[0].quantity}: {rankings[0].sentence}", 100), fontsize=7,
+                 color="dimgray", va="bottom")
         ax.legend(fontsize=8)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0.1, 1, 1))
         path = out_dir / "fig6_sizes.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         table = out_dir / "sizes.md"
-        table.write_text(markdown_table(["variant", "room", "seed", "frames to solve", "last sampled steps",
-                                         "optimum", "entropy"], rows))
+        answers = "".join(f"## {r.title}\n\n{r.sentence}\n\n" + markdown_table(r.head, r.rows()) + "\n"
+                          for r in rankings)
+        table.write_text(answers + markdown_table(["variant", "room", "seed", "frames to solve", "last sampled steps",
+                                                   "optimum", "entropy"], rows))
         return [path, table]

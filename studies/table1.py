@@ -57,6 +57,7 @@ class Table1Study(StudyDefinition):
     """The maps grid; see the module docstring."""
 
     objective_text = "the policy's share of tiles left dirty, lower is better"
+    extends = ("maps",)
 
     def check(self, cfg: DictConfig) -> None:
         listed(cfg.study.maps, "study.maps", str)
@@ -87,7 +88,8 @@ class Table1Study(StudyDefinition):
     def trial_label(self, params: dict[str, Any], cfg: DictConfig) -> str:
         return f"table1-{params['map']}"
 
-    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
+    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path,
+                  rankings: list | None = None) -> list[Path]:
         trials = sorted(completed(study), key=lambda t: list(cfg.study.maps).index(t.params["map"])
                         if t.params["map"] in cfg.study.maps else 99)
         if not trials:

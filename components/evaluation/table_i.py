@@ -1,10 +1,12 @@
 """The paper's Table I beside ours: Markdown, CSV and a figure, for a run's artefacts.
 
-Rows are the planners of one results document (Random, Zigzag, the trained policy, ...);
+Rows are the planners of one results document (Random, Zigzag, the trained policy, ...),
+each under its name in the document (the console's: ``policy`` is the trained policy);
 columns are ours (coverage, distance, rotations) and, on the paper's room (``living20``),
 the paper's distance and rotations (Random / Zigzag / ALL(PPO)); then ours again: the
-cleaning time in seconds and the paper's return (the env's unshaped reward summed), which
-the paper's table does not give.
+cleaning time in seconds, the paper's return (the env's unshaped reward summed) and the
+collisions, which the paper's table does not give. The Markdown (``table_i.md``, and a
+training run's description) rounds every number for reading; the CSV keeps them.
 """
 
 from __future__ import annotations
@@ -17,7 +19,12 @@ from typing import Any
 from components.evaluation.report import PAPER_MAP, PAPER_TABLE_I
 
 COLUMNS = ("planner", "paper_label", "coverage", "cleaned_all", "distance_m", "rotations",
-           "paper_distance_m", "paper_rotations", "cleaning_time_s", "paper_return")
+           "paper_distance_m", "paper_rotations", "cleaning_time_s", "paper_return", "collisions")
+#: The Markdown table's columns: (column, heading), in reading order.
+MARKDOWN = (("planner", "planner"), ("paper_label", "paper's row"), ("cleaned_all", "cleaned"),
+            ("coverage", "coverage"), ("distance_m", "distance m"), ("rotations", "rotations"),
+            ("collisions", "collisions"), ("cleaning_time_s", "time s"), ("paper_return", "return"),
+            ("paper_distance_m", "paper distance m"), ("paper_rotations", "paper rotations"))
 
 
 def _rounded(value: Any) -> Any:
@@ -37,23 +44,35 @@ def table_rows(doc: Mapping[str, Any], policy_label: str = "policy") -> list[dic
                      "rotations": round(float(p["rotations"]), 1),
                      "paper_distance_m": ref[1] if ref else "", "paper_rotations": ref[2] if ref else "",
                      "cleaning_time_s": _rounded(p.get("cleaning_time_s")),
-                     "paper_return": _rounded(p.get("paper_return"))})
+                     "paper_return": _rounded(p.get("paper_return")), "collisions": _rounded(p.get("collisions"))})
     return rows
 
 
-def table_markdown(doc: Mapping[str, Any], policy_label: str = "policy") -> str:
-    """Table I as a Markdown table, with a title line naming the room."""
+def _cell(column: str, value: Any) -> str:
+    """A Markdown cell: shares as percentages, numbers to 0.1 with thousands separators."""
+    if value == "" or value is None:
+        return ""
+    if column in ("coverage", "cleaned_all"):
+        return f"{100 * float(value):.1f}%" if column == "coverage" else f"{100 * float(value):.0f}%"
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return f"{value:,}" if isinstance(value, int) else f"{value:,.1f}"
+    return str(value)
+
+
+def table_markdown(doc: Mapping[str, Any], policy_label: str = "policy", level: int = 1) -> str:
+    """Table I as a Markdown table, under a heading of ``level`` naming the room."""
     rows = table_rows(doc, policy_label)
-    head = "| " + " | ".join(COLUMNS) + " |"
-    rule = "|" + "|".join("---" for _ in COLUMNS) + "|"
-    body = ["| " + " | ".join(str(r[c]) for c in COLUMNS) + " |" for r in rows]
+    head = "| " + " | ".join(h for _, h in MARKDOWN) + " |"
+    rule = "|" + "|".join("---" for _ in MARKDOWN) + "|"
+    body = ["| " + " | ".join(_cell(c, r[c]) for c, _ in MARKDOWN) + " |" for r in rows]
     note = ("The paper's columns are its Table I (its own 20x20 room); ours is the built-in living20."
             if doc["map"] == PAPER_MAP else f"The paper measured another room ({PAPER_MAP}): no paper columns here.")
     if "speed_mps" in doc:
-        note += (f" cleaning_time_s = distance_m / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s per "
-                 "45 degrees; paper_return = the env's unshaped reward summed over the episode (0 is perfect).")
+        note += (f" time s: the cleaning time, distance / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s per "
+                 "45 degrees; return: the env's unshaped reward summed over the episode (0 is perfect); collisions: "
+                 "steps into an obstacle or the wall.")
     title = f"Table I on {doc['map']} ({doc['height']}x{doc['width']}, lower bound {doc['lower_bound_m']:.1f} m)"
-    return "\n".join([f"# {title}", "", head, rule, *body, "", note]) + "\n"
+    return "\n".join([f"{'#' * level} {title}", "", head, rule, *body, "", note]) + "\n"
 
 
 def draw_figure(rows: list[dict[str, Any]], title: str) -> Any:

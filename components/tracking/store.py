@@ -18,6 +18,7 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from components.tracking.links import run_page_url
+from components.tracking.views import describe, hide_empty_default
 
 #: MLflow 3.18 refuses file stores unless told; SQLite is the embedded default.
 DEFAULT_URI = "sqlite:///mlflow.db"
@@ -57,21 +58,31 @@ def artifact_location(uri: str, experiment: str, artifacts: str | None = None) -
     return None if store is None else (store / ARTIFACTS_FOLDER / folder).as_uri()
 
 
-def experiment_id(client: MlflowClient, name: str, uri: str, artifacts: str | None = None) -> str:
-    """The id of experiment ``name``, created (model-training view, artefacts beside the store) if new."""
+def experiment_id(client: MlflowClient, name: str, uri: str, artifacts: str | None = None, kind: str | None = None,
+                  study: str = "") -> str:
+    """The id of experiment ``name``, created (model-training view, artefacts beside the store) if new.
+
+    ``kind`` (``train``, ``evaluate``, ``study``; ``study``: the study's name) gives the
+    experiment its description where it has none, and a new experiment removes an empty
+    "Default" (:mod:`components.tracking.views`).
+    """
     if not name:
         raise ValueError(f"tracking.experiment: expected an experiment name, got {name!r}")
     found = client.get_experiment_by_name(name)
-    if found is not None:
-        return found.experiment_id
-    try:
-        return client.create_experiment(name, artifact_location=artifact_location(uri, name, artifacts),
-                                        tags={KIND_TAG: KIND_TRAINING})
-    except MlflowException:  # another process created it in between
-        found = client.get_experiment_by_name(name)
-        if found is None:
-            raise
-        return found.experiment_id
+    if found is None:
+        try:
+            created = client.create_experiment(name, artifact_location=artifact_location(uri, name, artifacts),
+                                               tags={KIND_TAG: KIND_TRAINING})
+        except MlflowException:  # another process created it in between
+            found = client.get_experiment_by_name(name)
+            if found is None:
+                raise
+        else:
+            hide_empty_default(client)
+            found = client.get_experiment(created)
+    if kind is not None:
+        describe(client, found.experiment_id, kind, found.tags, study)
+    return found.experiment_id
 
 
 def _quote(value: str) -> str:

@@ -37,19 +37,20 @@ class StudyRuns:
         experiment: experiment name (created if missing, like every experiment of the project:
             artefacts beside a local store or under ``artifacts``; a concurrent creation is tolerated).
         artifacts: artefact root of a new experiment (``tracking.artifacts``).
+        study: the study's name (the experiment's description names it).
     """
 
-    def __init__(self, uri: str, experiment: str, artifacts: str | None = None) -> None:
+    def __init__(self, uri: str, experiment: str, artifacts: str | None = None, study: str = "") -> None:
         if not uri or not experiment:
             raise ValueError(f"expected a tracking URI and an experiment name, got {uri!r}, {experiment!r}")
         self.uri = uri
         self.client = MlflowClient(tracking_uri=uri)
-        self.experiment_id = self._experiment(experiment, artifacts)
+        self.experiment_id = self._experiment(experiment, artifacts, study)
 
-    def _experiment(self, name: str, artifacts: str | None) -> str:
+    def _experiment(self, name: str, artifacts: str | None, study: str) -> str:
         for _ in range(5):
             try:
-                return experiment_id(self.client, name, self.uri, artifacts)
+                return experiment_id(self.client, name, self.uri, artifacts, kind="study", study=study)
             except MlflowException:  # another worker created it meanwhile, and it is not readable yet
                 time.sleep(0.2)
         raise RuntimeError(f"could not create or find the MLflow experiment {name!r} at {self.uri}")

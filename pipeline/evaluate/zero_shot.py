@@ -74,13 +74,19 @@ def evaluate_trained(settings: Settings, checkpoint: Path, out_dir: Path, tracke
         planners = settings.planners.build([*t.eval_policies, *t.eval_planners], checkpoint=str(checkpoint))
         doc = evaluate_map(gmap, planners, env=env, episodes=t.eval_episodes,
                            max_steps=episode_cap(settings.eval, settings.env, gmap, env_override=False),
-                           seed=settings.seed, label=name, time_model=settings.eval.time)
+                           seed=settings.seed, label=room_label(name, gmap), time_model=settings.eval.time)
         folder = out_dir / Path(name).stem
         _pictures(settings, gmap, doc, folder)
         if tracker is not None:
             _track(settings, tracker, gmap, doc, folder, i == 0, frames, result)
         result.documents.append(doc)
     return result
+
+
+def room_label(spec: str, gmap: GridMap) -> str:
+    """How the results and the tag ``zeroshot_map`` name a room: a built-in by its name, a map file by the
+    room's own name (a study's suite rooms are written to temporary files: their path names nothing)."""
+    return gmap.name if Path(spec).is_file() else spec
 
 
 def observation_size(settings: Settings, gmap: GridMap) -> int:

@@ -9,11 +9,17 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from components.training.resume import flat_changes, flat_settings, learning_settings
 from pipeline.settings.env import instantiate_node
 from pipeline.settings.errors import ConfigError, boolean, optional_positive_int, positive_int
 
 #: Optuna storages a study may use.
 STORAGE_SCHEMES = ("sqlite", "postgresql")
+#: ``study.*`` keys that say how a study is run, not what its trials compute.
+STUDY_OPERATIONAL = ("name", "storage", "n_trials", "max_trials", "heartbeat_s", "grace_s", "max_retry",
+                     "experiment", "figures")
+#: ``eval.*`` keys that change a trial's numbers (its zero-shot cap and cleaning-time prices).
+EVAL_RECIPE = ("max_steps", "max_steps_per_tile", "speed_mps", "turn_s")
 
 
 @dataclass(frozen=True)
@@ -29,6 +35,7 @@ class StudySettings:
         experiment: the MLflow experiment of the parent run and its trials.
         figures: write the study's figures and Optuna's plots.
         zero_shot_map: the map the trials' policies play zero-shot (None: none).
+        recipe: what makes its trials comparable (:func:`study_recipe`), kept with the study.
         section: the whole ``study`` section, resolved (the parent run's settings).
         definition: the study's definition (``study.definition._target_``): its space, trials, figures.
         config: the composed config the definition derives each trial's config from.
@@ -44,6 +51,7 @@ class StudySettings:
     experiment: str
     figures: bool
     zero_shot_map: str | None
+    recipe: Mapping[str, Any]
     section: Mapping[str, Any]
     definition: Any
     config: DictConfig
@@ -64,6 +72,41 @@ def check_storage_url(url: str, mlflow_uri: str) -> str:
         raise ConfigError(f"study.storage: expected a database of its own, got the MLflow store {url!r} "
                           "(tracking.uri); Optuna's tables would be written into it. Use e.g. sqlite:///optuna.db")
     return scheme
+
+
+def study_recipe(resolved: Mapping[str, Any], extends: tuple[str, ...] = ()) -> dict[str, Any]:
+    """What makes one command's trials comparable with another's, flattened (``{"train.frames": ...}``).
+
+    The settings every trial learns from (``env``, ``variant``, ``algo``, ``shaping``, ``dnut``, the
+    ``train`` budget: those a resume compares too, less the sampler's ``seed``), what prices its
+    evaluation (``eval.max_steps``, ...; the planner registry) and the study's own keys, less the
+    operational ones and those the study lets a later command change (``extends``: more seeds,
+    another search range).
+    """
+    out = {k: v for k, v in learning_settings(resolved).items() if k != "seed"}
+    out.update({f"eval.{k}": v for k, v in (resolved.get("eval") or {}).items() if k in EVAL_RECIPE})
+    out.update(flat_settings(resolved.get("planners") or {}, "planners"))
+    study = {k: v for k, v in (resolved.get("study") or {}).items() if k not in (*STUDY_OPERATIONAL, *extends)}
+    out.update(flat_settings(study, "study"))
+    return out
+
+
+def recipe_changes(stored: Mapping[str, Any], now: Mapping[str, Any]) -> list[str]:
+    """``key: stored -> now`` for each recipe setting that differs (empty: the same study): changed values
+    first, then keys only one side has (the generator's, when ``env.map`` moves to or from ``generated``)."""
+    changes = flat_changes(stored, now)
+    return sorted(changes, key=lambda c: "(unset)" in c)
+
+
+def changed_study(name: str, storage: str, changes: list[str], taken: set[str]) -> ConfigError:
+    """The one-line refusal of a command whose recipe differs from the stored study's."""
+    n = 2
+    while f"{name}-{n}" in taken:
+        n += 1
+    shown = "; ".join(changes[:6]) + (f"; and {len(changes) - 6} more" if len(changes) > 6 else "")
+    return ConfigError(f"study.name: study {name!r} in {storage} was run with other settings ({shown}); its "
+                       f"trials would not compare with this command's. study.name={name}-{n} starts a new study "
+                       "with these settings, or give the stored ones again")
 
 
 def _definition(cfg: DictConfig) -> Any:
@@ -90,8 +133,11 @@ def load_study(cfg: DictConfig, mlflow_uri: str) -> StudySettings:
     if grace <= heartbeat:
         raise ConfigError(f"study.grace_s: expected more than study.heartbeat_s ({heartbeat}), got {grace}")
     zero = s.get("zero_shot_map")
+    positive_int(s.get("zero_shot_steps_per_tile", 10), "study.zero_shot_steps_per_tile")
+    resolved = OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]), resolve=True)
     return StudySettings(
         name=str(s.name), storage=url, n_trials=n, max_trials=optional_positive_int(s.max_trials, "study.max_trials"),
         heartbeat_s=heartbeat, grace_s=grace, max_retry=int(s.max_retry), experiment=str(s.experiment),
         figures=boolean(s.figures, "study.figures"), zero_shot_map=str(zero) if zero else None,
+        recipe=study_recipe(resolved, tuple(getattr(definition, "extends", ()))),  # type: ignore[arg-type]
         section=OmegaConf.to_container(s, resolve=True), definition=definition, config=cfg)  # type: ignore[arg-type]

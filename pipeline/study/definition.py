@@ -18,6 +18,7 @@ import optuna
 from omegaconf import DictConfig
 
 from components.tracking.study_runs import ROLE_TAG
+from pipeline.study.ranking import Ranking, number, rank
 
 
 @dataclass
@@ -82,6 +83,13 @@ class StudyDefinition:
     direction = "minimize"
     #: What the objective is, for the study's results table (lower is better).
     objective_text = "lower is better"
+    #: ``study.*`` keys a later command of the same study may change: they add trials (a grid's
+    #: axes: more seeds, more variants) or pick them (a search space), and change no trial's
+    #: recipe. Any other difference from the stored study is refused
+    #: (:func:`pipeline.settings.study.recipe_changes`).
+    extends: tuple[str, ...] = ()
+    #: Runs-table columns of what the study varies, beside the default ones (``params.`shaping.base```).
+    columns: tuple[str, ...] = ()
 
     def check(self, cfg: DictConfig) -> None:
         """Refuse bad ``study.*`` values (ConfigError) before anything runs."""
@@ -118,13 +126,32 @@ class StudyDefinition:
     def run_trial(self, ctx: TrialContext) -> TrialResult:
         raise NotImplementedError
 
-    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path) -> list[Path]:
-        """The study's figures and table, written under ``out_dir``."""
+    def rankings(self, study: optuna.Study, cfg: DictConfig) -> list[Ranking]:
+        """The study's answer (:func:`pipeline.study.ranking.rank`), the first one the headline.
+
+        By default each scored trial on its own, by its objective (one value each); the studies
+        rank what they vary over its seeds.
+        """
+        done = completed(study)
+        apart = {trial_name(t): str(t.user_attrs["row"]["not_run"]) for t in done
+                 if t.user_attrs.get("row", {}).get("not_run")}
+        return [rank({trial_name(t): [t.value] for t in scored(study)}, what="trial", quantity="objective",
+                     statistic="mean", lower_is_better=self.direction == "minimize", apart=apart, fmt=number(4),
+                     key="objective")]
+
+    def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path,
+                  rankings: list[Ranking] | None = None) -> list[Path]:
+        """The study's figures and table, written under ``out_dir`` (``rankings``: :meth:`rankings`' answer)."""
         return []
 
 
 def _short(value: Any) -> str:
     return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+
+def trial_name(t: optuna.trial.FrozenTrial) -> str:
+    """A trial's name by what varies (its ``label`` attribute: ``ablation-no_es-s0``)."""
+    return str(t.user_attrs.get("label", f"trial {t.number}"))
 
 
 def completed(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:

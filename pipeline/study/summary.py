@@ -1,4 +1,4 @@
-"""What a study leaves at the end of each command: its figures, Optuna's plots, a table, the best.
+"""What a study leaves at the end of each command: its answer, figures, Optuna's plots, a table.
 
 Everything is written to the run folder and logged to the study's parent MLflow run
 (``optuna/`` for Optuna's plots, ``figures/`` for the study's own, ``trials.csv`` and
@@ -8,6 +8,7 @@ Everything is written to the run folder and logged to the study's parent MLflow 
 
 from __future__ import annotations
 
+import json
 import logging
 import warnings
 from pathlib import Path
@@ -21,6 +22,7 @@ import optuna  # noqa: E402
 
 from components.tracking.links import compare_url  # noqa: E402
 from components.tracking.study_runs import COMPARE_TAG, NOTE_TAG, ROLE_TAG, StudyRuns  # noqa: E402
+from components.tracking.tags import COLUMNS_TAG  # noqa: E402
 from pipeline.settings.study import StudySettings  # noqa: E402
 from pipeline.study.definition import StudyDefinition, best_trials, completed  # noqa: E402
 from pipeline.study.note import study_note  # noqa: E402
@@ -61,27 +63,43 @@ def counts(study: optuna.Study) -> dict[str, int]:
             "failed": states.count(S.FAIL), "running": states.count(S.RUNNING), "waiting": states.count(S.WAITING)}
 
 
+def optuna_best(study: optuna.Study) -> str | None:
+    """Optuna's best trial in words (several: a tie), or None when no trial scored."""
+    best = best_trials(study)
+    if not best:
+        return None
+    names = ", ".join(f"trial {t.number} {t.user_attrs.get('label', '')}".rstrip() for t in best[:3])
+    more = f" and {len(best) - 3} more" if len(best) > 3 else ""
+    return f"{names}{more} (objective {best[0].value:.4f}{f', a tie of {len(best)}' if len(best) > 1 else ''})"
+
+
 def summarize(study: optuna.Study, definition: StudyDefinition, s: StudySettings, runs: StudyRuns, parent: str,
               out_dir: Path) -> dict[str, Any]:
-    """Figures, plots, table, the best trial and the parent's description; the summary document.
+    """The answer, figures, plots, table and the parent's description; the summary document.
 
-    The parent logs no metrics (its chart view would show bookkeeping, not learning curves):
-    the counts and the best go into tags (``trials.<state>``, ``best.<param>``, ``best.objective``,
-    ``best.tie``) and into its description.
+    The answer (:meth:`StudyDefinition.rankings`) is written once and shown everywhere: the
+    parent's description, tags (``answer``, ``answer.verdict``, ``answer.best``) and metrics
+    (``answer/<key>/<name>/<statistic>``, ``/low``, ``/high``), the study's figures, the
+    Optuna study's user attributes (``answer``, ``ranking``, ``rankings``: what optuna-dashboard
+    shows) and the document this returns (printed by the task).
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     tally = counts(study)
-    doc: dict[str, Any] = {"study": s.name, "storage": s.storage,
-                           "parent_run_id": parent, **tally, "best_params": {}, "best_value": float("nan")}
+    rankings = definition.rankings(study, s.config) if completed(study) else []
+    docs = [r.as_dict() for r in rankings]
+    best = optuna_best(study)
+    doc: dict[str, Any] = {"study": s.name, "storage": s.storage, "parent_run_id": parent, **tally,
+                           "answer": docs[0]["sentence"] if docs else None, "rankings": docs, "optuna_best": best}
     tags: dict[str, Any] = {f"trials.{k}": v for k, v in tally.items()}
-    best = best_trials(study)
-    if best:
-        doc.update(best_params=best[0].params, best_value=best[0].value, best_trial=best[0].number,
-                   best_run_id=best[0].user_attrs.get("run_id"), tied=[t.number for t in best])
-        tags.update({f"best.{k}": v for k, v in best[0].params.items()}, **{"best.trial": best[0].number,
-                    "best.objective": best[0].value})
-        if len(best) > 1:
-            tags["best.tie"] = ", ".join(str(t.user_attrs.get("label", t.number)) for t in best)
+    if definition.columns:
+        tags[COLUMNS_TAG] = json.dumps(list(definition.columns))
+    if docs:
+        tags.update({"answer": docs[0]["sentence"], "answer.verdict": docs[0]["verdict"],
+                     "answer.best": ", ".join(docs[0]["best"])})
+        study.set_user_attr("answer", docs[0]["sentence"])
+        study.set_user_attr("ranking", docs[0]["lines"])
+        study.set_user_attr("rankings", docs)
+        runs.log_metrics(parent, {k: v for r in rankings for k, v in r.metrics().items()})
     table = out_dir / "trials.csv"
     study.trials_dataframe(attrs=("number", "value", "params", "state", "duration")).to_csv(table, index=False)
     runs.log_artifact(parent, table)
@@ -89,14 +107,14 @@ def summarize(study: optuna.Study, definition: StudyDefinition, s: StudySettings
     if s.figures:
         for path in optuna_plots(study, out_dir / "optuna"):
             runs.log_artifact(parent, path, "optuna")
-        for path in definition.summarize(study, s.config, out_dir):
+        for path in definition.summarize(study, s.config, out_dir, rankings):
             runs.log_artifact(parent, path, "figures")
             figures.append(f"figures/{path.name}")
     runs.log_json(parent, doc, "study.json")
     compare = compare_link(runs, parent)
     if compare is not None:
         tags[COMPARE_TAG] = compare[0]
-    tags[NOTE_TAG] = study_note(study, definition, s.zero_shot_map, tally, compare, figures)
+    tags[NOTE_TAG] = study_note(study, definition, s.zero_shot_map, tally, compare, figures, rankings, best)
     runs.set_tags(parent, tags)
     return doc
 

@@ -10,8 +10,13 @@ MLflow (``tracking.uri``, experiment ``study.experiment``): one parent run per s
 nested under it, each trial's training runs (one a seed, named by what varies:
 ``ablation-no_es-s0``), or one run of its own for a trial that trains nothing. Each holds
 the trial's ``study/objective`` beside its training metrics. The parent holds the study's
-settings, its description (the results table, the ranking, a link to the compare view),
-the best parameters (tags ``best.<param>``), Optuna's plots, the study's figures and table.
+settings, its description (the answer: :mod:`pipeline.study.ranking`; the results table, a
+link to the compare view), the answer's numbers as metrics, Optuna's plots, the study's
+figures and table.
+
+A study keeps its recipe (the settings its trials share: budget, maps, the seeds' training);
+a later command with another recipe is refused in one line naming the differences and the
+``study.name`` that starts a new study, so no ranking mixes trials of two recipes.
 """
 
 from __future__ import annotations
@@ -19,6 +24,8 @@ from __future__ import annotations
 import json
 import logging
 import time
+from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import optuna
@@ -26,7 +33,7 @@ import optuna
 from components.tracking.study_runs import StudyRuns
 from pipeline.runs.outputs import output_dir
 from pipeline.settings.load import Settings
-from pipeline.settings.study import StudySettings
+from pipeline.settings.study import StudySettings, changed_study, recipe_changes
 from pipeline.study.grid import planned_trials, sampler_seed
 from pipeline.study.objective import TrialFailed, make_objective
 from pipeline.study.stale import watch_stale_trials
@@ -36,6 +43,8 @@ from pipeline.study.summary import summarize
 log = logging.getLogger(__name__)
 #: Study user attribute: tracking URI -> the parent run's id there.
 PARENT_ATTR = "mlflow_parent_runs"
+#: Study user attribute: the recipe its trials share (:func:`pipeline.settings.study.study_recipe`).
+RECIPE_ATTR = "recipe"
 
 
 def study_task(settings: Settings) -> dict[str, Any]:
@@ -46,12 +55,13 @@ def study_task(settings: Settings) -> dict[str, Any]:
     definition, cfg = s.definition, s.config
     storage = open_storage(s)
     study, created = open_study(storage, s.name, definition.direction)
+    check_recipe(study, created, s, storage)
     study.sampler = definition.sampler(cfg, sampler_seed(settings.seed, s, study))
     study.pruner = definition.pruner(cfg)
     if created:
         for params in definition.initial_trials(cfg):
             study.enqueue_trial(params)
-    runs = StudyRuns(settings.tracking.uri, s.experiment, settings.tracking.artifacts)
+    runs = StudyRuns(settings.tracking.uri, s.experiment, settings.tracking.artifacts, study=s.name)
     parent = parent_run(study, runs, created, s)
     watch_stale_trials(storage, runs, parent, s.name)
     out_dir = output_dir()
@@ -62,21 +72,61 @@ def study_task(settings: Settings) -> dict[str, Any]:
     log.info("study %s: %d trials to run (%d stored) on %s", s.name, n, len(study.trials), s.storage)
     try:
         if n:
-            study.optimize(make_objective(definition, s, runs, parent, out_dir), n_trials=n,
-                           catch=(TrialFailed,), callbacks=callbacks, gc_after_trial=True)
+            with quiet_optuna():  # its "Best is trial N" line names one seed's trial, not the study's answer
+                study.optimize(make_objective(definition, s, runs, parent, out_dir), n_trials=n,
+                               catch=(TrialFailed,), callbacks=[*callbacks, log_trial], gc_after_trial=True)
     except BaseException:
         runs.finish(parent, "KILLED")
         raise
     doc = summarize(study, definition, s, runs, parent, out_dir)
     runs.finish(parent)
     (out_dir / "study.json").write_text(json.dumps(doc, indent=2, default=str))
-    best = f"best {doc['best_params']} (objective {doc['best_value']:.4g})" if doc["best_params"] else "no trial scored"
-    if len(doc.get("tied", [])) > 1:
-        best = f"a tie: trials {doc['tied']} share the best objective {doc['best_value']:.4g}"
-    print(f"study {s.name}: {doc['complete']} complete, {doc['pruned']} pruned, {doc['failed']} failed, "
-          f"{doc['running']} running, {doc['waiting']} waiting of {doc['trials']} trials; {best}; "
-          f"figures in {out_dir}")
+    print(summary_text(doc, s.name, out_dir))
     return doc
+
+
+def check_recipe(study: optuna.Study, created: bool, s: StudySettings, storage: optuna.storages.BaseStorage) -> None:
+    """Keep the new study's recipe; refuse a command whose recipe differs from the stored one's."""
+    stored = study.user_attrs.get(RECIPE_ATTR)
+    if created or stored is None:  # a study stored before recipes were kept takes this command's
+        study.set_user_attr(RECIPE_ATTR, dict(s.recipe))
+        return
+    changes = recipe_changes(stored, s.recipe)
+    if changes:
+        raise changed_study(s.name, s.storage, changes, set(optuna.get_all_study_names(storage)))
+
+
+@contextmanager
+def quiet_optuna():
+    """Optuna's own INFO lines off for a while (:func:`log_trial` says what a trial gave)."""
+    level = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        yield
+    finally:
+        optuna.logging.set_verbosity(level)
+
+
+def log_trial(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+    """One line a finished trial: its name, state and objective (the answer comes per variant, at the end)."""
+    value = "" if trial.value is None else f", objective {trial.value:.4f}"
+    log.info("trial %d (%s) %s%s", trial.number, trial.user_attrs.get("label", "?"), trial.state.name.lower(), value)
+
+
+def summary_text(doc: dict[str, Any], name: str, out_dir: Path) -> str:
+    """What the command prints at the end: each ranking a line an entry (the Optuna study's ``ranking``
+    attribute holds the first one's lines), its verdict, then the counts and Optuna's best."""
+    lines = []
+    for r in doc.get("rankings", []):
+        lines += [f"study {name}: {r['title']}", *(f"  {line}" for line in r["lines"]), r["sentence"]]
+        lines += [f"not ranked: {a['name']} ({a['why']})" for a in r["apart"]]
+    optuna_best = doc.get("optuna_best")
+    best = (f"Optuna's best trial (one trial, not the answer above): {optuna_best}" if optuna_best
+            else "no trial scored")
+    lines.append(f"study {name}: {doc['complete']} complete, {doc['pruned']} pruned, {doc['failed']} failed, "
+                 f"{doc['running']} running, {doc['waiting']} waiting of {doc['trials']} trials; {best}; "
+                 f"figures in {out_dir}")
+    return "\n".join(lines)
 
 
 def parent_run(study: optuna.Study, runs: StudyRuns, created: bool, s: StudySettings) -> str:

@@ -8,6 +8,6 @@
 """
 
 from pipeline.train.session import train
-from pipeline.train.task import train_task
+from pipeline.train.task import describe_run, train_task
 
-__all__ = ["train", "train_task"]
+__all__ = ["describe_run", "train", "train_task"]

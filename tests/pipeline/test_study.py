@@ -54,12 +54,20 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
         assert {"study/objective", "study/frames_share", "zeroshot/coverage", "summary/solved"} <= set(r.data.metrics)
         assert not [k for k in r.data.metrics if "empty5x5" in k or k.startswith("zero_shot")]
         assert 1.0 <= float(r.data.params["shaping.base"]) <= 3.0
-    assert not parent.data.metrics  # its chart view is the training runs', not bookkeeping
-    assert float(parent.data.tags["best.objective"]) == pytest.approx(study.best_value)
+    # The answer, said once and shown the same everywhere: the printed summary, the parent's description and
+    # tags, its metrics (the answer's numbers, nothing else) and the Optuna study's user attributes.
+    answer = study.user_attrs["answer"]
+    assert parent.data.tags["answer"] == answer and answer in first.stdout
+    assert set(parent.data.metrics) == {f"answer/objective/{n}/{s}" for t in study.trials
+                                        for n in [f"{t.params['shaping.base']:.3g}_trial_{t.number}"]
+                                        for s in ("mean", "low", "high")}
+    # One seed each: no spread to judge a gap by, so never a "best" (tiny budgets often tie exactly).
+    assert study.user_attrs["rankings"][0]["verdict"] in ("tie", "no clear winner")
     note = parent.data.tags["mlflow.note.content"]
+    assert f"**{answer}**" in note and all(f"  {line}\n" in first.stdout for line in study.user_attrs["ranking"])
     assert "| trial | state | objective | frames to solve | solved seeds | zero-shot coverage (empty5x5) |" in note
     assert all(f"| {name} | COMPLETE |" in note for name in names)
-    assert ("**A tie:**" in note) == ("best.tie" in parent.data.tags) and ("**Best:**" in note or "**A tie:**" in note)
+    assert "Best is trial" not in first.stderr  # Optuna's own line names one trial as if it were the answer
     assert f"({parent.data.tags['study.compare_url']})" in note and "#/compare-runs?runs=" in note
     client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("cleaning-robot-shaping")
@@ -84,6 +92,12 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
     assert sorted(int(r.data.tags["trial"]) for r in roles["train"]) == [0, 1, 2, 3]
     assert {t.user_attrs["run_id"] for t in study.trials} == {r.info.run_id for r in roles["train"]}
     assert roles["parent"][0].data.tags["mlflow.note.content"].count(" | COMPLETE | ") == 4
+
+    # Another budget is another study: refused in one line naming the difference and the key that starts one.
+    changed = cli(shaping_args(study_overrides, tmp_path, **{"train.frames": "3072"}), tmp_path)
+    assert changed.returncode == 2 and len(changed.stderr.strip().splitlines()) == 1, changed.stderr[-2000:]
+    assert "train.frames: 2048 -> 3072" in changed.stderr and "study.name=shaping-2 starts a new study" in changed.stderr
+    assert len(optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db").trials) == 4
 
 
 @pytest.mark.parametrize("arg, message", [

@@ -1,53 +1,92 @@
-"""The study parent's description: results table, ranking, ties, trials that could not be scored."""
+"""The study parent's description: the answer per what the study varies, with its spread, then the trials."""
 
 from __future__ import annotations
 
+import math
+
 import optuna
+from omegaconf import OmegaConf
 
 from pipeline.study.note import study_note
-from pipeline.study.summary import counts
+from pipeline.study.summary import counts, optuna_best
 from studies.ablation import AblationStudy
-from pipeline.study.definition import best_trials
 from studies.shaping import ShapingStudy
 
 FLOAT = optuna.distributions.FloatDistribution(1.0, 3.0)
+CFG = OmegaConf.create({"env": {"map": "generated"},
+                        "study": {"variants": ["original", "no_rs", "all"], "zero_shot_map": "living20"}})
 
 
-def trial(value: float | None, label: str, row: dict, state=optuna.trial.TrialState.COMPLETE, **params):
+def trial(value: float | None, label: str, row: dict, state=optuna.trial.TrialState.COMPLETE, attrs=None, **params):
     dists = {k: FLOAT if isinstance(v, float) else optuna.distributions.CategoricalDistribution([v])
              for k, v in params.items()}
     return optuna.trial.create_trial(state=state, value=value, params=params, distributions=dists,
-                                     user_attrs={"label": label, "row": {**row, "objective": value}})
+                                     user_attrs={"label": label, "row": {**row, "objective": value}, **(attrs or {})})
 
 
-def test_study_note__tied_trials_are_reported_as_a_tie_not_a_best():
-    study = optuna.create_study(study_name="shaping")
-    row = {"frames_to_solve": None, "solved": "0/1", "zeroshot_coverage": 0.25, "zeroshot_distance_m": 19699.57209735}
-    for r in (1.5, 2.43, 2.9):
-        study.add_trial(trial(1.75048828125, f"shaping-R{r:.3g}-s0", row, **{"shaping.base": r}))
-    study.add_trial(trial(None, "shaping-R1.2-s0", {}, state=optuna.trial.TrialState.RUNNING, **{"shaping.base": 1.2}))
-    assert len(best_trials(study)) == 3
-    note = study_note(study, ShapingStudy(), "living20", counts(study), ("#/compare-runs?runs=x", 3), ["figures/a.png"])
-    assert "## study=shaping: 4 trials (3 complete, 1 running, 0 failed, 0 pruned, 0 waiting)" in note
-    assert "| shaping-R2.43-s0 | COMPLETE | 1.7505 | - | 0/1 | 0.250 | 19,699.6 |" in note  # rounded for reading
-    assert "| shaping-R1.2-s0 | RUNNING | - | - | - | - | - |" in note
-    assert "**A tie:** 3 trials share the best objective 1.7505 (shaping-R1.5-s0, shaping-R2.43-s0, shaping-R2.9-s0)" \
-        in note and "**Best:**" not in note
-    assert "[Compare the study's 3 training runs](#/compare-runs?runs=x)" in note and "`figures/a.png`" in note
+def seed_record(solved: int | None, coverage: float | None) -> dict:
+    zero = {} if coverage is None else {"living20": {"coverage": coverage, "reachable_tiles": 341, "steps": 500.0,
+                                                     "distance_m": 200.0}}
+    return {"solved_at_frames": solved, "zero_shot": zero, "curve": []}
 
 
-def test_study_note__a_variant_whose_zero_shot_did_not_run_shows_not_run_and_is_left_out_of_the_ranking():
+def ablation_study() -> optuna.Study:
+    """The issue's ablation, by hand: original solves fastest but cannot play living20; no_rs and all tie."""
     study = optuna.create_study(study_name="ablation")
-    not_run = "not run: the original input is sized by empty5x5, so its policy cannot read living20"
-    study.add_trial(trial(0.5, "ablation-original-s0", {"frames_to_solve": 4096.0, "solved": "1/1",
-                                                          "zeroshot_coverage": "not run",
-                                                          "zeroshot_distance_m": "not run", "not_run": not_run},
-                          variant="original", seed=0))
-    study.add_trial(trial(0.9, "ablation-all-s0", {"frames_to_solve": 8192.0, "solved": "1/1",
-                                                     "zeroshot_coverage": 0.95, "zeroshot_distance_m": 210.0},
-                          variant="all", seed=0))
-    note = study_note(study, AblationStudy(), "living20", counts(study), None, [])
-    assert "| ablation-original-s0 | COMPLETE | 0.5000 | 4,096 | 1/1 | not run | not run |" in note
-    assert "**Best:** ablation-all-s0 (objective 0.9000)" in note  # not original, whose objective lacks a part
-    assert f"Not ranked: ablation-original-s0 (zero-shot {not_run})" in note
-    assert [t.number for t in best_trials(study)] == [1]
+    runs = {"original": [(100_000, None), (120_000, None), (110_000, None)],
+            "no_rs": [(300_000, 0.90), (None, 0.95), (280_000, 0.92)],
+            "all": [(300_000, 0.99), (250_000, 0.97), (330_000, 0.98)]}
+    for variant, seeds in runs.items():
+        for seed, (solved, coverage) in enumerate(seeds):
+            share = (solved or 4_000_001) / 4_000_000
+            attrs = {"seed_record": seed_record(solved, coverage)}
+            if coverage is None:
+                attrs["zero_shot_note"] = "not run: the original input is sized by generated rooms"
+            row = {"frames_to_solve": solved, "solved": f"{int(solved is not None)}/1",
+                   "zeroshot_coverage": "not run" if coverage is None else coverage}
+            study.add_trial(trial(share, f"ablation-{variant}-s{seed}", row, attrs=attrs, variant=variant, seed=seed))
+    return study
+
+
+def test_ablation_note__frames_to_solve_per_variant_with_the_range_and_a_verdict_first():
+    study = ablation_study()
+    rankings = AblationStudy().rankings(study, CFG)
+    note = study_note(study, AblationStudy(), "living20", counts(study), ("#/compare-runs?runs=x", 9),
+                      ["figures/fig9_steps.png"], rankings, optuna_best(study))
+    solve, zero = rankings
+    # Per variant, not per seed: original's median 110,000 is clear of the others' ranges.
+    assert solve.sentence == ("Best: variant original has the best median frames to solve on generated (110,000); "
+                              "its range over the seeds (100,000 to 120,000) is clear of every other.")
+    assert "| =2 | no_rs | 300,000 | 280,000 to never | 3 | 300,000, never, 280,000 |" in note
+    assert "| =2 | all | 300,000 | 250,000 to 330,000 | 3 | 300,000, 250,000, 330,000 |" in note  # a tie said
+    assert zero.verdict == "best" and zero.best == ["all"] and zero.apart[0][0] == "original"
+    assert "Not ranked: original (not run: the original input is sized by generated rooms)." in note
+    lines = note.splitlines()
+    assert lines[0] == "## study=ablation: 9 trials (9 complete, 0 running, 0 failed, 0 pruned, 0 waiting)"
+    assert lines[2] == f"**{solve.sentence}**"  # the verdict is the first thing the collapsed description shows
+    assert note.index(zero.sentence) < note.index("### Trials")
+    assert "Optuna's best trial (one trial, not the answer above" in note and "trial 0 ablation-original-s0" in note
+    assert "| ablation-original-s0 | COMPLETE | 0.0250 | 100,000 | 1/1 | not run |" in note
+    assert "[Compare the study's 9 training runs](#/compare-runs?runs=x)" in note and "`figures/fig9_steps.png`" in note
+
+
+def test_shaping_note__r_values_whose_seed_ranges_overlap_are_no_clear_winner():
+    study = optuna.create_study(study_name="shaping")
+    # The issue: R=2.43 "best" at 1.9623 against 1.9646, 1.9657, 1.9762, each seed spanning more than the gaps.
+    for r, seeds in ((2.43, [1.94, 1.9846]), (1.5, [1.93, 1.9992]), (2.9, [1.95, 1.9814]), (1.2, [1.96, 1.9924])):
+        study.add_trial(trial(sum(seeds) / 2, f"shaping-R{r:.3g}-s0,1", {}, attrs={"seed_objectives": seeds},
+                              **{"shaping.base": r}))
+    study.add_trial(trial(None, "shaping-R1.7-s0,1", {}, state=optuna.trial.TrialState.RUNNING, **{"shaping.base": 1.7}))
+    [r] = ShapingStudy().rankings(study, CFG)
+    assert [e.name for e in r.entries] == ["2.43 (trial 0)", "1.5 (trial 1)", "2.9 (trial 2)", "1.2 (trial 3)"]
+    assert r.verdict == "no clear winner" and r.entries[0].centre == study.best_value  # the mean: Optuna's value
+    assert r.rows()[0] == ["1", "2.43 (trial 0)", "1.9623", "1.9400 to 1.9846", "2", "1.9400, 1.9846"]
+    note = study_note(study, ShapingStudy(), "suite:dev", counts(study), None, [], [r], optuna_best(study))
+    assert f"**{r.sentence}**" in note and "overlaps those of 1.5 (trial 1), 2.9 (trial 2), 1.2 (trial 3)" in note
+    assert "| shaping-R1.7-s0,1 | RUNNING | - |" in note
+
+
+def test_study_note__nothing_scored_says_so():
+    study = optuna.create_study(study_name="shaping")
+    note = study_note(study, ShapingStudy(), None, counts(study), None, [], [], None)
+    assert "**No trial finished with a score yet.**" in note and not math.isnan(len(note))

@@ -1,7 +1,7 @@
 # study=ablation: the paper's five variants x seeds on env.map (Fig. 9), then zero-shot on
 # zero_shot_map (Fig. 10: tiles left; Fig. 11: the paths side by side). A grid: nothing searched.
 defaults:
-  - _common
+  - /study_common@_here_
   - _self_
 name: ablation
 definition:

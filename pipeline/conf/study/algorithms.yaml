@@ -1,6 +1,6 @@
 # study=algorithms: PPO against DQN and Dueling DQN on env.map (Fig. 5), every seed. A grid.
 defaults:
-  - _common
+  - /study_common@_here_
   - _self_
 name: algorithms
 definition:

@@ -5,7 +5,7 @@
 # zero_shot_map (suite:dev: the mean over its first zero_shot_rooms rooms; never living20 or
 # suite:test, which report the results). Lower is better. The pruner reads the greedy checks during training.
 defaults:
-  - _common
+  - /study_common@_here_
   - _self_
 name: shaping
 definition:

@@ -1,7 +1,7 @@
 # study=sizes: the original full-grid PPO against TL+DNUT (variant=all) on empty square
 # rooms from 3x3 to 7x7 (Fig. 6). Solved: greedy within optimum + 2 steps. A grid.
 defaults:
-  - _common
+  - /study_common@_here_
   - _self_
 name: sizes
 definition:

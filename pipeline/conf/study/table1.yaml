@@ -2,7 +2,7 @@
 # (Table I beside the paper's numbers). A grid over maps; the policy is study.checkpoint,
 # or (null) one trained here once: variant=all on env.map, seed 0.
 defaults:
-  - _common
+  - /study_common@_here_
   - _self_
 name: table1
 definition:
