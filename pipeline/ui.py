@@ -13,6 +13,7 @@ Usage: ``python -m pipeline.ui [tracking.uri=sqlite:///mlflow.db] [host=127.0.0.
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from collections.abc import Sequence
@@ -20,10 +21,11 @@ from collections.abc import Sequence
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
-from components.tracking.links import run_page_url, runs_table_url
+from components.tracking.links import run_page_url
 from components.tracking.schema import OBJECTIVE
 from components.tracking.store import DEFAULT_URI, default_uri, store_error
-from components.tracking.tags import COMPARE_TAG, ROLE_TAG
+from components.tracking.tags import COLUMNS_TAG, COMPARE_TAG, ROLE_TAG
+from components.tracking.views import default_view, experiment_kind
 
 KEYS = {"tracking.uri": None, "host": "127.0.0.1", "port": "5000", "serve": "true"}
 
@@ -44,7 +46,11 @@ def parse(argv: Sequence[str]) -> dict[str, str | None]:
 
 
 def links(uri: str, base: str) -> list[tuple[str, str]]:
-    """``(what, address)`` for every experiment of the store and every study parent in it."""
+    """``(what, address)`` for every experiment of the store and every study parent in it.
+
+    Each experiment's runs table opens on a default view saved on the experiment
+    (:func:`components.tracking.views.default_view`): the columns that answer, not Dataset or Source.
+    """
     client = MlflowClient(tracking_uri=uri)
     out = []
     for exp in sorted(client.search_experiments(), key=lambda e: int(e.experiment_id) if e.experiment_id.isdigit()
@@ -54,10 +60,13 @@ def links(uri: str, base: str) -> list[tuple[str, str]]:
         parents = client.search_runs([exp.experiment_id], f"tags.{ROLE_TAG} = 'parent'",
                                      order_by=["attributes.start_time ASC"])
         if parents:  # a study's experiment: its training runs as rows, best objective first
-            out.append((f"{exp.name}: training runs, best first", base + runs_table_url(
-                exp.experiment_id, f"tags.{ROLE_TAG} = 'train'", f"metrics.`{OBJECTIVE}`")))
+            columns = json.loads(parents[-1].data.tags.get(COLUMNS_TAG, "[]"))
+            out.append((f"{exp.name}: training runs, best first", base + default_view(
+                client, exp.experiment_id, "study", f"tags.{ROLE_TAG} = 'train'", f"metrics.`{OBJECTIVE}`",
+                columns=columns)))
         else:
-            out.append((f"{exp.name}: runs table", base + runs_table_url(exp.experiment_id)))
+            kind = experiment_kind(client, exp.experiment_id, exp.tags, exp.name)
+            out.append((f"{exp.name}: runs table", base + default_view(client, exp.experiment_id, kind)))
         for parent in parents:
             name = parent.info.run_name
             out.append((f"{name}: results table", base + run_page_url(exp.experiment_id, parent.info.run_id)))

@@ -63,6 +63,28 @@ def _num(value: object) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
+def suite_markdown(doc: Mapping[str, object]) -> str:
+    """The aggregate table as Markdown (a suite run's description): each planner once, the numbers
+    rounded (ratios ``median / p90`` to 3 decimals), the cleaning-time prices and the notes below."""
+    head = ["planner", "rooms", "cleaned", "capped", "collisions", "coverage",
+            *(f"{_LABELS[r]} median / p90" for r in RATIOS)]
+    rows = [[str(a["planner"]), str(a["rooms"]), str(a["rooms_cleaned"]), str(a["capped"]), str(a["collisions"]),
+             "-" if a.get("coverage_mean") is None else f"{100 * float(a['coverage_mean']):.1f}%",  # type: ignore[arg-type]
+             *(f"{_num(a[f'{r}_median'])} / {_num(a[f'{r}_p90'])}" for r in RATIOS)]
+            for a in doc["aggregates"]]  # type: ignore[union-attr]
+    rooms: Sequence[object] = doc["rooms"]  # type: ignore[assignment]
+    lines = [f"### suite:{doc['suite']}: {len(rooms)} rooms, {doc['episodes']} episode(s) a room and planner", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head), *("| " + " | ".join(r) + " |" for r in rows), ""]
+    lines.append("cleaned: rooms where every episode cleaned every reachable tile; capped: episodes cut at the "
+                 "room's cap; ratios over the rooms: distance over the room's lower bound, distance, rotations and "
+                 "cleaning time over Zigzag's in the same room, distance over the best classical planner's.")
+    if "speed_mps" in doc:
+        lines.append(f"Cleaning time: distance / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s per "
+                     "45 degrees.")
+    lines += [str(n) for n in doc.get("notes", [])]  # type: ignore[union-attr]
+    return "\n".join(lines) + "\n"
+
+
 def format_suite_table(doc: Mapping[str, object]) -> str:
     """The terminal table of a suite's aggregates (ratios as ``median / p90``)."""
     head = ["planner", "rooms", "cleaned", "capped", "collisions", *(f"{_LABELS[r]} med/p90" for r in RATIOS)]

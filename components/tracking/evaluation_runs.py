@@ -28,6 +28,7 @@ from mlflow.tracking import MlflowClient
 from components.tracking.mlflow_run import flatten
 from components.tracking.schema import planner_metrics
 from components.tracking.store import RUN_KEY_TAG, experiment_id, runs_with_tags, unique_run_name
+from components.tracking.tags import MAX_TAG, NOTE_TAG
 
 KEY_TAG, KIND_TAG, PARENT_TAG = "eval_key", "kind", "mlflow.parentRunId"
 #: Where an evaluation comes from: ``baselines`` (a training run's) or ``evaluate`` (``task=evaluate``).
@@ -62,16 +63,21 @@ def find_evaluation(client: MlflowClient, experiment: str, key: str) -> Evaluati
 
 def log_run(client: MlflowClient, experiment: str, name: str, tags: Mapping[str, Any],
              params: Mapping[str, Any], metrics: Mapping[str, float], files: list[tuple[Path, str | None]],
-             parent: str | None = None, finish: bool = True) -> str:
+             parent: str | None = None, finish: bool = True, start_time: int | None = None,
+             description: str | None = None) -> str:
     """Log one finished run through the client (no active run touched); returns its id.
 
     ``files`` are ``(path, artefact folder)`` pairs; ``parent`` nests the run; ``finish``
-    False leaves it RUNNING (the caller terminates it).
+    False leaves it RUNNING (the caller terminates it). ``start_time`` (ms since the epoch:
+    when the work began) makes the run's duration the work's, not the logging's;
+    ``description`` is its Markdown description.
     """
     all_tags = {k: str(v) for k, v in tags.items()}
     if parent is not None:
         all_tags[PARENT_TAG] = parent
-    run = client.create_run(experiment, run_name=name, tags=all_tags)
+    if description:
+        all_tags[NOTE_TAG] = description[:MAX_TAG]
+    run = client.create_run(experiment, run_name=name, tags=all_tags, start_time=start_time)
     run_id = run.info.run_id
     try:
         flat, now = flatten(params), int(time.time() * 1000)
@@ -93,7 +99,8 @@ def log_evaluation(uri: str, experiment: str, doc: Mapping[str, Any], *, name: s
                    planner_params: Mapping[str, Mapping[str, Any]] | None = None, key: str | None = None,
                    files: list[Path] | None = None, pictures: Mapping[str, Path] | None = None,
                    extra_metrics: Mapping[str, Mapping[str, float]] | None = None,
-                   parent_run_id: str | None = None, artifacts: str | None = None) -> EvaluationRuns:
+                   parent_run_id: str | None = None, artifacts: str | None = None, start_time: int | None = None,
+                   description: str | None = None) -> EvaluationRuns:
     """Log a results document (one room) as a room run with a child run per planner.
 
     Args:
@@ -111,9 +118,11 @@ def log_evaluation(uri: str, experiment: str, doc: Mapping[str, Any], *, name: s
         extra_metrics: per planner, more metrics for its child (e.g. a suite's aggregates).
         parent_run_id: nest the room run under this run (a suite, a study).
         artifacts: artefact root of a new experiment.
+        start_time: when the evaluation began (ms since the epoch): the room run's duration is then true.
+        description: the room run's description (Markdown: its table).
     """
     client = MlflowClient(tracking_uri=uri)
-    exp = experiment_id(client, experiment, uri, artifacts)
+    exp = experiment_id(client, experiment, uri, artifacts, kind="evaluate")
     if key is not None:
         found = find_evaluation(client, exp, key)
         if found is not None:
@@ -124,7 +133,7 @@ def log_evaluation(uri: str, experiment: str, doc: Mapping[str, Any], *, name: s
     room_files = [(Path(f), None) for f in files or []] + [(p, "pictures") for p in pictures.values()]
     room_tags = {**base_tags, KIND_TAG: "room", RUN_KEY_TAG: name}
     parent = log_run(client, exp, unique_run_name(client, exp, name), room_tags, params or {}, {}, room_files,
-                     parent_run_id, finish=False)
+                     parent_run_id, finish=False, start_time=start_time, description=description)
     children = {}
     try:  # the room run finishes last, so a stored FINISHED room run has all its children
         for entry in doc["planners"]:

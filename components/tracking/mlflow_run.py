@@ -53,7 +53,7 @@ class _RunLogger(MLFlowLogger):
             self.id = run.info.experiment_id
             return run
         self.id = experiment_id(MlflowClient(self.log_dir), self._mlflow_kwargs["name"], self.log_dir,
-                                self._options.get("artifacts"))
+                                self._options.get("artifacts"), kind="train")
         return mlflow.start_run(experiment_id=self.id, run_name=self._run_name, tags=self._run_tags, nested=nested,
                                 parent_run_id=parent, description=self._options.get("description"),
                                 log_system_metrics=system)

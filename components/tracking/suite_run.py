@@ -1,7 +1,8 @@
 """A suite evaluation as MLflow runs: one run for the suite, a child run per planner.
 
 The suite's run (tags ``kind=suite``, ``suite``, ``run_key``; named
-``evaluate-suite-<name>-s<seed>``, later ones ``-r2``, ...) holds every aggregate as
+``evaluate-suite-<name>-s<seed>``, later ones ``-r2``, ...; its description the aggregate
+table, rounded; its duration the evaluation's) holds every aggregate as
 ``suite/<planner>/<field>`` (the fields of
 :data:`~components.evaluation.aggregate.AGGREGATE_FIELDS`), the params and the files
 (``results.json``, ``rooms.csv``, ``suite.png``). Each planner's child run (tags
@@ -25,7 +26,7 @@ from components.tracking.store import RUN_KEY_TAG, experiment_id, unique_run_nam
 
 def log_suite(doc: Mapping[str, object], *, uri: str, experiment: str, run_name: str,
               params: Mapping[str, object] | None = None, files: Sequence[Path] = (),
-              artifacts: str | None = None) -> str:
+              artifacts: str | None = None, start_time: int | None = None, description: str | None = None) -> str:
     """Log a suite ``results.json`` document (see :mod:`components.evaluation.suite_report`).
 
     Args:
@@ -36,12 +37,14 @@ def log_suite(doc: Mapping[str, object], *, uri: str, experiment: str, run_name:
         params: more params (seed, ...).
         files: artefacts of the suite run.
         artifacts: artefact root of a new experiment (``None``: beside a local store).
+        start_time: when the evaluation began (ms since the epoch): the suite run's duration is then true.
+        description: the suite run's description (Markdown: the aggregate table).
 
     Returns:
         The suite run's id.
     """
     client = MlflowClient(tracking_uri=uri)
-    exp = experiment_id(client, experiment, uri, artifacts)
+    exp = experiment_id(client, experiment, uri, artifacts, kind="evaluate")
     suite = str(doc["suite"])
     tags = {"task": "evaluate", "suite": suite, SOURCE_TAG: "evaluate", "episodes": str(doc["episodes"])}
     aggregates: Sequence[Mapping[str, object]] = doc["aggregates"]  # type: ignore[assignment]
@@ -49,7 +52,7 @@ def log_suite(doc: Mapping[str, object], *, uri: str, experiment: str, run_name:
                   "rooms": len(doc["rooms"]), **(params or {})}  # type: ignore[arg-type]
     parent = log_run(client, exp, unique_run_name(client, exp, run_name),
                      {**tags, KIND_TAG: "suite", RUN_KEY_TAG: run_name}, run_params, aggregate_metrics(aggregates),
-                     [(Path(f), None) for f in files], finish=False)
+                     [(Path(f), None) for f in files], finish=False, start_time=start_time, description=description)
     try:
         for agg in aggregates:
             planner = str(agg["planner"])

@@ -150,8 +150,9 @@ tracking:
   eval_experiment: ${tracking.experiment}-evaluate
   # Artefact root of new experiments (null: beside a local store, e.g. ./mlartifacts next to mlflow.db).
   artifacts: null
-  # CPU, memory and disk as system/* metrics, sampled every 10 s.
-  system_metrics: true
+  # CPU, memory and disk as system/* metrics, sampled every 10 s (off by default: MLflow lists
+  # them first on a run's page, and a run shorter than 10 s has none, a row of NaN in the compare view).
+  system_metrics: false
   # Register each training run's policy as <model_prefix>-<algo>-<variant> in the model registry.
   register_model: true
   # A run that learned nothing (0 finished episodes, ES kept no data, weights unchanged) is

@@ -20,6 +20,7 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from components.env.maps.grid_map import GridMap
+from components.evaluation.table_i import table_markdown
 from components.tracking.evaluation_runs import SOURCE_TAG, EvaluationRuns, evaluation_key, log_evaluation
 from components.tracking.mlflow_run import TrackedRun
 from components.tracking.store import NAME_TAG, RUN_KEY_TAG, experiment_id, store_error, unique_run_name
@@ -52,7 +53,7 @@ def _open_train_run(settings: Settings, tags: Mapping[str, Any], run_id: str | N
     with store_lock(t.uri):  # the name is picked and taken at once: concurrent runs of a key get distinct names
         if run_id is None:
             client = MlflowClient(tracking_uri=t.uri)
-            exp = experiment_id(client, t.experiment, t.uri, t.artifacts)
+            exp = experiment_id(client, t.experiment, t.uri, t.artifacts, kind="train")
             name = unique_run_name(client, exp, shown, tag=NAME_TAG if shown != run_key else RUN_KEY_TAG)
         try:
             return TrackedRun(t.uri, t.experiment, name, {**tags, **t.tags, **name_tags}, run_id=run_id,
@@ -71,7 +72,8 @@ def map_fingerprint(gmap: GridMap) -> str:
 def log_room(settings: Settings, gmap: GridMap, doc: Mapping[str, Any], *, planners: Sequence[str],
              episodes: int, max_steps: int, params: Mapping[str, Any], folder: Path | None,
              files: Sequence[Path] = (), extra_metrics: Mapping[str, Mapping[str, float]] | None = None,
-             parent_run_id: str | None = None, reuse: bool = True, kind: str = "evaluate") -> EvaluationRuns:
+             parent_run_id: str | None = None, reuse: bool = True, kind: str = "evaluate",
+             start_time: int | None = None, description: str | None = None) -> EvaluationRuns:
     """Log ``doc`` restricted to ``planners`` as a room run of ``tracking.eval_experiment``.
 
     ``reuse``: an identical evaluation already stored (same room, planner settings,
@@ -79,7 +81,9 @@ def log_room(settings: Settings, gmap: GridMap, doc: Mapping[str, Any], *, plann
     depend on a checkpoint is never reused (``policy``). The room run is named
     ``<kind>-<map>-s<seed>`` (``evaluate``, or ``baselines`` for a training run's), its
     planner children ``<kind>-<planner>-<map>``; all carry the tags ``source`` (the kind)
-    and ``episodes`` (how many episodes each number averages).
+    and ``episodes`` (how many episodes each number averages). The room run's description
+    is its table (Table I's columns, rounded; ``description`` replaces it), its duration the
+    evaluation's when ``start_time`` (ms since the epoch) says when it began.
     """
     t, seed, registry = settings.tracking, settings.seed, settings.planners
     sub = dict(doc, planners=[p for p in doc["planners"] if p["planner"] in planners])
@@ -98,4 +102,5 @@ def log_room(settings: Settings, gmap: GridMap, doc: Mapping[str, Any], *, plann
                               params={**params, "eval.planners": list(planners)},
                               planner_params={p: planner_params(registry, p) for p in planners}, key=key,
                               files=list(files), pictures=pictures, extra_metrics=extra_metrics,
-                              parent_run_id=parent_run_id, artifacts=t.artifacts)
+                              parent_run_id=parent_run_id, artifacts=t.artifacts, start_time=start_time,
+                              description=table_markdown(sub, level=3) if description is None else description)

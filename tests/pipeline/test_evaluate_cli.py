@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
+from mlflow.tracking import MlflowClient
 
 from components.env.maps.rooms import load_room
 from components.planners.boustrophedon import BoustrophedonPlanner
@@ -66,6 +68,20 @@ def test_cli__writes_results_json_pictures_and_a_table(tmp_path):
     assert "boustrophedon: 7 cells from a sweep along rows" in proc.stdout
     assert doc["planners"][4]["cleaned_all"] == 1.0 and doc["planners"][4]["collisions"] == 0
     assert list((tmp_path / "cache" / "tours").glob("*.json"))
+    # "cut at the cap" only under a table where an episode was cut.
+    assert ("cut at the cap" in proc.stdout) == any(p["capped"] for p in doc["planners"])
+    # The room's run reads on its page: its table (each planner once, collisions and cleaning time, rounded);
+    # its duration is the evaluation's, not the logging's.
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path}/mlflow.db")
+    (room,) = client.search_runs([client.get_experiment_by_name("cleaning-robot-evaluate").experiment_id],
+                                 "tags.kind = 'room'")
+    note = room.data.tags["mlflow.note.content"]
+    assert "| planner | paper's row | cleaned | coverage | distance m | rotations | collisions | time s |" in note
+    assert [line.split(" | ")[0] for line in note.splitlines() if line.startswith("| ") and "%" in line] == [
+        "| random", "| zigzag", "| greedy", "| tour", "| boustrophedon"]
+    assert f"| {doc['planners'][1]['distance_m']:,.1f} |" in note
+    played = sum(float(s) for s in re.findall(r": 2 episodes in ([0-9.]+) s", proc.stdout + proc.stderr))
+    assert played > 0 and (room.info.end_time - room.info.start_time) / 1000 >= played
 
 
 @pytest.mark.parametrize("overrides,message", [
@@ -144,4 +160,6 @@ def test_evaluate_map__importable_without_hydra(tmp_path):
                        out_dir=tmp_path, pictures=False, echo=lines.append)
     assert doc["planners"][0]["cleaned_all"] == 1.0
     assert (tmp_path / "results.json").is_file() and not list(tmp_path.glob("*.png"))
-    assert "greedy" in lines[0]
+    assert "greedy" in lines[0] and "cut at the cap" not in lines[0]  # nothing was cut
+    evaluate_map(room, {"greedy": GreedyPlanner()}, env=_settings().env, episodes=1, max_steps=5, echo=lines.append)
+    assert lines[1].endswith("1 episode(s) cut at the cap of 5 steps")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -59,6 +60,12 @@ def test_cli__suite_writes_rows_aggregates_a_table_and_one_mlflow_run(tmp_path):
     assert metrics["suite/greedy/distance_vs_zigzag_p90"] == greedy["distance_vs_zigzag_p90"]
     assert len([k for k in metrics if k.startswith("suite/zigzag/")]) == len(AGGREGATE_FIELDS) - 1
     assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"results.json", "rooms.csv", "suite.png"}
+    # The suite's run reads on its page (the aggregate table, rounded) and lasts as long as the evaluation did.
+    note = run.data.tags["mlflow.note.content"]
+    assert note.startswith("### suite:smoke: 5 rooms, 1 episode(s) a room and planner")
+    assert f"| greedy | 5 | 5 | 0 | 0 | 100.0% | {greedy['distance_vs_bound_median']:.3f} / " in note
+    played = sum(float(s) for s in re.findall(r"\[([0-9.]+) s\]", proc.stdout + proc.stderr))
+    assert played > 0 and (run.info.end_time - run.info.start_time) / 1000 >= played
     assert "room 5/5 empty5x5" in proc.stderr + proc.stdout and "zigzag: 1 episodes" not in proc.stderr + proc.stdout
 
 

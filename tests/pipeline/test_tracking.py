@@ -90,7 +90,15 @@ def test_tracking__train_runs_share_one_schema_of_metrics_params_and_tags(store)
         assert {"train.resume", "train.progress", "train.checkpoint_dir"}.isdisjoint(params)
         assert tags["variant"] == "all" and tags["algo"] == "ppo" and tags["map"] == "empty5x5"
         assert tags["zeroshot_map"] == "empty5x5" and tags["run_key"] == KEY
-        assert "Baselines: [zigzag on empty5x5](#/experiments/" in tags["mlflow.note.content"]
+        note = tags["mlflow.note.content"]
+        assert "Baselines: [zigzag on empty5x5](#/experiments/" in note
+        # The run reads on its page: solved or not, then Table I on its zero-shot room, a row per planner under
+        # the console's name (the policy is "policy", as its zeroshot/* metrics), collisions and time included.
+        assert note.startswith("**Not solved** in 1,024 frames: no greedy check cleaned every training room.")
+        assert "| planner | paper's row | cleaned | coverage | distance m | rotations | collisions | time s |" in note
+        rows = [line.split(" | ")[0].lstrip("| ") for line in note.splitlines() if line.startswith("| ") and "%" in line]
+        assert rows == ["policy", "policy_sample", "zigzag"]
+        assert f"| {metrics['zeroshot/distance_m']:,.1f} | {metrics['zeroshot/rotations']:,.1f} | " in note
     # The baseline is logged once and linked from both runs.
     assert runs[0].data.tags["baseline.empty5x5.zigzag"] == runs[1].data.tags["baseline.empty5x5.zigzag"]
     history = client.get_metric_history(runs[0].info.run_id, "episodes/episode_steps")
