@@ -32,7 +32,7 @@ def watch_task(settings: Settings) -> dict[str, Any]:
     except DisplayUnavailable as err:
         raise ConfigError(str(err)) from err
     try:
-        gmap = settings.env.room()
+        gmap = settings.room or settings.env.room()
         planner = settings.planners.build([name])[name]
         max_steps = episode_cap(settings.eval, settings.env, gmap)
         env = base_env(settings.env, gmap, n_envs=1, max_steps=max_steps, seed=settings.seed)

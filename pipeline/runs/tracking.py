@@ -20,7 +20,7 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from components.env.maps.grid_map import GridMap
-from components.evaluation.table_i import table_markdown
+from components.evaluation.reports.table_i import table_markdown
 from components.tracking.evaluation_runs import SOURCE_TAG, EvaluationRuns, evaluation_key, log_evaluation
 from components.tracking.mlflow_run import TrackedRun
 from components.tracking.store import NAME_TAG, RUN_KEY_TAG, experiment_id, store_error, unique_run_name

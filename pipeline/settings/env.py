@@ -12,7 +12,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, ListConfig
 
 from components.env.env import STARTS
-from components.env.maps.errors import MapError
+from components.env.maps.errors import StartError
 from components.env.maps.grid_map import GridMap
 from components.env.maps.loader import load_map
 from components.env.maps.suites import is_suite, training_room_seeds
@@ -68,17 +68,17 @@ class EnvSettings:
         """These settings with another start mode (the zero-shot rooms play their own start)."""
         return replace(self, start=start, start_tile=None if start == "random" else self.start_tile)
 
-    def apply_start(self, gmap: GridMap) -> GridMap:
-        """``gmap`` with the tile ``env.start`` names as its start (heading kept); unchanged otherwise.
+    def load(self, spec: str) -> GridMap:
+        """The map ``spec`` names, with the tile ``env.start`` names as its start (heading kept): its
+        reachable tiles, and the warning about those it cannot reach, follow that start.
 
         Raises:
             ConfigError: the tile is outside the map or on an obstacle.
+            MapError, FileNotFoundError: a bad or missing map file.
         """
-        if self.start_tile is None:
-            return gmap
         try:
-            return gmap.with_start(self.start_tile)
-        except MapError as err:
+            return load_map(spec, start=self.start_tile)
+        except StartError as err:
             raise ConfigError(f"env.start: {err}") from err
 
     def room(self) -> GridMap:
@@ -90,7 +90,7 @@ class EnvSettings:
         """
         if is_suite(self.map) or self.map == GENERATED:
             raise ConfigError(f"env.map: expected a built-in room or a map file here, got {self.map!r}")
-        return self.apply_start(load_map(self.map).with_rule(self.block_corner_cutting))
+        return self.load(self.map).with_rule(self.block_corner_cutting)
 
 
 def parse_start(value: object) -> tuple[str, tuple[int, int] | None]:
@@ -161,7 +161,7 @@ def training_maps(env: EnvSettings, seed: int) -> tuple[GridMap, ...]:
         raise ConfigError(f"env.map: {env.map!r} is an evaluation suite (task=evaluate); train on a room, "
                           f"a map file or {GENERATED!r}")
     if env.map != GENERATED:
-        return (env.apply_start(load_map(env.map)),)
+        return (env.load(env.map),)
     if env.start_tile is not None:
         raise ConfigError(f"env.start: a tile needs one map, got env.map={GENERATED!r} (a new room each reset); "
                           "expected env.start=fixed or random")

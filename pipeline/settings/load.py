@@ -105,6 +105,8 @@ class Settings:
         resolved: the config as plain values (checkpoints, ``config.yaml``, resume checks).
         train_params: the params a training run shows in MLflow.
         prepared: whether :func:`prepare` has run (the store is open, the resume found).
+        room: the one room ``env.map`` names, loaded by :func:`prepare` for ``evaluate`` (not a
+            suite), ``plan`` and ``watch``.
     """
 
     task: str
@@ -128,6 +130,7 @@ class Settings:
     resolved: Mapping[str, Any]
     train_params: Mapping[str, Any]
     prepared: bool = False
+    room: GridMap | None = None
 
     @property
     def run_key(self) -> str:
@@ -196,23 +199,24 @@ def load_settings(cfg: DictConfig | Settings, *, study: bool = True, overrides: 
     return settings
 
 
-def _check_task(settings: Settings) -> None:
-    """What the task about to run needs of the settings: its rooms exist, its planners can be built."""
+def _task_room(settings: Settings) -> GridMap | None:
+    """What the task about to run needs of the settings: its room (loaded), its planners (built once)."""
     if settings.study is not None or settings.task == "train":
-        return
-    env, names = settings.env, _planners_of(settings)
+        return None
+    env, names, room = settings.env, _planners_of(settings), None
     if settings.task == "evaluate" and is_suite(env.map):
         get_suite(env.map)  # an unknown suite is a MapError naming the suites
     elif env.map == GENERATED or is_suite(env.map):
         raise ConfigError(f"env.map: task={settings.task} expected a built-in room or a map file "
                           f"({', '.join(READERS)}), got {env.map!r}")
     else:
-        env.room()
+        room = env.room()
     if "policy" in names:
         trained = check_checkpoint_variant(settings.eval.checkpoint, settings.variant.name, settings.variant_given)
         if trained is not None and trained != settings.variant.name:
             log.info("policy: using the checkpoint's variant=%s (its observations)", trained)
     settings.planners.build(names)  # a planner that refuses its settings stops now, not mid-evaluation
+    return room
 
 
 def _planners_of(settings: Settings) -> tuple[str, ...]:
@@ -234,7 +238,7 @@ def prepare(settings: Settings) -> Settings:
 
     if settings.prepared:
         return settings
-    _check_task(settings)
+    settings = replace(settings, room=_task_room(settings))
     if settings.study is not None or TRACKED_TASKS.get(settings.task, False):
         open_store(settings.tracking)
     if settings.task == "train" and settings.study is None and settings.train.resume:
