@@ -129,22 +129,26 @@ def _run(folder: Path, args: list[str]) -> str:
 
 @pytest.fixture(scope="session")
 def user_store(tmp_path_factory) -> UserStore:
-    """``study=ablation`` (original and no_es, seed 0, zero-shot on kitchen12x8), the main job and
-    ``task=evaluate``, tiny budgets, one store."""
+    """``study=ablation`` (original and no_es, seeds 0 and 1, zero-shot on kitchen12x8), ``study=shaping``
+    (two trials, seeds 0 and 1, zero-shot on the first room of suite:dev), the main job and
+    ``task=evaluate``, tiny budgets, one store (``outputs``: what each command printed)."""
     folder = tmp_path_factory.mktemp("user_store")
     uri = f"sqlite:///{folder}/mlflow.db"
     # The room is named, not left to the defaults: the study's names and the UI test's links read it.
     common = {"env.map": "empty5x5", "env.start": "fixed", "env.n_envs": "8", "env.max_steps": "200",
               "train.frames": "2048", "algo.config.frames_per_batch": "1024",
               "train.eval_every": "1", "train.progress": "false", "train.checkpoint_dir": str(folder / "ckpt"),
-              "tracking.uri": uri, "tracking.system_metrics": "false"}
-    study = {**common, "study": "ablation", "study.variants": VARIANTS, "study.seeds": "[0]",
+              "tracking.uri": uri}  # tracking.system_metrics: the default (off)
+    study = {**common, "study": "ablation", "study.variants": VARIANTS, "study.seeds": "[0,1]",
              "study.zero_shot_map": ZERO_SHOT_MAP, "study.zero_shot_episodes": "1",
              "study.storage": f"sqlite:///{folder}/optuna.db", "hydra.run.dir": str(folder / "study")}
+    shaping = {**common, "study": "shaping", "study.n_trials": "2", "study.seeds": "[0,1]",
+               "study.zero_shot_rooms": "1", "study.zero_shot_episodes": "1",
+               "study.storage": f"sqlite:///{folder}/optuna.db", "hydra.run.dir": str(folder / "shaping")}
     main = {**common, "train.eval_maps": "[empty5x5]", "train.eval_planners": "[random,zigzag]",
             "train.eval_episodes": "2", "train.target_steps": "null", "hydra.run.dir": str(folder / "main")}
     evaluate = {**common, "task": "evaluate", "env.map": "empty5x5", "eval.planners": "[random,zigzag]",
                 "hydra.run.dir": str(folder / "evaluate")}
     outputs = {name: _run(folder, [f"{k}={v}" for k, v in args.items()])
-               for name, args in (("study", study), ("main", main), ("evaluate", evaluate))}
+               for name, args in (("study", study), ("shaping", shaping), ("main", main), ("evaluate", evaluate))}
     return UserStore(folder, uri, outputs)

@@ -131,8 +131,9 @@ class Ranking:
 
 
 def metric_name(name: str) -> str:
-    """``name`` as a part of an MLflow metric key (letters, digits, ``_ - .``)."""
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "_"
+    """``name`` as a part of an MLflow metric key: lower-case letters, digits and ``_`` (``1.5 (trial 0)``:
+    ``1_5_trial_0``)."""
+    return re.sub(r"[^a-z0-9_]+", "_", name.lower()).strip("_") or "_"
 
 
 def _overlaps(a: Entry, b: Entry) -> bool:
@@ -189,7 +190,8 @@ def _verdict(entries: list[Entry], what: str, quantity: str, statistic: str,
         return "none", f"No {what} has a {quantity} yet."
     best = entries[0]
     if math.isinf(best.centre):
-        return "no clear winner", f"No clear winner: no {what} has a finite {statistic} {quantity} ({fmt(best.centre)})."
+        return "no clear winner", (f"No clear winner: no {what} has a finite {statistic} {quantity} "
+                                   f"({fmt(best.centre)}).")
     if len(entries) == 1:
         return "no clear winner", f"No clear winner: only {what} {best.name} has a {quantity} so far."
     tied = [e.name for e in entries if e.place == 1]
@@ -206,4 +208,5 @@ def _verdict(entries: list[Entry], what: str, quantity: str, statistic: str,
         return "no clear winner", (f"No clear winner: {lead}, but {', '.join(single)} "
                                    f"{'rests' if len(single) == 1 else 'rest'} on a single seed, which shows no "
                                    "spread to judge the gap by.")
-    return "best", f"Best: {lead}; its range over the seeds ({fmt(best.low)} to {fmt(best.high)}) is clear of every other."
+    return "best", (f"Best: {lead}; its range over the seeds ({fmt(best.low)} to {fmt(best.high)}) is clear of "
+                    "every other.")

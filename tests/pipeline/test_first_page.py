@@ -63,12 +63,14 @@ def test_ui_links__open_runs_tables_on_a_view_with_the_objective_and_the_papers_
         assert query["workflowType"] == ["machine_learning"] and list(query) == ["viewStateShareKey", "workflowType"]
         exp = client.get_experiment(address.split("/experiments/")[1].split("/")[0])
         view = json.loads(exp.tags[SHARED_VIEW_PREFIX + query["viewStateShareKey"][0]])
-        assert "attributes.`Source`" not in view["selectedColumns"] and "attributes.`Duration`" in view["selectedColumns"]
+        columns = view["selectedColumns"]
+        assert "attributes.`Source`" not in columns and "attributes.`Duration`" in columns
         if kind == "study":
             assert view["selectedColumns"][:3] == ["metrics.`study/objective`", "metrics.`summary/solved`",
                                                    "metrics.`summary/frames_to_solve`"]
             assert "params.`shaping.base`" in view["selectedColumns"]
-            assert view["searchFilter"] == "tags.study_role = 'train'" and view["orderByKey"] == "metrics.`study/objective`"
+            assert view["searchFilter"] == "tags.study_role = 'train'"
+            assert view["orderByKey"] == "metrics.`study/objective`"
         else:
             assert "metrics.`eval/coverage`" in view["selectedColumns"] and "tags.`planner`" in view["selectedColumns"]
 

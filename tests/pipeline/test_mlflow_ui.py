@@ -1,4 +1,4 @@
-"""The MLflow UI in a real browser: ``python -m pipeline.ui``'s links over a user's tiny study.
+"""The MLflow UI in a real browser: ``python -m pipeline.ui``'s links over a user's tiny studies.
 
 Debian's Chromium driven by Playwright's Python package (``executable_path``: no browser
 download). ``.ci/system-packages.sh`` installs Chromium; without it these tests skip.
@@ -17,6 +17,7 @@ import time
 import urllib.request
 from pathlib import Path
 
+import optuna
 import pytest
 from mlflow.tracking import MlflowClient
 
@@ -104,23 +105,60 @@ def link(ui: dict[str, str], ending: str) -> str:
     return url
 
 
-def test_ui__the_printed_link_opens_the_studys_training_runs_in_the_training_view(ui, page, screens):
+def test_ui__the_printed_link_opens_the_studys_training_runs_with_the_columns_that_answer(ui, page, screens):
     page.goto(link(ui, "cleaning-robot-ablation: training runs, best first"))
-    for name in ("ablation-no_es-s0", "ablation-original-s0"):
+    for name in ("ablation-no_es-s0", "ablation-original-s1"):
         page.get_by_text(name, exact=True).first.wait_for()
-    page.get_by_text("2 matching runs").wait_for()
+    page.get_by_text("4 matching runs").wait_for()
     page.screenshot(path=str(screens / "study_runs_table.png"))
     assert page.get_by_text("Send your first trace").count() == 0  # not the GenAI view
     assert page.get_by_text("Sort: study/objective").count() == 1
+    head = page.locator("[role=columnheader]").all_inner_texts()
+    assert {"study/objective", "summary/solved", "zeroshot/coverage", "Duration"} <= {h.strip() for h in head}, head
+    assert not {"Dataset", "Source", "Models"} & {h.strip() for h in head}, head
     page.goto(link(ui, "cleaning-robot: runs table"))
     page.get_by_text("ppo-all-empty5x5-s0", exact=True).first.wait_for()
     page.screenshot(path=str(screens / "main_runs_table.png"))
     assert page.get_by_text("Send your first trace").count() == 0
+    page.goto(link(ui, "cleaning-robot: runs table").split("#")[0] + "#/experiments?workflowType=machine_learning")
+    page.get_by_text("cleaning-robot-evaluate", exact=True).first.wait_for()
+    assert page.get_by_text("Default", exact=True).count() == 0  # no empty Default experiment
+    page.get_by_text("Which planner cleans room X best", exact=False).first.wait_for()  # descriptions
 
 
-def test_ui__the_study_parents_page_shows_the_results_table(ui, page, screens):
+def description_table(page, first_cell: str) -> list[list[str]]:
+    """The cells of the description's table whose first header cell is ``first_cell``, below the head."""
+    table = page.locator("table", has=page.locator("th", has_text=first_cell)).first
+    table.wait_for()
+    rows = [[c.strip() for c in r.split("\t")] for r in table.locator("tr").all_inner_texts()]
+    return rows[1:]
+
+
+@pytest.mark.parametrize("study, head", [("ablation", "variant"), ("shaping", "R")])
+def test_ui__a_study_parent_shows_the_answer_with_its_spread_as_printed_and_as_optuna_keeps_it(
+        ui, page, screens, user_store, study, head):
+    stored = optuna.load_study(study_name=study, storage=f"sqlite:///{user_store.folder}/optuna.db")
+    answer, ranking = stored.user_attrs["answer"], stored.user_attrs["rankings"][0]
+    printed = user_store.outputs["study" if study == "ablation" else "shaping"]
+    # The printed summary says the same: the verdict and a line a variant (the Optuna attribute "ranking").
+    assert answer in printed and all(f"  {line}\n" in printed for line in stored.user_attrs["ranking"])
+    page.goto(link(ui, f"study-{study}: results table"))  # the link pipeline.ui prints: no click to the verdict
+    page.get_by_text(f"study={study}: ").first.wait_for()
+    page.get_by_text(answer, exact=True).first.wait_for()
+    assert answer.startswith(("No clear winner", "A tie")), answer  # one or two tiny seeds: never a winner
+    more = page.get_by_text("Show more", exact=True)
+    if more.count():
+        more.first.click()  # one click to the table
+    rows = description_table(page, "rank")
+    assert rows[:len(ranking["rows"])] == ranking["rows"]  # rank, what varies, statistic, range, seeds, per seed
+    assert all(r[3] and r[4] == "2" for r in rows[:len(ranking["rows"])])  # the range over the two seeds
+    page.get_by_text(f"Optuna's best trial (one trial, not the answer above").first.wait_for()
+    page.screenshot(path=str(screens / f"{study}_parent.png"), full_page=True)
+
+
+def test_ui__the_study_parents_page_shows_the_trials_and_what_could_not_be_ranked(ui, page, screens):
     page.goto(link(ui, "study-ablation: results table"))
-    page.get_by_text("study=ablation: 2 trials (2 complete, 0 running, 0 failed").wait_for()
+    page.get_by_text("study=ablation: 4 trials (4 complete, 0 running, 0 failed").wait_for()
     more = page.get_by_text("Show more", exact=True)
     if more.count():
         more.first.click()
@@ -128,21 +166,19 @@ def test_ui__the_study_parents_page_shows_the_results_table(ui, page, screens):
     table.wait_for()
     rows = {r.inner_text().split("\t")[0].strip(): r.inner_text() for r in table.locator("tr").all()}
     assert "not run" in rows["ablation-original-s0"] and "COMPLETE" in rows["ablation-no_es-s0"]
-    page.get_by_text("Not ranked: ablation-original-s0").wait_for()
+    page.get_by_text("Not ranked: original (not run: the original input is sized by empty5x5").wait_for()
     table.scroll_into_view_if_needed()
     page.screenshot(path=str(screens / "study_parent.png"))
 
 
 def test_ui__the_compare_link_shows_the_studys_training_runs_with_the_key_metrics(ui, page, screens):
     page.goto(link(ui, "study-ablation: compare its training runs"))
-    page.get_by_text("Comparing 2 Runs from 1 Experiment").wait_for()
-    for name in ("ablation-no_es-s0", "ablation-original-s0"):
+    page.get_by_text("Comparing 4 Runs from 1 Experiment").wait_for()
+    for name in ("ablation-no_es-s0", "ablation-original-s1"):
         page.get_by_text(name, exact=True).first.wait_for()
-    # The page lists the metrics every compared run has: the trial's objective and its parts, the
-    # summary, the curves (zeroshot/* only when no compared variant is "not run" there).
-    for metric in ("study/objective", "study/frames_share", "summary/solved", "summary/frames",
-                   "train/episode_steps"):
+    for metric in ("study/objective", "study/frames_share", "summary/solved", "summary/frames"):
         page.get_by_text(metric, exact=True).first.wait_for()
+    assert page.get_by_text("system/cpu_utilization_percentage", exact=True).count() == 0  # no NaN system rows
     page.get_by_text("Metrics", exact=True).first.scroll_into_view_if_needed()
     page.wait_for_timeout(1000)  # its two scrolled columns settle
     page.screenshot(path=str(screens / "compare.png"))
@@ -176,7 +212,7 @@ def test_ui__prints_a_training_view_link_per_experiment_and_study_and_refuses_ba
     lines = [ln.strip() for ln in out.stdout.splitlines() if "  http://" in ln]
     assert len(lines) == 3 and all("workflowType=machine_learning" in ln for ln in lines)
     assert lines[0].startswith("cleaning-robot-shaping: training runs, best first")
-    assert "searchFilter=tags.study_role%20%3D%20%27train%27" in lines[0]
+    assert f"#/experiments/{runs.experiment_id}/runs?viewStateShareKey=cleaning-robot-study&" in lines[0]
     assert lines[1].endswith(f"http://127.0.0.1:5999/#/experiments/{runs.experiment_id}/runs/{parent}"
                              "?workflowType=machine_learning")
     assert lines[2].startswith("study-shaping: compare its training runs") and "#/compare-runs?runs=" in lines[2]

@@ -59,7 +59,7 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
     answer = study.user_attrs["answer"]
     assert parent.data.tags["answer"] == answer and answer in first.stdout
     assert set(parent.data.metrics) == {f"answer/objective/{n}/{s}" for t in study.trials
-                                        for n in [f"{t.params['shaping.base']:.3g}_trial_{t.number}"]
+                                        for n in [f"{t.params['shaping.base']:.3g}_trial_{t.number}".replace(".", "_")]
                                         for s in ("mean", "low", "high")}
     # One seed each: no spread to judge a gap by, so never a "best" (tiny budgets often tie exactly).
     assert study.user_attrs["rankings"][0]["verdict"] in ("tie", "no clear winner")
@@ -96,7 +96,8 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
     # Another budget is another study: refused in one line naming the difference and the key that starts one.
     changed = cli(shaping_args(study_overrides, tmp_path, **{"train.frames": "3072"}), tmp_path)
     assert changed.returncode == 2 and len(changed.stderr.strip().splitlines()) == 1, changed.stderr[-2000:]
-    assert "train.frames: 2048 -> 3072" in changed.stderr and "study.name=shaping-2 starts a new study" in changed.stderr
+    assert "train.frames: 2048 -> 3072" in changed.stderr
+    assert "study.name=shaping-2 starts a new study" in changed.stderr
     assert len(optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db").trials) == 4
 
 

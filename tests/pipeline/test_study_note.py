@@ -76,7 +76,8 @@ def test_shaping_note__r_values_whose_seed_ranges_overlap_are_no_clear_winner():
     for r, seeds in ((2.43, [1.94, 1.9846]), (1.5, [1.93, 1.9992]), (2.9, [1.95, 1.9814]), (1.2, [1.96, 1.9924])):
         study.add_trial(trial(sum(seeds) / 2, f"shaping-R{r:.3g}-s0,1", {}, attrs={"seed_objectives": seeds},
                               **{"shaping.base": r}))
-    study.add_trial(trial(None, "shaping-R1.7-s0,1", {}, state=optuna.trial.TrialState.RUNNING, **{"shaping.base": 1.7}))
+    running = optuna.trial.TrialState.RUNNING
+    study.add_trial(trial(None, "shaping-R1.7-s0,1", {}, state=running, **{"shaping.base": 1.7}))
     [r] = ShapingStudy().rankings(study, CFG)
     assert [e.name for e in r.entries] == ["2.43 (trial 0)", "1.5 (trial 1)", "2.9 (trial 2)", "1.2 (trial 3)"]
     assert r.verdict == "no clear winner" and r.entries[0].centre == study.best_value  # the mean: Optuna's value

@@ -49,9 +49,9 @@ def test_schema__study_and_main_job_runs_share_names_and_say_nothing_false_when_
     train = [r for r in all_runs(client) if r.data.tags.get("kind") == "train"]
     study = [r for r in train if r.data.tags.get("study") == "ablation"]
     main = [r for r in train if "study" not in r.data.tags]
-    assert len(study) == 2 and len(main) == 1
+    assert len(study) == 4 and len(main) == 1
     zero = {k for k in main[0].data.metrics if k.startswith("zeroshot/")}
-    [ran] = [r for r in study if r.data.tags["variant"] == "no_es"]
+    ran = [r for r in study if r.data.tags["variant"] == "no_es"][0]
     own = {k for k in ran.data.metrics if k.startswith("zeroshot/")}
     assert {"zeroshot/coverage", "zeroshot/distance_m"} <= own <= zero  # one name a quantity, wherever logged
     for run in train:
@@ -62,3 +62,16 @@ def test_schema__study_and_main_job_runs_share_names_and_say_nothing_false_when_
         assert cleaned, run.info.run_name
         for point in client.get_metric_history(run.info.run_id, "greedy/steps"):
             assert cleaned[point.step] == 1.0  # steps only from a check that cleaned the map
+
+
+def test_schema__tags_only_where_they_apply_and_rooms_by_their_names(user_store):
+    client = MlflowClient(tracking_uri=user_store.uri)
+    train = [r for r in all_runs(client) if r.data.tags.get("kind") == "train"]
+    for run in train:  # shaping_base only on a variant that shapes its reward
+        assert ("shaping_base" in run.data.tags) == (run.data.tags["variant"] not in ("original", "no_rs"))
+    shaping = [r for r in train if r.data.tags.get("study") == "shaping"]
+    assert len(shaping) == 4
+    for run in shaping:  # the suite room was played from a temporary map file: the tag names the room
+        assert re.fullmatch(r"gen-\d+-\d+x\d+", run.data.tags["zeroshot_map"]), run.data.tags["zeroshot_map"]
+    # With the defaults no training run samples system metrics (MLflow would list them first on its page).
+    assert not [k for r in train for k in r.data.metrics if k.startswith("system/")]

@@ -6,6 +6,7 @@ import optuna
 import pytest
 from mlflow.tracking import MlflowClient
 
+from pipeline.settings.errors import ConfigError
 from studies.sizes import empty_room
 
 COMPLETE = optuna.trial.TrialState.COMPLETE
@@ -26,8 +27,19 @@ def test_ablation__variants_grid_draws_figs_9_10_11_and_reruns_nothing(run_study
             "figures/ablation.md"} <= parent_artefacts(tmp_path, doc)
     table = (tmp_path / "run" / "ablation.md").read_text()
     assert "| original |" in table and "| all |" in table
+    # The answer is per variant (frames to solve: every variant has it), stored with the study.
+    assert study.user_attrs["answer"] == doc["answer"] == doc["rankings"][0]["sentence"]
+    assert {e["name"] for e in doc["rankings"][0]["entries"]} == {"original", "all"}
+    assert doc["rankings"][1]["quantity"] == "zero-shot tiles left on empty5x5"  # Fig. 10, a ranking of its own
+    # Zero-shot episodes end at study.zero_shot_steps_per_tile (10) steps a tile: max(env.max_steps 200, 250).
+    [all_] = [t for t in study.trials if t.params["variant"] == "all"]
+    assert all_.user_attrs["seed_record"]["zero_shot"]["empty5x5"]["steps"] <= 250
     doc, study = run_study("ablation", **extra)  # a finished grid: nothing runs again
     assert len(study.trials) == 2 and doc["complete"] == 2
+    doc, study = run_study("ablation", **{**extra, "study.variants": "[all]"})  # a grid may shrink or grow
+    assert len(study.trials) == 2
+    with pytest.raises(ConfigError, match=r"train.frames: 2048 -> 3072; .*study.name=ablation-2 starts a new study"):
+        run_study("ablation", **{**extra, "train.frames": "3072"})  # another budget: another study
 
 
 @pytest.mark.slow
@@ -81,7 +93,7 @@ def test_shaping__a_suite_zero_shot_map_writes_its_first_rooms_as_text_maps(tmp_
 
 
 def test_algorithms__first_solve_is_the_first_check_that_cleaned_all_within_the_target():
-    from studies.algorithms import first_solve
+    from components.training.solved import first_solve
 
     checks = [[100, None, 0.5], [200, 30.0, 1.0], [300, 25.0, 0.9], [400, 25.5, 1.0], [500, 20.0, 1.0]]
     assert first_solve(checks, 26) == 400

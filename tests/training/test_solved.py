@@ -66,3 +66,4 @@ def test_loop__the_progress_bar_shows_nothing_before_an_episode_has_ended():
     assert progress_postfix({}) == {}
     assert progress_postfix({"episode_steps": float("nan"), "cleaned_all": float("nan")}) == {}
     assert progress_postfix({"episode_steps": 23.04, "cleaned_all": 1.0}) == {"steps": "23.0", "cleaned": "1.00"}
+

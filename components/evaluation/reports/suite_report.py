@@ -63,13 +63,17 @@ def _num(value: object) -> str:
     return "-" if value is None else f"{value:.3f}"
 
 
+def _share(value: object) -> str:
+    return "-" if value is None else f"{100 * float(value):.1f}%"  # type: ignore[arg-type]
+
+
 def suite_markdown(doc: Mapping[str, object]) -> str:
     """The aggregate table as Markdown (a suite run's description): each planner once, the numbers
     rounded (ratios ``median / p90`` to 3 decimals), the cleaning-time prices and the notes below."""
     head = ["planner", "rooms", "cleaned", "capped", "collisions", "coverage",
             *(f"{_LABELS[r]} median / p90" for r in RATIOS)]
     rows = [[str(a["planner"]), str(a["rooms"]), str(a["rooms_cleaned"]), str(a["capped"]), str(a["collisions"]),
-             "-" if a.get("coverage_mean") is None else f"{100 * float(a['coverage_mean']):.1f}%",  # type: ignore[arg-type]
+             _share(a.get("coverage_mean")),
              *(f"{_num(a[f'{r}_median'])} / {_num(a[f'{r}_p90'])}" for r in RATIOS)]
             for a in doc["aggregates"]]  # type: ignore[union-attr]
     rooms: Sequence[object] = doc["rooms"]  # type: ignore[assignment]

@@ -68,8 +68,8 @@ def table_markdown(doc: Mapping[str, Any], policy_label: str = "policy", level: 
     note = ("The paper's columns are its Table I (its own 20x20 room); ours is the built-in living20."
             if doc["map"] == PAPER_MAP else f"The paper measured another room ({PAPER_MAP}): no paper columns here.")
     if "speed_mps" in doc:
-        note += (f" time s: the cleaning time, distance / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s per "
-                 "45 degrees; return: the env's unshaped reward summed over the episode (0 is perfect); collisions: "
+        note += (f" time s: the cleaning time, distance / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s "
+                 "per 45 degrees; return: the env's unshaped reward summed over the episode (0 is perfect); collisions: "
                  "steps into an obstacle or the wall.")
     title = f"Table I on {doc['map']} ({doc['height']}x{doc['width']}, lower bound {doc['lower_bound_m']:.1f} m)"
     return "\n".join([f"{'#' * level} {title}", "", head, rule, *body, "", note]) + "\n"
