@@ -21,13 +21,15 @@ from collections.abc import Sequence
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
-from components.tracking.links import run_page_url
+from components.tracking.links import TRAINING_VIEW, run_page_url
 from components.tracking.schema import OBJECTIVE
 from components.tracking.store import DEFAULT_URI, default_uri, store_error
 from components.tracking.tags import COLUMNS_TAG, COMPARE_TAG, ROLE_TAG
 from components.tracking.views import default_view, experiment_kind
 
 KEYS = {"tracking.uri": None, "host": "127.0.0.1", "port": "5000", "serve": "true"}
+#: The experiments list in the model-training view: where the UI's address should land.
+EXPERIMENTS_PAGE = f"#/experiments?{TRAINING_VIEW}"
 
 
 def parse(argv: Sequence[str]) -> dict[str, str | None]:
@@ -87,7 +89,9 @@ def main(argv: Sequence[str]) -> int:
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    print(f"MLflow UI for {uri} at {base} (model-training view; in the sidebar, 'Model training' "
+    # The bare address opens MLflow's GenAI welcome page: the first link is the experiments list in the
+    # model-training view (each experiment's description says what it holds).
+    print(f"MLflow UI for {uri} at {base}{EXPERIMENTS_PAGE} (model-training view; in the sidebar, 'Model training' "
           "keeps it for the browser):")
     width = max((len(what) for what, _ in found), default=0)
     for what, url in found:

@@ -121,8 +121,8 @@ class Ranking:
         """JSON for ``study.json`` and the Optuna storage (infinite values as ``null``)."""
         finite = lambda v: v if math.isfinite(v) else None  # noqa: E731
         return {"what": self.what, "quantity": self.quantity, "statistic": self.statistic, "title": self.title,
-                "key": self.key,
-                "lower_is_better": self.lower_is_better, "verdict": self.verdict, "sentence": self.sentence,
+                "key": self.key, "lower_is_better": self.lower_is_better, "verdict": self.verdict,
+                "sentence": self.sentence,
                 "best": self.best, "lines": self.lines(), "head": self.head, "rows": self.rows(),
                 "entries": [{"name": e.name, "place": e.place, "tied": e.tied, "centre": finite(e.centre),
                              "low": finite(e.low), "high": finite(e.high), "values": [finite(v) for v in e.values]}

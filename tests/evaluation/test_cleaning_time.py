@@ -100,7 +100,7 @@ def test_every_report_shows_the_cleaning_time_and_the_return():
         "planner", "paper_label", "coverage", "cleaned_all", "distance_m", "rotations", "paper_distance_m",
         "paper_rotations")  # the older columns keep their places
     assert table_row["cleaning_time_s"] == round(DISTANCE_M / 0.3 + 6, 1) and table_row["paper_return"] == -9.0
-    assert "cleaning_time_s" in table_markdown(doc)
+    assert "| time s | return |" in table_markdown(doc)  # the Markdown reads: headings for reading, not field names
     metrics = planner_metrics(doc, "script")
     assert metrics["eval/cleaning_time_s"] == pytest.approx(DISTANCE_M / 0.3 + 6) and metrics["eval/paper_return"] == -9.0
 

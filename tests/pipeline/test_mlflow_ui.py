@@ -40,7 +40,9 @@ def printed_links(log: Path, proc: subprocess.Popen) -> dict[str, str]:
         lines = log.read_text().splitlines() if log.exists() else []
         links = dict(line.strip().rsplit("  ", 1) for line in lines if "  http://" in line)
         if links and any("compare" in k for k in links):
-            return {k.strip(): v.strip() for k, v in links.items()}
+            [header] = [line for line in lines if line.startswith("MLflow UI for ")]
+            return {"the UI's address": header.split(" at ", 1)[1].split(" ", 1)[0],
+                    **{k.strip(): v.strip() for k, v in links.items()}}
         if proc.poll() is not None:
             break
         time.sleep(0.5)
@@ -120,8 +122,9 @@ def test_ui__the_printed_link_opens_the_studys_training_runs_with_the_columns_th
     page.get_by_text("ppo-all-empty5x5-s0", exact=True).first.wait_for()
     page.screenshot(path=str(screens / "main_runs_table.png"))
     assert page.get_by_text("Send your first trace").count() == 0
-    page.goto(link(ui, "cleaning-robot: runs table").split("#")[0] + "#/experiments?workflowType=machine_learning")
+    page.goto(link(ui, "the UI's address"))  # the address it prints first: the experiments, not GenAI's welcome
     page.get_by_text("cleaning-robot-evaluate", exact=True).first.wait_for()
+    assert page.get_by_text("Send your first trace").count() == 0
     assert page.get_by_text("Default", exact=True).count() == 0  # no empty Default experiment
     page.get_by_text("Which planner cleans room X best", exact=False).first.wait_for()  # descriptions
 

@@ -38,7 +38,8 @@ def test_ablation__variants_grid_draws_figs_9_10_11_and_reruns_nothing(run_study
     assert len(study.trials) == 2 and doc["complete"] == 2
     doc, study = run_study("ablation", **{**extra, "study.variants": "[all]"})  # a grid may shrink or grow
     assert len(study.trials) == 2
-    with pytest.raises(ConfigError, match=r"train.frames: 2048 -> 3072; .*study.name=ablation-2 starts a new study"):
+    refused = r"\(train.frames: 2048 -> 3072\); .*study.name=ablation-2 starts a new study"
+    with pytest.raises(ConfigError, match=refused):
         run_study("ablation", **{**extra, "train.frames": "3072"})  # another budget: another study
 
 
