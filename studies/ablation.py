@@ -21,7 +21,6 @@ solve per variant), ``fig10_tiles_left.png`` (zero-shot tiles left, the paper's 
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from statistics import median
@@ -31,20 +30,23 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 
 from components.env.maps.loader import load_map
+from components.evaluation.reports.report import PAPER_MAP
 from components.tracking.schema import FRAMES_SHARE
 from pipeline.settings.command_line import CONF_DIR
 from pipeline.settings.env import load_env, training_maps
 
 from pipeline.settings.errors import listed
-from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult
 from pipeline.study.ranking import Ranking, number, rank
 from studies.figures import markdown_table, render_paths
 from studies.ranking_figure import ranking_figure
-from studies.runs import first_zero_shot, frames_share, result_row, train_seed, without_paths
+from studies.runs import (by_param, first_zero_shot, frames_ranking, frames_share, result_row, train_seed,
+                          without_paths)
 
 log = logging.getLogger(__name__)
 
-#: The paper's Fig. 10: ALL(PPO), trained 10,000 episodes on 5x5, leaves 20 tiles of its 20x20 room.
+#: The paper's Fig. 10: ALL(PPO), trained 10,000 episodes on 5x5, leaves 20 tiles of its 20x20 room (marked on
+#: living20, our stand-in for that room, only).
 PAPER_TILES_LEFT = {"all": 20.0}
 
 
@@ -98,19 +100,13 @@ class AblationStudy(StudyDefinition):
         return TrialResult(share, {FRAMES_SHARE: share}, attrs, row=row, tags=tags)
 
     def by_variant(self, study: optuna.Study, cfg: DictConfig) -> dict[str, list[optuna.trial.FrozenTrial]]:
-        trials = completed(study)
-        variants = [v for v in cfg.study.variants if any(t.params["variant"] == v for t in trials)]
-        variants += sorted({t.params["variant"] for t in trials} - set(variants))  # stored, no longer asked for
-        return {v: sorted((t for t in trials if t.params["variant"] == v), key=lambda t: t.params["seed"])
-                for v in variants}
+        return by_param(study, "variant", list(cfg.study.variants))
 
     def rankings(self, study: optuna.Study, cfg: DictConfig) -> list[Ranking]:
         """Frames to solve per variant (median over the seeds; never = inf), then zero-shot tiles left."""
         by = self.by_variant(study, cfg)
         records = {v: [t.user_attrs["seed_record"] for t in ts] for v, ts in by.items()}
-        solve = rank({v: [math.inf if r["solved_at_frames"] is None else r["solved_at_frames"] for r in recs]
-                      for v, recs in records.items()}, what="variant", quantity=f"frames to solve on {cfg.env.map}",
-                     fmt=number(0), key="frames_to_solve")
+        solve = frames_ranking(by, "variant", str(cfg.env.map))
         zero = cfg.study.zero_shot_map
         if not zero:
             return [solve]
@@ -137,7 +133,8 @@ class AblationStudy(StudyDefinition):
             parts.append(markdown_table(["variant", "seeds", f"{zero} coverage (median)", "steps (median)",
                                          "distance m (median)"], zero_shot_rows(by)))
             out.append(ranking_figure(rankings[1], out_dir / "fig10_tiles_left.png",
-                                      f"Fig. 10 (ours): zero-shot on {zero}", "tiles left", paper=PAPER_TILES_LEFT))
+                                      f"Fig. 10 (ours): zero-shot on {zero}", "tiles left",
+                                      paper=PAPER_TILES_LEFT if str(zero) == PAPER_MAP else None))
             paths = {v: ts[0].user_attrs["path"] for v, ts in by.items() if "path" in ts[0].user_attrs}
             if paths:
                 out.append(render_paths(str(zero), paths, out_dir / "fig11_paths.png",

@@ -19,21 +19,20 @@ cleaned their room: on the recipe's bank of furnished 5x5 rooms, 32 random start
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
 import optuna
 from omegaconf import DictConfig
 
-from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed
+from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult
 from pipeline.settings.errors import listed
 from studies.figures import markdown_table
 from studies.ranking_figure import ranking_figure
 from components.tracking.schema import FRAMES_SHARE
 from components.training.solved import first_solve
-from pipeline.study.ranking import Ranking, number, rank
-from studies.runs import frames_share, mean, result_row, train_seed
+from pipeline.study.ranking import Ranking
+from studies.runs import by_param, frames_ranking, frames_share, mean, result_row, train_seed
 
 
 class AlgorithmsStudy(StudyDefinition):
@@ -57,23 +56,13 @@ class AlgorithmsStudy(StudyDefinition):
         share = frames_share(record, frames)
         return TrialResult(share, {FRAMES_SHARE: share}, {"seed_record": record}, row=result_row([record], None))
 
-    def by_algo(self, study: optuna.Study, cfg: DictConfig) -> dict[str, list[optuna.trial.FrozenTrial]]:
-        trials = completed(study)
-        algos = [a for a in cfg.study.algos if any(t.params["algo"] == a for t in trials)]
-        algos += sorted({t.params["algo"] for t in trials} - set(algos))
-        return {a: sorted((t for t in trials if t.params["algo"] == a), key=lambda t: t.params["seed"]) for a in algos}
-
     def rankings(self, study: optuna.Study, cfg: DictConfig) -> list[Ranking]:
         """Frames to solve per algorithm (median over the seeds; never = inf)."""
-        values = {a: [math.inf if t.user_attrs["seed_record"]["solved_at_frames"] is None
-                      else t.user_attrs["seed_record"]["solved_at_frames"] for t in ts]
-                  for a, ts in self.by_algo(study, cfg).items()}
-        return [rank(values, what="algorithm", quantity=f"frames to solve on {cfg.env.map}", fmt=number(0),
-                     key="frames_to_solve")]
+        return [frames_ranking(by_param(study, "algo", list(cfg.study.algos)), "algorithm", str(cfg.env.map))]
 
     def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path,
                   rankings: list[Ranking] | None = None) -> list[Path]:
-        by = self.by_algo(study, cfg)
+        by = by_param(study, "algo", list(cfg.study.algos))
         if not by:
             return []
         rankings = rankings or self.rankings(study, cfg)

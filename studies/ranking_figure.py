@@ -44,7 +44,8 @@ def draw_ranking(ax, ranking: Ranking, ylabel: str, paper: Mapping[str, float] |
     for j, (name, _) in enumerate(ranking.apart, len(ranking.entries)):
         ax.text(j, 0.5, "not run", transform=ax.get_xaxis_transform(), ha="center", va="center", rotation=90,
                 color="dimgray", fontsize=10)
-    ax.set_xticks(range(len(names)), [f"{e.place}. {e.name}" for e in ranking.entries] + [n for n, _ in ranking.apart],
+    places = [f"{'=' if e.tied else ''}{e.place}. {e.name}" for e in ranking.entries]
+    ax.set_xticks(range(len(names)), places + [n for n, _ in ranking.apart],
                   rotation=20 if len(names) > 4 else 0)
     ax.set_xlim(-0.6, max(len(names) - 0.4, 0.6))
     ax.set_ylim(0, top * 1.08)

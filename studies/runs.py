@@ -7,17 +7,20 @@ zero-shot numbers and path) comes back as plain JSON, to be stored with the tria
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import optuna
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pipeline.settings.command_line import CONF_DIR, group_options
 from pipeline.settings.errors import ConfigError
 from pipeline.evaluate.zero_shot import ZeroShot, evaluate_trained
 from pipeline.train import describe_run, train
-from pipeline.study.definition import TrialContext
+from pipeline.study.definition import TrialContext, completed
+from pipeline.study.ranking import Ranking, number, rank
 
 #: The greedy check's steps, as the training loop logs them (the pruner's signal), and whether it cleaned.
 GREEDY_STEPS, GREEDY_CLEANED = "greedy/steps", "greedy/cleaned_all"
@@ -132,6 +135,24 @@ def result_row(records: Sequence[Mapping[str, Any]], zero_map: str | None,
             row.update(zeroshot_coverage=mean([z["coverage"] for z in zs]),
                        zeroshot_distance_m=mean([z["distance_m"] for z in zs]))
     return row
+
+
+def by_param(study: optuna.Study, name: str, order: Sequence[Any]) -> dict[Any, list[optuna.trial.FrozenTrial]]:
+    """A grid's complete trials grouped by the value of param ``name``: ``order``'s values first (those the
+    study asks for), then any other stored, each group by seed."""
+    trials = completed(study)
+    values = [v for v in order if any(t.params[name] == v for t in trials)]
+    values += sorted({t.params[name] for t in trials} - set(values), key=str)
+    return {v: sorted((t for t in trials if t.params[name] == v), key=lambda t: t.params.get("seed", 0))
+            for v in values}
+
+
+def frames_ranking(groups: Mapping[Any, Sequence[optuna.trial.FrozenTrial]], what: str, where: str,
+                   key: str = "frames_to_solve") -> Ranking:
+    """Frames to solve per group (each trial's ``seed_record``; never solved: ``inf``), by the median over the seeds."""
+    values = {str(g): [math.inf if t.user_attrs["seed_record"]["solved_at_frames"] is None
+                       else t.user_attrs["seed_record"]["solved_at_frames"] for t in ts] for g, ts in groups.items()}
+    return rank(values, what=what, quantity=f"frames to solve on {where}", fmt=number(0), key=key)
 
 
 def first_zero_shot(record: Mapping[str, Any]) -> dict[str, Any] | None:

@@ -12,7 +12,6 @@ Figures: ``fig6_sizes.png`` (frames to solve against size, unsolved drawn at the
 
 from __future__ import annotations
 
-import math
 import textwrap
 from pathlib import Path
 from typing import Any
@@ -27,10 +26,10 @@ from omegaconf import DictConfig  # noqa: E402
 from pipeline.settings.errors import ConfigError  # noqa: E402
 from pipeline.study.definition import StudyDefinition, TrialContext, TrialResult, completed  # noqa: E402
 from pipeline.settings.errors import listed  # noqa: E402
-from pipeline.study.ranking import Ranking, number, rank  # noqa: E402
+from pipeline.study.ranking import Ranking  # noqa: E402
 from studies.figures import COLOURS, markdown_table  # noqa: E402
 from components.tracking.schema import FRAMES_SHARE  # noqa: E402
-from studies.runs import frames_share, result_row, train_seed  # noqa: E402
+from studies.runs import frames_ranking, frames_share, result_row, train_seed  # noqa: E402
 
 
 def empty_room(n: int, folder: Path) -> Path:
@@ -73,13 +72,11 @@ class SizesStudy(StudyDefinition):
         trials = completed(study)
         out = []
         for n in sorted({t.params["size"] for t in trials}, reverse=True):
-            values: dict[str, list[float]] = {}
+            groups: dict[str, list[optuna.trial.FrozenTrial]] = {}
             for t in sorted(trials, key=lambda t: t.params["seed"]):
                 if t.params["size"] == n:
-                    solved = t.user_attrs["seed_record"]["solved_at_frames"]
-                    values.setdefault(t.params["variant"], []).append(math.inf if solved is None else solved)
-            out.append(rank(values, what="variant", quantity=f"frames to solve on empty {n}x{n}", fmt=number(0),
-                            key=f"frames_to_solve_{n}x{n}"))
+                    groups.setdefault(t.params["variant"], []).append(t)
+            out.append(frames_ranking(groups, "variant", f"empty {n}x{n}", key=f"frames_to_solve_{n}x{n}"))
         return out
 
     def summarize(self, study: optuna.Study, cfg: DictConfig, out_dir: Path,
