@@ -31,7 +31,7 @@ class StudySettings:
         storage: the Optuna storage URL.
         n_trials: trials this command adds (None: a grid's remaining points).
         max_trials: stop once the study holds this many finished trials (None: no cap).
-        heartbeat_s, grace_s, max_retry: worker liveness (see ``_common.yaml``).
+        heartbeat_s, grace_s, max_retry: worker liveness (see ``pipeline/conf/study_common.yaml``).
         experiment: the MLflow experiment of the parent run and its trials.
         figures: write the study's figures and Optuna's plots.
         zero_shot_map: the map the trials' policies play zero-shot (None: none).
