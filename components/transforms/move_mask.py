@@ -8,8 +8,8 @@ import torch
 from torchrl.data import Binary, Composite
 
 from components.env.constants import N_HEADINGS
-from components.transforms import _coverage_kernels
-from components.transforms._common import GridPositionObservation, block_corner_cutting_of, flat_cpu
+from components.transforms.ops import coverage_numba
+from components.transforms.ops.common import GridPositionObservation, block_corner_cutting_of, flat_cpu
 
 
 class MoveMask(GridPositionObservation):
@@ -22,12 +22,18 @@ class MoveMask(GridPositionObservation):
 
     Adds (at reset and every step, not part of ``"observation"``):
         ``"action_mask"`` bool ``[N, 8]`` in action order (E, NE, N, NW, W, SW, S, SE).
+        On the known map of a range sensor a move into a tile never seen counts as legal
+        (it may be free; the bumper marks it if not). A sensor that sees all 8 neighbours
+        (any Chebyshev radius, Euclidean from 2) leaves none unknown that the env's rule
+        would let the robot enter, so there the mask is exact.
     Reads:
-        ``"grid"`` and ``"position"`` of ``CleaningEnv``.
+        ``"grid"`` (``"known"`` when the env has a range sensor) and ``"position"`` of
+        ``CleaningEnv``.
 
     Args:
         block_corner_cutting: the diagonal rule; None reads the parent env's.
-        in_keys: the grid and position keys.
+        in_keys: the grid and position keys (None: the map key follows the env,
+            ``StateObservation``).
         out_keys: the one output key.
     """
 
@@ -46,7 +52,7 @@ class MoveMask(GridPositionObservation):
         lead, device, g, p = flat_cpu(grid, pos)
         out = torch.empty((g.shape[0], N_HEADINGS), dtype=torch.bool)
         block = block_corner_cutting_of(self, self._block_given)
-        _coverage_kernels.move_mask_kernel(g.numpy(), p.numpy(), block, out.numpy())
+        coverage_numba.move_mask_kernel(g.numpy(), p.numpy(), block, out.numpy())
         return out.reshape(*lead, N_HEADINGS).to(device)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
