@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 import components  # noqa: F401  (first: the OpenMP wait policy)
-from components.training.checkpoint import load_checkpoint, previous_path, save_checkpoint
+from components.training.checkpoints.files import load_checkpoint, previous_path, save_checkpoint
 
 POLICIES = Path(components.__file__).parent / "policies"
 

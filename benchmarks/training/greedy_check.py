@@ -27,8 +27,8 @@ import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 import torch  # noqa: E402
 from hydra import compose, initialize_config_dir  # noqa: E402
 
-from components.training.fast_greedy import GreedyCheck  # noqa: E402
-from components.training.greedy_eval import greedy_episodes  # noqa: E402
+from components.training.greedy.fast import GreedyCheck  # noqa: E402
+from components.training.greedy.reference import greedy_episodes  # noqa: E402
 from pipeline.build import make_env, make_trainer  # noqa: E402
 from pipeline.settings.load import load_settings  # noqa: E402
 from pipeline.train.session import greedy_cap  # noqa: E402

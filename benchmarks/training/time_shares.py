@@ -35,7 +35,7 @@ from torchrl.envs import EnvBase  # noqa: E402
 
 from benchmarks.training.vs_peers import TASKS, _config, plan, warm_up  # noqa: E402
 from components.training.elite_hold import EliteHold  # noqa: E402
-from components.training.fast_greedy import GreedyCheck  # noqa: E402
+from components.training.greedy.fast import GreedyCheck  # noqa: E402
 from components.training.fast_policy import CategoricalSampler  # noqa: E402
 from components.training.ppo import PPOTrainer  # noqa: E402
 from pipeline.train import train  # noqa: E402

@@ -78,109 +78,20 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
-import torch  # noqa: E402
-from hydra import compose, initialize_config_dir  # noqa: E402
-from hydra.utils import instantiate  # noqa: E402
-from omegaconf import DictConfig  # noqa: E402
-from tensordict.nn import TensorDictModule  # noqa: E402
 
-from components.training.greedy_eval import greedy_episodes  # noqa: E402
-from pipeline.build import make_env  # noqa: E402
-from pipeline.settings.load import load_settings  # noqa: E402
+from benchmarks.training.peer_runs import run_cleanrl, run_sb3  # noqa: E402
+from benchmarks.training.peer_tasks import (BASE_STACK, STACKS, TASKS, Plan, config, plan,  # noqa: E402,F401
+                                            row)
 from pipeline.train import train  # noqa: E402
-from pipeline.train.session import greedy_cap  # noqa: E402
 
-CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
-#: Both trainers give up solving after this long (the main job's own train.max_seconds cap).
-MAX_SECONDS = 120.0
-
-
-@dataclass(frozen=True)
-class Task:
-    """One task: the config both trainers run and what is measured on it.
-
-    Args:
-        overrides: config overrides of both trainers.
-        target_steps: solved = a greedy episode cleans the map within this many steps
-            (given to both as ``train.target_steps``); None: no solve runs, frames/s alone.
-        solve_frames: the budget of a run until solved.
-        steady_frames: the fixed budget of a frames/s run.
-        tiny: overrides added under ``--tiny`` (a few batches; no figures).
-        tiny_frames: the budget of every run under ``--tiny``.
-        masked: the peer masks its policy with the env's ``"action_mask"``
-            (sb3-contrib's ``MaskablePPO``), and its logits come from the config's
-            ``algo.config.networks`` actor; else SB3's ``PPO`` with ``"MlpPolicy"``.
-        stacks: the ``STACKS`` that run it (``"this"`` first), in the order of an even seed.
-    """
-
-    overrides: tuple[str, ...]
-    target_steps: int | None
-    solve_frames: int
-    steady_frames: int
-    tiny: tuple[str, ...] = ()
-    tiny_frames: int = 16384
-    masked: bool = False
-    stacks: tuple[str, ...] = ("this", "sb3")
-
-
-#: The tasks. ``cleaner`` is the learned-cleaner recipe without its warm start, the actor learning at once.
-TASKS: dict[str, Task] = {
-    # The literal reading (empty5x5, fixed start, raw DNUT offset): what the peers' envs reproduce.
-    "empty5x5": Task(("+experiment=paper_literal", f"train.max_seconds={MAX_SECONDS}"),
-                     target_steps=26, solve_frames=1_000_000, steady_frames=400_000,
-                     stacks=("this", "sb3", "sb3-numba", "cleanrl", "cleanrl-es")),
-    "cleaner": Task(("+experiment=cleaner", "train.warm_start=null", "algo.config.critic_warmup=0"),
-                    target_steps=None, solve_frames=0, steady_frames=500_000,
-                    tiny=("env.n_envs=64", "algo.config.frames_per_batch=1024", "algo.config.minibatch_size=512",
-                          "env.generator_bank=16"),
-                    tiny_frames=3072, masked=True),
-}
-#: How SB3 reaches the env (config overrides): ``transforms``, the variant's TorchRL transform
-#: stack that this project's trainer steps too (through ``components.peers``); ``numba``, the
-#: peers' own env (``benchmarks/peers/env.py``).
-SB3_ENVS = {"transforms": [], "numba": []}
-#: The stack of ``--against-tree``: this project's trainer from another copy of the project.
-BASE_STACK = "this-base"
-#: Every stack a task may run: ``(trainer, env)``, the row's names (its group in the summary).
-STACKS = {"this": ("this", "default"), "sb3": ("sb3", "transforms"), "sb3-numba": ("sb3", "numba"),
-          "cleanrl": ("cleanrl", "numba"), "cleanrl-es": ("cleanrl-es", "numba")}
-
-
-@dataclass(frozen=True)
-class Plan:
-    """A task as one invocation runs it: its config overrides and frame budgets."""
-
-    task: Task
-    overrides: list[str]
-    solve_frames: int
-    steady_frames: int
-
-    @property
-    def modes(self) -> tuple[str, ...]:
-        return ("solve", "steady") if self.task.target_steps is not None else ("steady",)
-
-
-def plan(task: Task, tiny: bool) -> Plan:
-    """``task`` in full, or as the few batches of ``--tiny``."""
-    overrides = [*task.overrides, *([] if task.target_steps is None else [f"train.target_steps={task.target_steps}"])]
-    if tiny:
-        return Plan(task, [*overrides, *task.tiny], task.tiny_frames, task.tiny_frames)
-    return Plan(task, overrides, task.solve_frames, task.steady_frames)
-
-
-def _config(tmp: Path, seed: int, overrides: list[str]) -> DictConfig:
-    base = [f"seed={seed}", "train.progress=false", f"tracking.uri=sqlite:///{tmp}/mlflow.db",
-            f"train.checkpoint_dir={tmp}/ckpt"]
-    with initialize_config_dir(config_dir=str(CONF), version_base=None):
-        return compose("config", overrides=base + overrides)
+#: Kept for scripts that read the tasks from here (``time_shares.py``).
+_config = config
 
 
 def run_ours(tmp: Path, seed: int, p: Plan) -> dict:
@@ -189,166 +100,11 @@ def run_ours(tmp: Path, seed: int, p: Plan) -> dict:
              "steady": ["train.eval_every=0", f"train.frames={p.steady_frames}", "tracking.run_suffix=-s"]}
     out = {}
     for mode in p.modes:
-        result = train(_config(tmp, seed, p.overrides + extra[mode]))
+        result = train(config(tmp, seed, p.overrides + extra[mode]))
         result["tracker"].finish()
         s = result["summary"]
         out[mode] = (s["solved_at_s"], s["solved_at_frames"], s["frames"] / s["wall_s"])
-    return {"trainer": "this", "env": "default", **_row(out)}
-
-
-def _row(out: dict) -> dict:
-    """``solved`` and the solve figures are None for a task without a target (no solve run)."""
-    if "solve" not in out:
-        return {"solved": None, "seconds_to_solve": None, "frames_to_solve": None,
-                "frames_per_s": round(out["steady"][2], 1)}
-    seconds, frames, _ = out["solve"]
-    return {"solved": seconds is not None, "seconds_to_solve": None if seconds is None else round(seconds, 2),
-            "frames_to_solve": frames, "frames_per_s": round(out["steady"][2], 1)}
-
-
-def peer_env(cfg: DictConfig, maps: list, *, n_envs: int | None = None, seed: int = 0):
-    """The peers' own numba env (``benchmarks/peers/env.py``) with the task's settings: one map,
-    ``variant=all``, the config's rewards, cap, start, shaping base and DNUT encoding."""
-    from benchmarks.peers.env import PeerCleaningEnv
-
-    if cfg.variant.name != "all" or len(maps) != 1 or str(cfg.dnut.metric) != "path":
-        raise ValueError(f"peer env: expected variant=all on one map with dnut.metric=path, got "
-                         f"variant={cfg.variant.name}, {len(maps)} maps, dnut.metric={cfg.dnut.metric}")
-    r = cfg.env.rewards
-    return PeerCleaningEnv.from_map(maps[0], int(cfg.env.n_envs) if n_envs is None else n_envs,
-                                    max_steps=int(cfg.env.max_steps), start_mode=str(cfg.env.start),
-                                    rewards=(float(r.dirty), float(r.clean), float(r.obstacle), float(r.per_turn)),
-                                    shaping_base=float(cfg.shaping.base), encoding=str(cfg.dnut.encoding),
-                                    block_corner_cutting=bool(cfg.env.block_corner_cutting),
-                                    streak_source=str(cfg.shaping.get("streak_source", "reward")), seed=seed)
-
-
-def _sb3_model(cfg: DictConfig, seed: int, masked: bool, env_kind: str = "transforms"):
-    """SB3's ``PPO`` with an MLP, or (``masked``) sb3-contrib's ``MaskablePPO`` with the
-    config's actor network for the logits and an MLP critic of its ``critic_hidden``; on the
-    project's env (``env_kind="transforms"``) or the peers' own (``"numba"``)."""
-    from components.peers.numpy_batched import NumpyBatchedEnv
-    from components.peers.sb3_vec_env import CleaningVecEnv
-
-    torch.manual_seed(seed)
-    maps = load_settings(cfg).maps
-    p = cfg.algo.config
-    if masked:
-        from sb3_contrib import MaskablePPO
-
-        from components.peers.logits_policy import LogitsNetPolicy
-
-        networks = instantiate(p.networks)
-        algo, policy = MaskablePPO, LogitsNetPolicy
-        # The scorer of the actor this project builds (same settings, default init), without its distribution.
-        policy_kwargs = {"net_arch": {"pi": [], "vf": list(networks.critic_hidden)}, "activation_fn": torch.nn.ReLU,
-                         "ortho_init": False, "logits_net": lambda obs_dim: networks.actor(obs_dim, None)[0].module}
-        mask_key = "action_mask"
-    else:
-        from stable_baselines3 import PPO
-
-        algo, policy = PPO, "MlpPolicy"
-        policy_kwargs = {"net_arch": list(p.hidden), "activation_fn": torch.nn.ReLU}
-        mask_key = None
-    if env_kind == "numba":
-        from benchmarks.peers.sb3 import PeerVecEnv
-
-        venv = PeerVecEnv(peer_env(cfg, maps, seed=seed))
-    else:
-        venv = CleaningVecEnv(NumpyBatchedEnv(make_env(load_settings(cfg), maps, seed=seed), mask_key=mask_key))
-    n_envs = int(cfg.env.n_envs)
-    if int(p.frames_per_batch) % n_envs:
-        raise ValueError(f"algo.config.frames_per_batch: expected a multiple of env.n_envs={n_envs} "
-                         f"(SB3's n_steps), got {p.frames_per_batch}")
-    model = algo(policy, venv, n_steps=int(p.frames_per_batch) // n_envs, batch_size=int(p.minibatch_size),
-                 n_epochs=int(p.epochs), learning_rate=float(p.lr), gamma=float(p.gamma), gae_lambda=float(p.lmbda),
-                 clip_range=float(p.clip_epsilon), ent_coef=float(p.entropy_coeff), vf_coef=float(p.critic_coeff),
-                 max_grad_norm=float(p.max_grad_norm), device="cpu", seed=seed, verbose=0,
-                 policy_kwargs=policy_kwargs)
-    return model, maps
-
-
-def _greedy_callback(cfg: DictConfig, maps: list, model, target: float, start: list[float],
-                     env_kind: str = "transforms"):
-    """A greedy check after every update: SB3 calls ``_on_rollout_start`` right after each one.
-    On the peers' env (``env_kind="numba"``) it plays a one-row peer env with plain tensors."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    cap = greedy_cap(load_settings(cfg))
-    if env_kind == "numba":
-        from benchmarks.peers.env import greedy_check
-
-        one = peer_env(cfg, maps, n_envs=1, seed=int(cfg.seed) + 1)
-
-        def check() -> dict:
-            cleaned, steps = greedy_check(one, lambda o: model.policy._predict(torch.from_numpy(o), True), cap)
-            return {"cleaned_all": float(cleaned), "steps": steps}
-    else:
-        eval_env = make_env(cfg, maps, n_envs=1, seed=int(cfg.seed) + 1)
-        policy = TensorDictModule(lambda obs: model.policy._predict(obs, deterministic=True),
-                                  in_keys=["observation"], out_keys=["action"])
-
-        def check() -> dict:
-            return greedy_episodes(eval_env, policy, cap)
-
-    class GreedyCheck(BaseCallback):
-        solved: tuple[float, int] | None = None
-
-        def _on_rollout_start(self) -> None:
-            if self.num_timesteps == 0:
-                return
-            at = time.perf_counter() - start[0]  # as ours: the time the update ended
-            with torch.no_grad():
-                result = check()
-            if result["cleaned_all"] == 1.0 and result["steps"] <= target:
-                self.solved = (at, self.num_timesteps)
-
-        def _on_step(self) -> bool:
-            return self.solved is None and time.perf_counter() - start[0] < MAX_SECONDS
-
-    return GreedyCheck()
-
-
-def run_sb3(tmp: Path, seed: int, p: Plan, env_kind: str) -> dict:
-    """SB3 (``MaskablePPO`` for a masked task) with the same settings on the same env."""
-    out = {}
-    for mode in p.modes:
-        frames = p.solve_frames if mode == "solve" else p.steady_frames
-        cfg = _config(tmp, seed, p.overrides + SB3_ENVS[env_kind])
-        model, maps = _sb3_model(cfg, seed, p.task.masked, env_kind)
-        start = [0.0]
-        callback = (_greedy_callback(cfg, maps, model, float(cfg.train.target_steps), start, env_kind)
-                    if mode == "solve" else None)
-        start[0] = time.perf_counter()
-        model.learn(total_timesteps=frames, callback=callback)
-        wall = time.perf_counter() - start[0]
-        solved = callback.solved if callback is not None else None
-        out[mode] = (solved[0] if solved else None, solved[1] if solved else None, model.num_timesteps / wall)
-    return {"trainer": "sb3", "env": env_kind, "algo": "MaskablePPO" if p.task.masked else "PPO", **_row(out)}
-
-
-def run_cleanrl(tmp: Path, seed: int, p: Plan, elite: bool) -> dict:
-    """The CleanRL-style PPO (``benchmarks/peers/cleanrl.py``) on the peers' env; ``elite``: with ES."""
-    from benchmarks.peers.cleanrl import PPOSettings, train as train_cleanrl
-
-    out = {}
-    for mode in p.modes:
-        cfg = _config(tmp, seed, p.overrides)
-        maps = training_maps(cfg)
-        c = cfg.algo.config
-        if str(c.activation) != "relu":
-            raise ValueError(f"cleanrl: expected algo.config.activation=relu, got {c.activation}")
-        settings = PPOSettings(int(c.frames_per_batch), int(c.minibatch_size), int(c.epochs), float(c.lr),
-                               float(c.gamma), float(c.lmbda), float(c.clip_epsilon), float(c.entropy_coeff),
-                               float(c.critic_coeff), float(c.max_grad_norm), tuple(int(h) for h in c.hidden))
-        solve = mode == "solve"
-        result = train_cleanrl(peer_env(cfg, maps, seed=seed),
-                               peer_env(cfg, maps, n_envs=1, seed=seed + 1) if solve else None, settings,
-                               frames=p.solve_frames if solve else p.steady_frames, seed=seed, elite=elite,
-                               target_steps=float(cfg.train.target_steps) if solve else None,
-                               greedy_cap=greedy_cap(cfg, maps), max_seconds=MAX_SECONDS)
-        out[mode] = (result["solved_at_s"], result["solved_at_frames"], result["frames"] / result["wall_s"])
-    return {"trainer": "cleanrl-es" if elite else "cleanrl", "env": "numba", "algo": "PPO", **_row(out)}
+    return {"trainer": "this", "env": "default", **row(out)}
 
 
 def run_stack(tmp: Path, seed: int, p: Plan, stack: str) -> dict:
@@ -428,10 +184,20 @@ def _peers_missing(tasks: list[str]) -> str | None:
     return None
 
 
+def _script_in(tree: Path) -> Path:
+    """``vs_peers.py`` in another copy of the project: ``benchmarks/training/`` since the regrouping,
+    ``benchmarks/`` before it."""
+    for script in (tree / "benchmarks" / "training" / "vs_peers.py", tree / "benchmarks" / "vs_peers.py"):
+        if script.exists():
+            return script
+    raise FileNotFoundError(f"--against-tree: expected benchmarks/training/vs_peers.py in {tree}, got neither it "
+                            "nor benchmarks/vs_peers.py")
+
+
 def _one_run(tmp: Path, task: str, stack: str, seed: int, tiny: bool, tree: Path | None = None) -> dict:
     """``stack``'s run on ``task`` in a fresh process (``--one``): warmed up there, then timed.
     ``BASE_STACK`` is ``this`` from the project copy at ``tree``, run by that copy's own script."""
-    script = Path(__file__).resolve() if stack != BASE_STACK else tree / "benchmarks" / "vs_peers.py"
+    script = Path(__file__).resolve() if stack != BASE_STACK else _script_in(tree)
     cmd = [sys.executable, str(script), "--one", "this" if stack == BASE_STACK else stack, "--tasks", task,
            "--seeds", str(seed), "--tmp", str(tmp), *(["--tiny"] if tiny else [])]
     env = None if stack != BASE_STACK else {**os.environ, "PYTHONPATH": os.pathsep.join(

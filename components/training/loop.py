@@ -16,9 +16,9 @@ from torchrl.envs import EnvBase
 from tqdm.auto import tqdm
 
 from components.training.elite_hold import EliteHold
-from components.training.episode_stats import EpisodeTracker, finite
+from components.training.reports.episode_stats import EpisodeTracker, finite
 from components.tracking.schema import greedy_metrics
-from components.training.fast_greedy import GreedyCheck
+from components.training.greedy.fast import GreedyCheck
 
 
 class TrainingDiverged(FloatingPointError):

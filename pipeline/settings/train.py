@@ -13,7 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 from components.env.env import STARTS
 from components.env.maps.errors import MapError
 from components.env.maps.loader import load_map
-from components.training.behaviour_cloning import CloneConfig
+from components.training.imitation.behaviour_cloning import CloneConfig
 from pipeline.settings.errors import (ConfigError, boolean, choice, names, non_negative_int, number,
                                       optional_positive_int, positive_int)
 

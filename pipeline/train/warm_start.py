@@ -15,8 +15,8 @@ import torch
 from torchrl.envs import TransformedEnv
 
 from components.env.maps.grid_map import GridMap
-from components.training.behaviour_cloning import CloneConfig, clone_policy, collect_demonstrations
-from components.training.dagger import collect_on_policy
+from components.training.imitation.behaviour_cloning import CloneConfig, clone_policy, collect_demonstrations
+from components.training.imitation.dagger import collect_on_policy
 from components.training.move_scorer import learned_scores_only
 from components.transforms.compose import make_transforms
 from pipeline.build import base_env

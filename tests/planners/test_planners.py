@@ -223,7 +223,7 @@ class _Fixed(torch.nn.Module):
 
 
 def test_tour_recover_order__off_its_plan_it_heads_for_its_orders_first_dirty_tile(tmp_path):
-    from components.training.dagger import collect_on_policy
+    from components.training.imitation.dagger import collect_on_policy
 
     room = draw("......", "......", "......", start=(0, 0))
     planner = TourPlanner(cache_dir=tmp_path, recover="order")

@@ -9,7 +9,7 @@ from torchrl.envs import TransformedEnv
 from components.env.env import CleaningEnv
 from components.evaluation.runner import evaluate_planner
 from components.planners.zigzag import ZigzagPlanner
-from components.training.behaviour_cloning import CloneConfig, clone_policy, collect_demonstrations
+from components.training.imitation.behaviour_cloning import CloneConfig, clone_policy, collect_demonstrations
 from components.training.move_scorer import ScorerNetworks
 from components.transforms.coarse_maps import CoarseMaps
 from components.transforms.compose import make_transforms

@@ -23,8 +23,8 @@ from components.env.env import CleaningEnv
 from components.env.maps.generator import RoomGenerator
 from components.env.maps.loader import load_map
 from components.training.dqn import DQNConfig, DQNTrainer
-from components.training.fast_greedy import GreedyCheck, greedy_check
-from components.training.greedy_eval import greedy_episodes
+from components.training.greedy.fast import GreedyCheck, greedy_check
+from components.training.greedy.reference import greedy_episodes
 from components.training.loop import LoopConfig, train_loop
 from components.training.move_scorer import ScorerNetworks
 from components.training.ppo import PPOConfig, PPOTrainer

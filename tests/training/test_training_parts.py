@@ -8,9 +8,9 @@ from tensordict import TensorDict
 from torchrl.envs import TransformedEnv
 
 from components.env.env import CleaningEnv
-from components.training.checkpoint import load_checkpoint, load_latest, previous_path, save_checkpoint
+from components.training.checkpoints.files import load_checkpoint, load_latest, previous_path, save_checkpoint
 from components.training.dqn import DQNConfig, DQNTrainer
-from components.training.episode_stats import EpisodeTracker
+from components.training.reports.episode_stats import EpisodeTracker
 from components.training.loop import LoopConfig, LoopState, make_collector, train_loop
 from components.training.ppo import PPOConfig, PPOTrainer
 from components.training.ppo_batch import minibatches

@@ -54,7 +54,7 @@ def collect_demonstrations(env: EnvBase, planner: Policy, keys: tuple[str, ...] 
         keys: the observation keys to keep (those absent from the env are skipped).
         max_steps: stop after this many steps (default: the env's episode cap).
         driver: who acts, when not ``planner`` itself (DAgger: the learner drives, the
-            planner labels; :func:`~components.training.dagger.collect_on_policy`).
+            planner labels; :func:`~components.training.imitation.dagger.collect_on_policy`).
 
     Returns:
         A flat tensordict ``[S]`` of every alive row's step.

@@ -1,7 +1,7 @@
 """Greedy evaluation during training: does the policy clean the training map, how fast.
 
 ``greedy_episodes`` plays it through TorchRL's ``env.rollout``; it is the reference and the
-fallback of ``components.training.fast_greedy.GreedyCheck``, which the training loop runs:
+fallback of ``components.training.greedy.fast.GreedyCheck``, which the training loop runs:
 the same result without a TensorDict per step.
 """
 

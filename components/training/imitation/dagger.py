@@ -13,7 +13,7 @@ from tensordict import TensorDict
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from components.training.behaviour_cloning import Policy, collect_demonstrations
+from components.training.imitation.behaviour_cloning import Policy, collect_demonstrations
 
 
 def collect_on_policy(env: EnvBase, learner: Policy, expert: Policy,

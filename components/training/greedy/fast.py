@@ -1,12 +1,12 @@
 """The greedy check of the training loop, without a TensorDict per step.
 
-``greedy_episodes`` (``components.training.greedy_eval``) plays the argmax policy through
+``greedy_episodes`` (``components.training.greedy.reference``) plays the argmax policy through
 TorchRL's ``env.rollout``: a TensorDict per step, partial-step merges and a stack at the
 end, about 42 ms for one 27-step episode of ``empty5x5``. :class:`GreedyCheck` plays the
 same episodes in a tight loop over plain tensors: the ``CleaningEnv`` step kernel
 (``kernel_numba`` on CPU, in place on fixed arrays; ``kernel_torch`` elsewhere), each
 observation transform's own kernel or compute function
-(``components.training.fast_observers``), ``torch.cat`` as ``CatTensors`` does, and the
+(``components.training.greedy.observers``), ``torch.cat`` as ``CatTensors`` does, and the
 policy's network on that tensor. Its result (``cleaned_all``, ``steps``, ``coverage``) is
 exactly ``greedy_episodes``'s (``tests/training/test_fast_greedy.py`` compares them): the
 rollout also steps every row at every step (finished rows included; it only freezes their
@@ -50,9 +50,9 @@ from torchrl.modules import MaskedCategorical, QValueModule
 
 from components.env import kernel_numba, kernel_torch
 from components.env.env import CleaningEnv
-from components.training.fast_observers import BatchState, bind_observers, supported_stack
+from components.training.greedy.observers import BatchState, bind_observers, supported_stack
 from components.training.fast_policy import lean_forward
-from components.training.greedy_eval import greedy_episodes
+from components.training.greedy.reference import greedy_episodes
 
 #: The greedy action ``[N]`` from the keys the policy reads.
 Actor = Callable[[dict[str, torch.Tensor]], torch.Tensor]

@@ -1,0 +1,1 @@
+"""Warm starts from a planner's paths: behaviour cloning and DAgger."""

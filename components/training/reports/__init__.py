@@ -1,0 +1,1 @@
+"""What a training reports about itself: episode metrics and the signs that it learned nothing."""
