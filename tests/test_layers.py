@@ -48,7 +48,7 @@ MODULES = {_module(p) for p in _sources()}
 
 def _imports(path: Path) -> set[str]:
     """Every module ``path`` imports (absolute names): ``from a.b import c`` counts as ``a.b.c`` when
-    that is a module (``from components.transforms import _kernels``), else as ``a.b``."""
+    that is a module (``from components.transforms.ops import observations_numba``), else as ``a.b``."""
     tree = ast.parse(path.read_text(), filename=str(path))
     found: set[str] = set()
     for node in ast.walk(tree):

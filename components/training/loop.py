@@ -16,10 +16,10 @@ from torchrl.envs import EnvBase
 from tqdm.auto import tqdm
 
 from components.training.elite_hold import EliteHold
-from components.training.episode_stats import EpisodeTracker, finite
+from components.training.reports.episode_stats import EpisodeTracker, finite
 from components.tracking.schema import greedy_metrics
-from components.training.fast_greedy import GreedyCheck
-from components.training.solved import check_solved
+from components.training.greedy.fast import GreedyCheck
+from components.training.reports.solved import check_solved
 
 
 class TrainingDiverged(FloatingPointError):
@@ -55,7 +55,7 @@ class LoopConfig:
         eval_every: greedy evaluation every this many iterations (0: never).
         eval_max_steps: cap of a greedy evaluation episode.
         target_steps: a greedy check counts as solved only within this many steps on
-            average (``None``: cleaning every training room is solved; :mod:`components.training.solved`).
+            average (``None``: cleaning every training room is solved; :mod:`components.training.reports.solved`).
         stop_when_solved: stop at the first solve (``None``: when ``target_steps`` is set,
             the paper's literal reading; otherwise train the whole budget and record the solve).
         checkpoint_every: write a checkpoint every this many iterations (and at the end).
@@ -273,7 +273,7 @@ def progress_postfix(stats: dict[str, float]) -> dict[str, str]:
 
 
 def _solved(check: GreedyCheck | None, config: LoopConfig, state: LoopState, metrics: dict[str, float]) -> bool:
-    """Run the greedy check when one is due; whether it is the first solve (:mod:`components.training.solved`)."""
+    """Run the greedy check when one is due; whether it is the first solve (:mod:`components.training.reports.solved`)."""
     if check is None or config.eval_every <= 0 or state.iteration % config.eval_every:
         return False
     result = check(config.eval_max_steps)

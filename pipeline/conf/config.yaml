@@ -66,7 +66,7 @@ dnut:
 train:
   # Frame budget (a cap; the paper recipe stops at train.episodes first, ~1.6M frames).
   frames: 4000000
-  # Solved (components/training/solved.py): a greedy check on the training rooms cleans every
+  # Solved (components/training/reports/solved.py): a greedy check on the training rooms cleans every
   # episode, within this many steps on average when set (26 suits empty5x5, optimum 24); each
   # run records summary/solved and summary/frames_to_solve of its first solve.
   target_steps: null

@@ -9,7 +9,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from components.training.resume import flat_changes, flat_settings, learning_settings
+from components.training.checkpoints.resume import flat_changes, flat_settings, learning_settings
 from pipeline.settings.env import instantiate_node
 from pipeline.settings.errors import ConfigError, boolean, optional_positive_int, positive_int
 

@@ -87,7 +87,7 @@ def describe_run(tracker: TrackedRun, summary: dict[str, Any], zeroshot: ZeroSho
 
 
 def solved_line(summary: dict[str, Any], target_steps: float | None) -> str:
-    """Whether the run solved its training rooms and when (:mod:`components.training.solved`)."""
+    """Whether the run solved its training rooms and when (:mod:`components.training.reports.solved`)."""
     what = "cleaned every training room" + (f" within {target_steps:g} steps" if target_steps is not None else "")
     frames = summary["solved_at_frames"]
     if frames is None:

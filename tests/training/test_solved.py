@@ -9,7 +9,7 @@ from torchrl.envs import TransformedEnv
 from components.env.env import CleaningEnv
 from components.training.loop import LoopConfig, progress_postfix, train_loop
 from components.training.ppo import PPOConfig, PPOTrainer
-from components.training.solved import first_solve, is_solved
+from components.training.reports.solved import first_solve, is_solved
 from components.transforms.compose import make_transforms
 from conftest import draw
 

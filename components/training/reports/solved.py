@@ -1,7 +1,7 @@
 """What "solved" means, in one place: the training loop, the studies and the tables all ask here.
 
 The paper calls a run solved once its greedy policy cleans the training room. Here: a greedy
-check on the training rooms (``components.training.fast_greedy.GreedyCheck``: every room of
+check on the training rooms (``components.training.greedy.fast.GreedyCheck``: every room of
 the bank, or each of its random starts) cleaned **every** episode (``cleaned_all == 1``),
 and, when a step target is set (``train.target_steps``), did so within that many steps on
 average. With no target (the default), cleaning every room is enough. A run's
