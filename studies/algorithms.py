@@ -10,7 +10,7 @@ range and a verdict (:mod:`pipeline.study.ranking`).
 
 Figures: ``fig5_steps.png`` (steps per episode while training, per algorithm, beside frames to
 solve per algorithm) and ``algorithms.md`` (the ranking, then per algorithm: frames to solve
-per seed (solved: :mod:`components.training.solved`),
+per seed (solved: :mod:`components.training.reports.solved`),
 the frames of the first greedy check that cleaned every episode within ``study.solve_steps``
 steps on average (read from the checks, so the recipe's runs train their whole budget), the
 last sampled steps per episode, and the share of the last greedy check's episodes that
@@ -30,7 +30,7 @@ from pipeline.settings.errors import listed
 from studies.figures import markdown_table
 from studies.ranking_figure import ranking_figure
 from components.tracking.schema import FRAMES_SHARE
-from components.training.solved import first_solve
+from components.training.reports.solved import first_solve
 from pipeline.study.ranking import Ranking
 from studies.runs import by_param, frames_ranking, frames_share, mean, result_row, train_seed
 

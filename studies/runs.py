@@ -65,7 +65,7 @@ def seed_config(ctx: TrialContext, overrides: Mapping[str, Any], seed: int, zero
 
 
 def frames_share(summary: Mapping[str, Any], budget: int) -> float:
-    """Frames until solved (:mod:`components.training.solved`) as a share of the budget;
+    """Frames until solved (:mod:`components.training.reports.solved`) as a share of the budget;
     ``(budget + 1) / budget`` when never solved."""
     solved = summary.get("solved_at_frames")
     return float(solved) / budget if solved is not None else (budget + 1) / budget

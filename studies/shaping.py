@@ -12,7 +12,7 @@ return: the mean over ``study.seeds`` of
 tuned on rooms nobody evaluates the project with, never on ``living20`` or ``suite:test``),
 of which the first ``study.zero_shot_rooms`` rooms are played; the coverage is their mean.
 
-Solved (:mod:`components.training.solved`): a greedy check cleans every training room within
+Solved (:mod:`components.training.reports.solved`): a greedy check cleans every training room within
 ``study.target_steps`` steps; each seed trains its whole budget all the same
 (``train.stop_when_solved=false``), so the zero-shot rooms see the policy the recipe ships.
 
