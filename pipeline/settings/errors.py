@@ -7,7 +7,7 @@ key, what was expected and what was given (``env.n_envs: expected a positive int
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from omegaconf import ListConfig
@@ -50,6 +50,28 @@ def boolean(value: object, key: str) -> bool:
     if not isinstance(value, bool):
         raise ConfigError(f"{key}: expected true or false, got {value!r}")
     return value
+
+
+def booleans_as_shipped(section: Any, shipped: Any, key: str) -> None:
+    """Refuse a non-boolean wherever the shipped config has ``true``/``false``, in ``section`` and below.
+
+    For sections whose values go on to a constructor as they are (planner arguments, a
+    study's own keys), where ``bool("no")`` would quietly read as True.
+
+    Args:
+        section: the composed section (a mapping; anything else is left alone).
+        shipped: the same section as the project ships it (its YAML file).
+        key: the section's dotted name, for the message.
+    """
+    if not isinstance(section, Mapping) or not isinstance(shipped, Mapping):
+        return
+    for name, default in shipped.items():
+        if name not in section or str(name).startswith("_"):
+            continue
+        if isinstance(default, bool):
+            boolean(section[name], f"{key}.{name}")
+        else:
+            booleans_as_shipped(section[name], default, f"{key}.{name}")
 
 
 def number(value: object, key: str, *, minimum: float | None = None, allow_none: bool = False,
@@ -102,8 +124,6 @@ def choice(value: object, key: str, allowed: Sequence[str]) -> str:
 
 def mapping(value: Any, key: str, example: str) -> dict[str, Any]:
     """``value`` as a plain dict (``None``: empty); ConfigError unless it is a mapping."""
-    from collections.abc import Mapping
-
     if value is None:
         return {}
     if not isinstance(value, Mapping):

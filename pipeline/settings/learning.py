@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -71,6 +72,9 @@ def load_algo(section: DictConfig) -> AlgoSettings:
     """The checked ``algo`` group (its config and trainer factory instantiated)."""
     name = str(section.name)
     config = instantiate_node(section.config, f"algo={name}")
+    for field in dataclasses.fields(config) if dataclasses.is_dataclass(config) else ():
+        if isinstance(field.default, bool):  # a true/false setting: "no" would read as True
+            boolean(getattr(config, field.name), f"algo.config.{field.name}")
     trainer = instantiate_node(section.trainer, f"algo={name}")
     return AlgoSettings(name=name, config=config, trainer=trainer)
 

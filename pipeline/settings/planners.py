@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 from hydra.utils import instantiate
@@ -17,7 +19,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from components.evaluation.runner import Policy
 from components.planners.base import PlannerContext
-from pipeline.settings.errors import ConfigError
+from pipeline.settings.errors import ConfigError, booleans_as_shipped
+
+#: The registry as shipped: its ``true``/``false`` arguments take only booleans.
+REGISTRY_FILE = Path(__file__).resolve().parents[1] / "conf" / "planners" / "registry.yaml"
 
 
 @dataclass(frozen=True)
@@ -67,7 +72,18 @@ class PlannerRegistry:
 
 def load_registry(section: DictConfig | None, *, block_corner_cutting: bool, seed: int, checkpoint: str | None,
                   device: str) -> PlannerRegistry:
-    """The ``planners`` section as a registry (nothing is built here)."""
+    """The ``planners`` section as a registry (nothing is built here).
+
+    Raises:
+        ConfigError: a planner argument that is ``true``/``false`` as shipped given as
+            anything else (``planners.tour.disk_cache=no``).
+    """
     entries = {} if section is None else OmegaConf.to_container(section, resolve=True)
+    booleans_as_shipped(entries, _shipped_registry(), "planners")
     ctx = PlannerContext(block_corner_cutting=block_corner_cutting, seed=seed, checkpoint=checkpoint, device=device)
     return PlannerRegistry(entries=entries, context=ctx)  # type: ignore[arg-type]
+
+
+@lru_cache(maxsize=1)
+def _shipped_registry() -> dict[str, Any]:
+    return OmegaConf.to_container(OmegaConf.load(REGISTRY_FILE))  # type: ignore[return-value]
