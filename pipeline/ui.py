@@ -13,16 +13,18 @@ Usage: ``python -m pipeline.ui [tracking.uri=sqlite:///mlflow.db] [host=127.0.0.
 
 from __future__ import annotations
 
+import errno
 import os
+import socket
 import sys
 from collections.abc import Sequence
 
-from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from components.tracking.links import run_page_url, runs_table_url
 from components.tracking.schema import OBJECTIVE
-from components.tracking.store import DEFAULT_URI, default_uri, store_error
+from components.tracking.store import DEFAULT_URI, store_error
+from components.tracking.store_guard import check_existing_store
 from components.tracking.tags import COMPARE_TAG, ROLE_TAG
 
 KEYS = {"tracking.uri": None, "host": "127.0.0.1", "port": "5000", "serve": "true"}
@@ -36,8 +38,8 @@ def parse(argv: Sequence[str]) -> dict[str, str | None]:
         if not sep or key not in KEYS:
             raise ValueError(f"pipeline.ui: expected key=value with a key of {sorted(KEYS)}, got {arg!r}")
         out[key] = value
-    if not str(out["port"]).isdigit():
-        raise ValueError(f"pipeline.ui: port expected a number, got {out['port']!r}")
+    if not str(out["port"]).isdigit() or not 1 <= int(str(out["port"])) <= 65535:
+        raise ValueError(f"pipeline.ui: port expected a number from 1 to 65535, got {out['port']!r}")
     if out["serve"] not in ("true", "false"):
         raise ValueError(f"pipeline.ui: serve expected true or false, got {out['serve']!r}")
     return out
@@ -66,16 +68,35 @@ def links(uri: str, base: str) -> list[tuple[str, str]]:
     return out
 
 
+def check_port(host: str, port: int) -> None:
+    """Refuse a port the server could not listen on (in use, or a host not of this machine).
+
+    ``mlflow server`` would find out only after it started, in a dozen log lines.
+    """
+    try:
+        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server sets it
+            probe.bind((host, port))
+    except OSError as err:
+        if err.errno == errno.EADDRINUSE:
+            raise ValueError(f"pipeline.ui: port {port} on {host} is in use (another server?); expected a free "
+                             f"port, e.g. port={port + 1 if port < 65535 else 5000}") from err
+        raise ValueError(f"pipeline.ui: cannot listen on {host}:{port} ({err.strerror or err}); expected "
+                         "host=127.0.0.1 (this machine only) or host=0.0.0.0 (all its addresses)") from err
+
+
 def main(argv: Sequence[str]) -> int:
     try:
         args = parse(argv)
-        uri = default_uri(args["tracking.uri"])
+        uri = check_existing_store(args["tracking.uri"])  # nothing is created for a mistyped path
         base = f"http://{args['host']}:{args['port']}/"
         try:
             found = links(uri, base)
-        except MlflowException as err:
+        except Exception as err:  # noqa: BLE001 - whatever the store raises (SQLAlchemy's own), one line
             raise store_error(uri, err) from err
-    except ValueError as err:
+        if args["serve"] == "true":
+            check_port(str(args["host"]), int(str(args["port"])))
+    except ValueError as err:  # TrackingError included
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(f"MLflow UI for {uri} at {base} (model-training view; in the sidebar, 'Model training' "

@@ -18,11 +18,12 @@ import contextlib
 import fcntl
 import logging
 import os
+import sqlite3
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
-from urllib.parse import urlparse
+from urllib.parse import quote, urlparse
 
 from mlflow.tracking import MlflowClient
 
@@ -31,6 +32,8 @@ from components.tracking.store import TrackingError, default_uri, local_store_di
 #: Seconds a tracking server has to answer its health check (the issue's limit is 30).
 SERVER_TIMEOUT_S = 10.0
 SQLITE_MAGIC = b"SQLite format 3\x00"
+#: Tables an Optuna storage holds and an MLflow store does not.
+OPTUNA_TABLES = frozenset({"studies", "trials", "version_info"})
 
 
 @contextlib.contextmanager
@@ -79,8 +82,8 @@ def _check_sqlite(uri: str) -> None:
     """The SQLite file is a database this process may write, or can be created."""
     path = _sqlite_path(uri)
     if path is None:
-        raise _fail(uri, "an in-memory SQLite store loses every run when the process ends; name a file, "
-                         "e.g. sqlite:///mlflow.db")
+        raise _fail(uri, "an in-memory SQLite store loses every run when the process ends; name a file "
+                         "such as sqlite:///mlflow.db")
     folder = path.parent if path.parent != Path("") else Path(".")
     if path.is_dir():
         raise _fail(uri, f"{str(path)!r} is a folder, not a SQLite file")
@@ -92,11 +95,25 @@ def _check_sqlite(uri: str) -> None:
                 head = handle.read(len(SQLITE_MAGIC))
             if head and head != SQLITE_MAGIC:
                 raise _fail(uri, f"{str(path)!r} is not a SQLite database (a damaged or foreign file)")
+            if OPTUNA_TABLES <= sqlite_tables(path) and "experiments" not in sqlite_tables(path):
+                raise _fail(uri, f"{str(path)!r} is an Optuna storage (study.storage), not an MLflow store; "
+                                 "MLflow's tables would be written into it")
         with open(os.path.join(folder, f".{path.name}.probe-{os.getpid()}"), "wb"):
             pass  # SQLite writes its journal beside the file
         os.unlink(os.path.join(folder, f".{path.name}.probe-{os.getpid()}"))
     except OSError as err:
         raise _fail(uri, f"{str(path)!r} cannot be written: {err.strerror or err}") from err
+
+
+def sqlite_tables(path: str | Path) -> set[str]:
+    """The table names of the SQLite file at ``path``, read without writing (empty: no file, not SQLite)."""
+    if not Path(path).is_file():
+        return set()
+    try:
+        with contextlib.closing(sqlite3.connect(f"file:{quote(str(Path(path).absolute()))}?mode=ro", uri=True)) as db:
+            return {row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    except sqlite3.Error:
+        return set()
 
 
 def _check_server(uri: str) -> None:
@@ -109,6 +126,38 @@ def _check_server(uri: str) -> None:
     except (urllib.error.URLError, OSError, ValueError) as err:
         reason = getattr(err, "reason", err)
         raise _fail(uri, f"no answer from the server within {SERVER_TIMEOUT_S:.0f} s: {reason}") from err
+
+
+def check_existing_store(given: str | None) -> str:
+    """The URI of a store that already exists, looked at without writing anything (for a reader: the UI).
+
+    A mistyped SQLite path must not become a new, empty store: the file must exist, be a
+    SQLite database and hold MLflow's tables. A server must answer its health check.
+
+    Raises:
+        TrackingError: in one line, what is wrong and which store to name instead.
+    """
+    uri = default_uri(given)
+    scheme = urlparse(uri).scheme
+    if scheme == "sqlite":
+        path = _sqlite_path(uri)
+        if path is None:
+            raise _fail(uri, "an in-memory SQLite store holds no runs; name the file your runs were logged to")
+        if not path.is_file():
+            what = "a folder" if path.is_dir() else "no such file"
+            raise _fail(uri, f"{what} {str(path)!r}; expected the SQLite file your runs were logged to (a training "
+                             "or an evaluation creates it; nothing was created now)")
+        with open(path, "rb") as handle:
+            head = handle.read(len(SQLITE_MAGIC))
+        if head and head != SQLITE_MAGIC:
+            raise _fail(uri, f"{str(path)!r} is not a SQLite database (a damaged or foreign file)")
+        tables = sqlite_tables(path)
+        if "experiments" not in tables:
+            kind = "an Optuna storage (study.storage)" if OPTUNA_TABLES <= tables else "a database without them"
+            raise _fail(uri, f"{str(path)!r} holds no MLflow tables: it is {kind}, not an MLflow store")
+    elif scheme in ("http", "https"):
+        _check_server(uri)
+    return uri
 
 
 def check_store(given: str | None) -> str:

@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
 from pipeline.settings.env import instantiate_node
-from pipeline.settings.errors import ConfigError, boolean, optional_positive_int, positive_int
+from pipeline.settings.errors import ConfigError, boolean, booleans_as_shipped, optional_positive_int, positive_int
 
 #: Optuna storages a study may use.
 STORAGE_SCHEMES = ("sqlite", "postgresql")
+#: The study group's files: a study's ``true``/``false`` keys there take only booleans.
+STUDY_CONF = Path(__file__).resolve().parents[1] / "conf" / "study"
 
 
 @dataclass(frozen=True)
@@ -58,12 +62,34 @@ def check_storage_url(url: str, mlflow_uri: str) -> str:
     if scheme == "postgresql" and importlib.util.find_spec(driver) is None:
         raise ConfigError(f"study.storage: a postgresql:// storage needs the {driver} package; install it with "
                           "pip install -e '.[postgres]'")
-    from components.tracking.store import absolute_sqlite
-
-    if absolute_sqlite(url) == absolute_sqlite(mlflow_uri):
+    if _same_database(url, mlflow_uri) or (scheme == "sqlite" and holds_mlflow_tables(_sqlite_file(url))):
         raise ConfigError(f"study.storage: expected a database of its own, got the MLflow store {url!r} "
-                          "(tracking.uri); Optuna's tables would be written into it. Use e.g. sqlite:///optuna.db")
+                          "(tracking.uri, or a file holding MLflow's tables); Optuna's tables would be written "
+                          "into it. Use a file of its own such as sqlite:///optuna.db")
     return scheme
+
+
+def _sqlite_file(url: str) -> str | None:
+    """The real path of a ``sqlite:///`` URL's file (None: in memory, or not SQLite)."""
+    if not url.startswith("sqlite:///"):
+        return None
+    path = url[len("sqlite:///"):].split("?", 1)[0]
+    return None if path in ("", ":memory:") else os.path.realpath(path)
+
+
+def _same_database(url: str, mlflow_uri: str) -> bool:
+    """Whether two database URLs name one database (SQLite: one file, whatever the spelling)."""
+    mine, theirs = _sqlite_file(url), _sqlite_file(mlflow_uri)
+    if mine is not None or theirs is not None:
+        return mine == theirs
+    return url.rstrip("/") == mlflow_uri.rstrip("/")
+
+
+def holds_mlflow_tables(path: str | None) -> bool:
+    """Whether the SQLite file at ``path`` exists and holds MLflow's tables (read-only look)."""
+    from components.tracking.store_guard import sqlite_tables
+
+    return path is not None and {"experiments", "runs"} <= sqlite_tables(path)
 
 
 def _definition(cfg: DictConfig) -> Any:
@@ -77,6 +103,7 @@ def _definition(cfg: DictConfig) -> Any:
 def load_study(cfg: DictConfig, mlflow_uri: str) -> StudySettings:
     """The checked ``study`` group; the definition checks its own keys (``definition.check``)."""
     s = cfg.study
+    booleans_as_shipped(s, _shipped_study(str(s.name)), "study")
     definition = _definition(cfg)
     definition.check(cfg)
     n = s.n_trials
@@ -95,3 +122,10 @@ def load_study(cfg: DictConfig, mlflow_uri: str) -> StudySettings:
         heartbeat_s=heartbeat, grace_s=grace, max_retry=int(s.max_retry), experiment=str(s.experiment),
         figures=boolean(s.figures, "study.figures"), zero_shot_map=str(zero) if zero else None,
         section=OmegaConf.to_container(s, resolve=True), definition=definition, config=cfg)  # type: ignore[arg-type]
+
+
+def _shipped_study(name: str) -> dict[str, Any]:
+    """The keys of ``study=<name>`` as shipped (its file over ``_common.yaml``); empty for a study of elsewhere."""
+    files = [STUDY_CONF / "_common.yaml", STUDY_CONF / f"{name}.yaml"]
+    shipped = OmegaConf.merge(*(OmegaConf.load(f) for f in files if f.is_file()))
+    return {k: v for k, v in OmegaConf.to_container(shipped).items() if k != "defaults"}  # type: ignore[union-attr]
