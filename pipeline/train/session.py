@@ -65,6 +65,7 @@ def run_session(settings: Settings, parent_run_id: str | None = None,
     further.
     """
     torch.manual_seed(settings.seed)
+    _say_budget(settings.train.frames, settings.algo.frames_per_batch, settings.env.n_envs)
     maps = settings.maps
     env = make_env(settings, maps, seed=settings.seed)
     eval_env = None
@@ -93,6 +94,19 @@ def run_session(settings: Settings, parent_run_id: str | None = None,
         if session.lock is not None:
             session.lock.release()  # now, not whenever the traceback's frames are collected
         raise
+
+
+def _say_budget(frames: int, frames_per_batch: int, rows: int) -> None:
+    """A budget that is not a whole number of batches ends with the batch that reaches it (never cut short).
+
+    A batch holds ``frames_per_batch`` rounded up to a whole number of steps of every row
+    (TorchRL's collector does so, and warns).
+    """
+    batch = -(-frames_per_batch // rows) * rows
+    if frames % batch:
+        batches = -(-frames // batch)
+        log.info("train.frames=%d is not a whole number of batches of %d frames: training ends after batch %d, "
+                 "at %d frames (a batch is never cut short)", frames, batch, batches, batches * batch)
 
 
 def run_tags(settings: Settings) -> dict[str, Any]:
