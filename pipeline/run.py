@@ -26,6 +26,7 @@ from components.env.maps.errors import MapError
 from components.training.loop import TrainingDiverged
 from pipeline.runs import interrupts
 from pipeline.runs.ending import reason
+from pipeline.runs.outage import bound_http_retries, is_outage, outage_line
 from pipeline.settings.command_line import argv_problem, one_line, study_alias
 from pipeline.settings.errors import ConfigError
 from pipeline.settings.load import Settings, load_settings, prepare
@@ -54,13 +55,15 @@ def run_task(cfg: DictConfig | Settings, overrides: Sequence[str] | None = None)
 @hydra.main(version_base=None, config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     interrupts.install()
+    bound_http_retries()
     try:
         run_task(cfg, overrides=list(HydraConfig.get().overrides.task))
     except USER_ERRORS as err:
         print(f"error: {one_line(err, limit=1000)}", file=sys.stderr)
         sys.exit(2)
     except RUN_ERRORS as err:
-        print(f"error: {one_line(reason(err), limit=1000)}", file=sys.stderr)
+        line = outage_line(err) if is_outage(err) else reason(err)
+        print(f"error: {one_line(line, limit=1000)}", file=sys.stderr)
         sys.exit(1)
     except KeyboardInterrupt as err:
         signum = interrupts.signal_of(err)
