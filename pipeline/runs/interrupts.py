@@ -9,13 +9,19 @@ is marked finished) raises it again when the first one was swallowed.
 
 SIGTERM (what ``timeout``, ``docker stop`` and job schedulers send) is handled the same way:
 it raises :class:`Terminated`, a ``KeyboardInterrupt``, so the run ends KILLED, a study's
-trial FAIL, and the command exits with status 143.
+trial FAIL, and the command exits with status 143. Optuna logs the interrupt that ends a
+trial with its traceback; :func:`install` keeps the line and drops the traceback (the
+command's own ``interrupted:`` line says what happened).
 """
 
 from __future__ import annotations
 
+import logging
 import signal
 from types import FrameType
+
+#: The logger Optuna reports a failed trial on (with the exception's traceback).
+OPTUNA_TRIAL_LOGGER = "optuna.study._optimize"
 
 
 class Terminated(KeyboardInterrupt):
@@ -33,10 +39,23 @@ def _handler(signum: int, frame: FrameType | None) -> None:
     raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
 
+class _NoInterruptTraceback(logging.Filter):
+    """Keep a log record but drop its traceback when it is an interrupt's."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.exc_info and isinstance(record.exc_info[1], KeyboardInterrupt):
+            record.exc_info = None
+        return True
+
+
+_QUIET = _NoInterruptTraceback()
+
+
 def install() -> None:
     """Take over SIGINT and SIGTERM, unless ignored (a background job's SIGINT stays ignored)."""
     global _pending
     _pending = None
+    logging.getLogger(OPTUNA_TRIAL_LOGGER).addFilter(_QUIET)  # a filter added twice is kept once
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _handler)
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
