@@ -115,6 +115,7 @@ class TrackedRun:
         self.experiment_id: str = self.logger.experiment.info.experiment_id
         self.run_name: str = self.logger.experiment.info.run_name
         self.resumed_after = self._last_logged_step() if run_id is not None else -1
+        self.reattached = run_id is not None
         self._pending: list[Metric] = []
         self._flushed_at = time.monotonic()
         self._stored_final: set[str] = set(self.client.get_run(self.run_id).data.metrics) if run_id else set()
@@ -133,9 +134,11 @@ class TrackedRun:
         return max((m.step for m in history), default=-1)
 
     def log_params(self, params: Mapping[str, Any]) -> None:
-        """Log flattened params; on resume, params already stored are not sent again."""
+        """Log flattened params; on resume, params already stored are not sent again (MLflow refuses
+        a changed value, e.g. ``train.max_seconds``, which a resume may change), even when the run
+        was stopped before its first metrics."""
         flat = flatten(params)
-        if self.resumed_after >= 0:
+        if self.reattached:
             stored = self.client.get_run(self.run_id).data.params
             flat = {k: v for k, v in flat.items() if k not in stored}
         if flat:
