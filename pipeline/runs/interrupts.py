@@ -5,7 +5,8 @@ arrives. If that is inside a finalizer or a weak-reference callback (SQLAlchemy 
 during garbage collection), Python prints "Exception ignored in ..." and drops it, and the
 training went on as if nothing had been pressed. :func:`install` keeps a note of the
 signal as well, and :func:`check` (called after every training iteration and before a run
-is marked finished) raises it again when the first one was swallowed.
+is marked finished) raises it again when the first one was swallowed; the "Exception ignored"
+traceback Python would print for it is held back.
 
 SIGTERM (what ``timeout``, ``docker stop`` and job schedulers send) is handled the same way:
 it raises :class:`Terminated`, a ``KeyboardInterrupt``, so the run ends KILLED, a study's
@@ -18,7 +19,9 @@ from __future__ import annotations
 
 import logging
 import signal
+import sys
 from types import FrameType
+from typing import Any
 
 #: The logger Optuna reports a failed trial on (with the exception's traceback).
 OPTUNA_TRIAL_LOGGER = "optuna.study._optimize"
@@ -49,6 +52,14 @@ class _NoInterruptTraceback(logging.Filter):
 
 
 _QUIET = _NoInterruptTraceback()
+_default_unraisable = sys.unraisablehook
+
+
+def _unraisable(info: Any) -> None:
+    """An interrupt Python had to drop (it landed in a finalizer) is noted, not printed as a traceback."""
+    if isinstance(info.exc_value, KeyboardInterrupt) and _pending is not None:
+        return  # check() raises it again after the current training iteration
+    _default_unraisable(info)
 
 
 def install() -> None:
@@ -56,6 +67,7 @@ def install() -> None:
     global _pending
     _pending = None
     logging.getLogger(OPTUNA_TRIAL_LOGGER).addFilter(_QUIET)  # a filter added twice is kept once
+    sys.unraisablehook = _unraisable
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _handler)
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
