@@ -49,7 +49,8 @@ def plan_task(settings: Settings) -> dict[str, object]:
     coverage = 100 * float(summary["coverage"])  # type: ignore[arg-type]
     print(f"plan: {name} on {spec}: {len(poses)} poses ({summary['steps']:.0f} steps), "
           f"{summary['distance_m']:.1f} m, {summary['rotations']:.0f} rotations, cleaning time "
-          f"{summary['cleaning_time_s']:.1f} s, coverage {coverage:.1f}%, {summary['collisions']:.0f} collisions")
+          f"{summary['cleaning_time_s']:.1f} s, coverage {coverage:.1f}%{_of_floor(gmap)}, "
+          f"{summary['collisions']:.0f} collisions")
     print(describe_frame(frame, spec))
     print(f"wrote {files[0]} and {files[1]}")
     if summary["cleaned_all"] != 1:
@@ -58,6 +59,15 @@ def plan_task(settings: Settings) -> dict[str, object]:
               "it went", file=sys.stderr)
     return {**{k: v for k, v in summary.items() if k != "path"}, "map": spec, "poses": len(poses),
             "files": [str(f) for f in files]}
+
+
+def _of_floor(gmap) -> str:
+    """What coverage counts when the start cannot reach the whole floor (as task=evaluate's table says)."""
+    if gmap.reachable_tiles == gmap.free_tiles:
+        return ""
+    reached = "the 1 tile" if gmap.reachable_tiles == 1 else f"the {gmap.reachable_tiles} tiles"
+    return (f" of {reached} the start {tuple(gmap.start)} reaches "
+            f"({100 * gmap.reachable_share:.1f}% of the {gmap.free_tiles} free tiles)")
 
 
 def is_ros_map(spec: str) -> bool:
