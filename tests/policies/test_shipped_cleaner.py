@@ -68,3 +68,25 @@ def test_ship_policy__writes_a_slim_file_and_leaves_no_previous_copy(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["again.pt"]
     state = load_checkpoint(path)
     assert set(state["trainer"]) == {"actor"} and state["policy_spec"]["kind"] == "move_scorer"
+
+
+@pytest.mark.parametrize("name", ["", "..", "../outside", "sub/dir", "-x", "a b"])
+def test_ship_policy__refuses_a_name_that_is_not_a_plain_name_and_writes_nothing(tmp_path, name, capsys):
+    from pipeline.ship_policy import POLICIES, main
+
+    before = sorted(POLICIES.iterdir())
+    assert main([str(shipped_policy_path("cleaner")), name]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"error: NAME: expected a plain name of letters, digits, '_' and '-' such as 'cleaner' (it becomes "
+                   f"components/policies/NAME.pt and a registry name), got {name!r}")
+    assert sorted(POLICIES.iterdir()) == before and not list(POLICIES.parent.glob("*.pt"))
+
+
+def test_ship_policy__a_checkpoint_without_actor_weights_is_one_line(tmp_path, capsys):
+    import torch
+
+    from pipeline.ship_policy import main
+
+    torch.save({"format": "cleaning-robot-checkpoint/1", "algo": "ppo", "trainer": 5}, tmp_path / "bad.pt")
+    assert main([str(tmp_path / "bad.pt"), "x"]) == 2
+    assert "expected a PPO training checkpoint with 'actor' weights" in capsys.readouterr().err
