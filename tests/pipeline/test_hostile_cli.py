@@ -143,3 +143,29 @@ def test_cli__a_budget_between_batches_ends_with_the_batch_that_reaches_it(tmp_p
     [run] = runs(tmp_path)
     assert run.info.status == "FINISHED" and run.data.params["train.frames"] == "1500"
 
+
+
+def test_cli__plan_from_a_pocket_says_what_its_coverage_counts(tmp_path, capsys):
+    (tmp_path / "pocket.txt").write_text(".#....\n##....\n......\n")
+    code, err = run_cli(["task=plan", f"env.map={tmp_path / 'pocket.txt'}", "env.start=[0,0]", "plan.planner=zigzag",
+                         f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    assert code == 0, err[-2000:]
+    assert "coverage 100.0% of the 1 tile the start (0, 0) reaches (6.7% of the 15 free tiles)" in \
+        capsys.readouterr().out
+
+
+def test_tracked_run__a_reattached_run_without_metrics_keeps_its_first_params(tmp_path):
+    # A run stopped before its first metric flush, resumed with another train.max_seconds: MLflow
+    # refused the changed value ("Changing param values is not allowed") and the resume failed.
+    from mlflow.tracking import MlflowClient
+
+    from components.tracking.mlflow_run import TrackedRun
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    first = TrackedRun(uri, "cleaning-robot", "r")
+    first.log_params({"train": {"max_seconds": None, "frames": 10}})
+    first.finish("KILLED")
+    again = TrackedRun(uri, "cleaning-robot", "r", run_id=first.run_id)
+    again.log_params({"train": {"max_seconds": 3, "frames": 10}, "new": 1})
+    again.finish()
+    assert MlflowClient(tracking_uri=uri).get_run(first.run_id).data.params == {"train.max_seconds": "None", "train.frames": "10", "new": "1"}
