@@ -1,132 +1,39 @@
-"""Fault matrix: every fault case of issue 21 through the real command line and MLflow store.
+"""Fault matrix: every fault case of issues 21 and 29 through the real command line and MLflow store.
 
-Each case runs ``python -m pipeline.run`` in a fresh folder (its own SQLite store) and
-reports one JSON line: the exit status against the expected one, whether stderr holds
-exactly one ``error:`` / ``interrupted:`` / ``warning:`` line with the expected words and
-no traceback, the MLflow run state against the truth (no run, FINISHED, FAILED, KILLED),
-and, for the kill-and-resume cases, the metric-history checks (no step twice or missing,
-the running episode count never down, one Fig. 9 point per iteration that finished
-episodes). The last line sums up: the target is every case correct, zero tracebacks.
+Each case runs ``python -m pipeline.run`` (or ``pipeline.ui``, ``pipeline.ship_policy``) in a
+fresh folder (its own SQLite store) and reports one JSON line: the exit status against the
+expected one, whether stderr holds exactly one ``error:`` / ``interrupted:`` / ``warning:``
+line with the expected words and no traceback, the MLflow run state against the truth (no
+run, FINISHED, FAILED, KILLED), the case's own checks (for the kill-and-resume cases the
+metric history: no step twice or missing, the running episode count never down, one Fig. 9
+point per iteration that finished episodes) and, for the faults that were hangs, its time
+limit. The last line sums up: the target is every case correct, zero tracebacks. The shared
+parts are in :mod:`benchmarks.reliability.fault_harness`, issue 29's cases in
+:mod:`benchmarks.reliability.fault_cases_29`.
 
 Mounting a tmpfs (full disk, read-only folders) needs root; those cases are reported as
-skipped elsewhere. Usage: ``python benchmarks/reliability/fault_matrix.py [--only NAME ...]``
-(about 6 minutes on a quiet 2-core machine).
+skipped elsewhere. Usage: ``python benchmarks/reliability/fault_matrix.py [--only WORD ...]``
+(about 20 minutes on a quiet 2-core machine: two cases start an ``mlflow server``, two load
+or play a 3000x3000 room).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import shutil
 import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from mlflow.tracking import MlflowClient  # noqa: E402
-
-RUN = "ppo-all-empty5x5-s0"
-FRAMES, BATCH = 4096, 1024
-
-
-def tiny(tmp: Path, **extra: str) -> list[str]:
-    args = {"env.map": "empty5x5", "env.start": "fixed", "train.episodes": "null", "train.eval_policies": "[policy]",
-            "env.n_envs": "8", "env.max_steps": "60", "train.frames": str(FRAMES),
-            "algo.config.frames_per_batch": str(BATCH), "train.eval_maps": "[empty5x5]",
-            "train.eval_planners": "[zigzag]", "train.eval_every": "2", "train.eval_episodes": "1",
-            "train.progress": "false", "train.target_steps": "null", "train.checkpoint_every": "1",
-            "tracking.uri": f"sqlite:///{tmp}/mlflow.db", "train.checkpoint_dir": str(tmp / "ckpt"),
-            "hydra.run.dir": str(tmp / "run"), "eval.pictures": "false", "tracking.system_metrics": "false"}
-    args.update(extra)
-    return [f"{k}={v}" for k, v in args.items()]
-
-
-def start(tmp: Path, args: list[str]) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "pipeline.run", *args], cwd=tmp, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-
-
-def cli(tmp: Path, args: list[str], timeout: float = 600) -> tuple[int, str]:
-    proc = start(tmp, args)
-    _, err = proc.communicate(timeout=timeout)
-    return proc.returncode, err
-
-
-def client(tmp: Path) -> MlflowClient:
-    return MlflowClient(tracking_uri=f"sqlite:///{tmp}/mlflow.db")
-
-
-def train_runs(tmp: Path) -> list:
-    if not (tmp / "mlflow.db").is_file():
-        return []
-    exp = client(tmp).get_experiment_by_name("cleaning-robot")
-    return client(tmp).search_runs([exp.experiment_id]) if exp else []
-
-
-def wait_for_checkpoint(tmp: Path, proc: subprocess.Popen, frames: int = 0, deadline_s: float = 300) -> None:
-    import torch
-
-    end = time.time() + deadline_s
-    while proc.poll() is None and time.time() < end:
-        for path in (tmp / "ckpt").glob("*/*/last.pt"):
-            try:
-                if torch.load(path, weights_only=True)["loop"]["frames"] >= frames:
-                    return
-            except Exception:  # noqa: BLE001 - mid-write; look again
-                pass
-        time.sleep(0.1)
-
-
-def history_problems(tmp: Path, run_id: str, frames: int = FRAMES) -> list[str]:
-    """What breaks "one uninterrupted run's history" in ``run_id``'s metrics (empty: nothing)."""
-    c, problems = client(tmp), []
-    run = c.get_run(run_id)
-    hist = {k: [(m.step, m.value) for m in c.get_metric_history(run_id, k)] for k in run.data.metrics}
-    every = list(range(BATCH, frames + 1, BATCH))
-    for key, points in hist.items():
-        steps = [s for s, _ in points]
-        if len(steps) != len(set(steps)):
-            problems.append(f"{key}: a step logged twice")
-        if (key == "perf/frames_per_s" or key == "train/episodes") and sorted(steps) != every:
-            problems.append(f"{key}: steps {sorted(steps)}, expected {every}")
-    counts = [v for _, v in sorted(hist.get("train/episodes", []))]
-    if counts != sorted(counts):
-        problems.append("train/episodes went down")
-    count_at = dict(hist.get("train/episodes", []))
-    expected = {int(count_at.get(s, -1)): v for s, v in hist.get("train/episode_steps", [])}
-    if dict(hist.get("episodes/episode_steps", [])) != expected:
-        problems.append("Fig. 9 points differ from the iterations that finished episodes")
-    return problems
-
-
-@dataclass
-class Case:
-    """One fault: how to provoke it, and what is true afterwards."""
-
-    name: str
-    run: Callable[[Path], tuple[int, str]]
-    exit: int
-    line: str  # words of the one line on stderr ("" : no such line expected)
-    state: str | None  # the training run's true state (None: no run may exist)
-    check: Callable[[Path], list[str]] = field(default=lambda tmp: [])
-    needs_mount: bool = False
-
-
-def mount(folder: Path, size: str, read_only: bool = False) -> Path:
-    folder.mkdir(exist_ok=True)
-    opts = f"size={size}" + (",ro" if read_only else "")
-    subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(folder)], check=True, capture_output=True)
-    return folder
+from benchmarks.reliability.fault_cases_29 import CASES_29, files_29  # noqa: E402
+from benchmarks.reliability.fault_harness import (BATCH, RUN, Case, cli, client, evaluate, history_problems,  # noqa: E402
+                                                  mount, plain, run_cases, start, tiny, train_runs,
+                                                  wait_for_checkpoint)
 
 
 def _kill_then_two_resumes(tmp: Path) -> tuple[int, str]:
@@ -220,18 +127,7 @@ def _files(tmp: Path) -> None:
     (tmp / "tiny.yaml").write_text("image: floor.pgm\nresolution: 1e-9\norigin: [0.0, 0.0, 0.0]\n")
 
 
-def plain(extra: dict[str, str], *more: str) -> Callable[[Path], tuple[int, str]]:
-    return lambda tmp: cli(tmp, [a.replace("TMP", str(tmp)) for a in tiny(tmp, **extra)] + list(more))
-
-
-def evaluate(*more: str) -> Callable[[Path], tuple[int, str]]:
-    return lambda tmp: cli(tmp, ["task=evaluate", "env.map=empty5x5", "env.start=fixed", "eval.planners=[zigzag]",
-                                 "eval.pictures=false",
-                                 f"hydra.run.dir={tmp / 'e'}", f"tracking.uri=sqlite:///{tmp}/mlflow.db",
-                                 *[a.replace("TMP", str(tmp)) for a in more]])
-
-
-CASES = [
+CASES_21 = [
     Case("two resumes of one killed run at once", _kill_then_two_resumes, 0, "is not free: process", "FINISHED",
          lambda tmp: history_problems(tmp, train_runs(tmp)[0].info.run_id)),
     Case("kills at random moments, then resume", _kill_at_random_then_resume, 0, "", "FINISHED",
@@ -276,50 +172,18 @@ CASES = [
 ]
 
 
-def judge(case: Case, tmp: Path, code: int, err: str) -> dict:
-    lines = [ln for ln in err.splitlines() if ln.startswith(("error:", "interrupted:", "warning: run"))]
-    one_line = (len(lines) == 1 and case.line in lines[0]) if case.line else not [
-        ln for ln in lines if ln.startswith("error:")]
-    runs = train_runs(tmp)
-    states = sorted({r.info.status for r in runs})
-    state_ok = not runs if case.state is None else (states == [case.state])
-    problems = case.check(tmp)
-    ok = code == case.exit and one_line and state_ok and not problems and "Traceback" not in err
-    return {"case": case.name, "ok": ok, "exit": code, "expected_exit": case.exit, "one_line": one_line,
-            "line": lines[0][:200] if lines else None, "traceback": "Traceback" in err, "mlflow_states": states,
-            "true_state": case.state or "no run", "history_problems": problems}
+def _all_files(tmp: Path) -> None:
+    _files(tmp)
+    files_29(tmp)
+
+
+CASES = CASES_21 + CASES_29
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", help="run the cases whose names contain these words")
-    args = parser.parse_args()
-    root = os.geteuid() == 0
-    results = []
-    for case in CASES:
-        if args.only and not any(w in case.name for w in args.only):
-            continue
-        if case.needs_mount and not root:
-            print(json.dumps({"case": case.name, "skipped": "needs root to mount a tmpfs"}), flush=True)
-            continue
-        tmp = Path(tempfile.mkdtemp(prefix="fault-"))
-        try:
-            _files(tmp)
-            t0 = time.perf_counter()
-            try:
-                code, err = case.run(tmp)
-                result = {**judge(case, tmp, code, err), "seconds": round(time.perf_counter() - t0, 1)}
-            except Exception as exc:  # noqa: BLE001 - the matrix goes on; the case counts as wrong
-                result = {"case": case.name, "ok": False, "traceback": False,
-                          "harness_error": f"{type(exc).__name__}: {exc}"[:300]}
-        finally:
-            for folder in ("ro", "full"):
-                subprocess.run(["umount", str(tmp / folder)], capture_output=True)
-            shutil.rmtree(tmp, ignore_errors=True)
-        results.append(result)
-        print(json.dumps(result), flush=True)
-    print(json.dumps({"cases": len(results), "correct": sum(r["ok"] for r in results),
-                      "tracebacks": sum(r["traceback"] for r in results)}), flush=True)
+    run_cases(CASES, parser.parse_args().only, _all_files)
 
 
 if __name__ == "__main__":
