@@ -14,10 +14,11 @@ from cli_inprocess import error_lines, run_cli
 
 ROW_CHARS = "#....R>^<vx "
 VALUES = {
-    "seed": ["0", "7", "-1", "abc", "1.5", "null"],
+    "seed": ["0", "7", "-1", "abc", "1.5", "null", str(2**70)],
     "env.start": ["fixed", "random", "[0,0]", "[1,2]", "[99,0]", "[1]", "[a,b]", "sideways"],
     "env.max_steps": ["1", "40", "0", "-2", "x"],
-    "env.block_corner_cutting": ["true", "false", "maybe"],
+    "env.block_corner_cutting": ["true", "false", "maybe", "no", "off"],
+    "planners.boustrophedon.crosswise": ["true", "no"],
     "env.rewards.clean": ["-1.0", "0", "x"],
     "eval.episodes": ["1", "2", "0", "x"],
     "eval.max_steps": ["null", "3", "0"],
@@ -25,7 +26,8 @@ VALUES = {
     "device": ["cpu", "cuda", "gpu"],
     "variant": ["all", "no_dnut", "nope"],
     # Stores that cannot be used are refused before the evaluation runs (one line, exit 2).
-    "tracking.uri": ["sqlite:///mlflow.db", "bogus://x", "sqlite:///room.txt", "http://127.0.0.1:9"],
+    "tracking.uri": ["sqlite:///mlflow.db", "bogus://x", "sqlite:///room.txt", "http://127.0.0.1:9",
+                     "sqlite:///:memory:"],
 }
 
 rows = st.lists(st.text(alphabet=ROW_CHARS, min_size=1, max_size=7), min_size=0, max_size=6)

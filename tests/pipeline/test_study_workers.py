@@ -7,17 +7,16 @@ the same script when a PostgreSQL server is installed here, else the test is ski
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
-import time
-import urllib.request
 import uuid
 from pathlib import Path
 
 import optuna
 import pytest
 from mlflow.tracking import MlflowClient
+
+from benchmarks.reliability.mlflow_server import free_port, kill_server, start_server
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -46,36 +45,19 @@ def postgres_db():
         conn.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture
 def mlflow_server(tmp_path):
-    """A real ``mlflow server`` on localhost (SQLite backend, artefacts served by it); its URL."""
-    port = _free_port()
-    store = tmp_path / "server"
-    store.mkdir()
-    proc = subprocess.Popen([sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
-                             "--backend-store-uri", f"sqlite:///{store}/mlflow.db", "--artifacts-destination",
-                             str(store / "artefacts"), "--workers", "1"], cwd=store, stdout=subprocess.DEVNULL,
-                            stderr=open(store / "server.log", "w"))
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 300  # a loaded 2-core machine takes minutes; an idle one seconds
-    while True:
-        try:
-            urllib.request.urlopen(f"{url}/health", timeout=2)
-            break
-        except OSError:
-            if proc.poll() is not None or time.time() > deadline:
-                proc.kill()
-                pytest.fail(f"mlflow server did not start: {(store / 'server.log').read_text()[-2000:]}")
-            time.sleep(0.5)
-    yield url
-    proc.terminate()
-    proc.wait(timeout=30)
+    """A real ``mlflow server`` on localhost (SQLite backend, artefacts served by it); its URL.
+
+    Killed as a whole process group at the end: its uvicorn and job runner outlive its first process.
+    """
+    port = free_port()
+    try:
+        proc = start_server(tmp_path / "server", port)
+    except RuntimeError as err:
+        pytest.fail(str(err))
+    yield f"http://127.0.0.1:{port}"
+    kill_server(proc)
 
 
 def test_study_workers__two_workers_share_one_postgres_study_every_trial_once(tmp_path, postgres_db, mlflow_server,
