@@ -11,6 +11,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from components.tracking.store_guard import sqlite_tables
 from pipeline.settings.env import instantiate_node
 from pipeline.settings.errors import ConfigError, boolean, booleans_as_shipped, optional_positive_int, positive_int
 
@@ -87,8 +88,6 @@ def _same_database(url: str, mlflow_uri: str) -> bool:
 
 def holds_mlflow_tables(path: str | None) -> bool:
     """Whether the SQLite file at ``path`` exists and holds MLflow's tables (read-only look)."""
-    from components.tracking.store_guard import sqlite_tables
-
     return path is not None and {"experiments", "runs"} <= sqlite_tables(path)
 
 
