@@ -52,22 +52,23 @@ class _NoInterruptTraceback(logging.Filter):
 
 
 _QUIET = _NoInterruptTraceback()
-_default_unraisable = sys.unraisablehook
+_previous_unraisable = sys.unraisablehook
 
 
 def _unraisable(info: Any) -> None:
     """An interrupt Python had to drop (it landed in a finalizer) is noted, not printed as a traceback."""
     if isinstance(info.exc_value, KeyboardInterrupt) and _pending is not None:
         return  # check() raises it again after the current training iteration
-    _default_unraisable(info)
+    _previous_unraisable(info)
 
 
 def install() -> None:
     """Take over SIGINT and SIGTERM, unless ignored (a background job's SIGINT stays ignored)."""
-    global _pending
+    global _pending, _previous_unraisable
     _pending = None
     logging.getLogger(OPTUNA_TRIAL_LOGGER).addFilter(_QUIET)  # a filter added twice is kept once
-    sys.unraisablehook = _unraisable
+    if sys.unraisablehook is not _unraisable:  # other exceptions still reach the hook that was there
+        _previous_unraisable, sys.unraisablehook = sys.unraisablehook, _unraisable
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _handler)
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
