@@ -14,22 +14,56 @@ Usage: ``python -m pipeline.ui [tracking.uri=sqlite:///mlflow.db] [host=127.0.0.
 from __future__ import annotations
 
 import json
+import errno
 import os
+import socket
 import sys
 from collections.abc import Sequence
 
-from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from components.tracking.links import TRAINING_VIEW, run_page_url
 from components.tracking.schema import OBJECTIVE
-from components.tracking.store import DEFAULT_URI, default_uri, store_error
+from components.tracking.store import DEFAULT_URI, store_error
+from components.tracking.store_guard import check_existing_store
 from components.tracking.tags import COLUMNS_TAG, COMPARE_TAG, ROLE_TAG
 from components.tracking.views import default_view, experiment_kind
 
 KEYS = {"tracking.uri": None, "host": "127.0.0.1", "port": "5000", "serve": "true"}
 #: The experiments list in the model-training view: where the UI's address should land.
 EXPERIMENTS_PAGE = f"#/experiments?{TRAINING_VIEW}"
+
+
+def main(argv: Sequence[str]) -> int:
+    try:
+        args = parse(argv)
+        uri = check_existing_store(args["tracking.uri"])  # nothing is created for a mistyped path
+        base = f"http://{args['host']}:{args['port']}/"
+        try:
+            found = links(uri, base)
+        except Exception as err:  # noqa: BLE001 - whatever the store raises (SQLAlchemy's own), one line
+            raise store_error(uri, err) from err
+        if args["serve"] == "true":
+            check_port(str(args["host"]), int(str(args["port"])))
+    except ValueError as err:  # TrackingError included
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    # The bare address opens MLflow's GenAI welcome page: the first link is the experiments list in the
+    # model-training view (each experiment's description says what it holds).
+    print(f"MLflow UI for {uri} at {base}{EXPERIMENTS_PAGE} (model-training view; in the sidebar, 'Model training' "
+          "keeps it for the browser):")
+    width = max((len(what) for what, _ in found), default=0)
+    for what, url in found:
+        print(f"  {what:<{width}}  {url}")
+    if not found:
+        print(f"  (no runs yet in {uri}; default store {DEFAULT_URI})")
+    sys.stdout.flush()
+    if args["serve"] == "false":
+        return 0
+    command = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", uri, "--host", str(args["host"]),
+               "--port", str(args["port"]), "--workers", "1"]
+    os.execv(sys.executable, command)  # the server takes this process over
+    return 0  # pragma: no cover - execv does not return
 
 
 def parse(argv: Sequence[str]) -> dict[str, str | None]:
@@ -40,8 +74,8 @@ def parse(argv: Sequence[str]) -> dict[str, str | None]:
         if not sep or key not in KEYS:
             raise ValueError(f"pipeline.ui: expected key=value with a key of {sorted(KEYS)}, got {arg!r}")
         out[key] = value
-    if not str(out["port"]).isdigit():
-        raise ValueError(f"pipeline.ui: port expected a number, got {out['port']!r}")
+    if not str(out["port"]).isdigit() or not 1 <= int(str(out["port"])) <= 65535:
+        raise ValueError(f"pipeline.ui: port expected a number from 1 to 65535, got {out['port']!r}")
     if out["serve"] not in ("true", "false"):
         raise ValueError(f"pipeline.ui: serve expected true or false, got {out['serve']!r}")
     return out
@@ -77,34 +111,21 @@ def links(uri: str, base: str) -> list[tuple[str, str]]:
     return out
 
 
-def main(argv: Sequence[str]) -> int:
+def check_port(host: str, port: int) -> None:
+    """Refuse a port the server could not listen on (in use, or a host not of this machine).
+
+    ``mlflow server`` would find out only after it started, in a dozen log lines.
+    """
     try:
-        args = parse(argv)
-        uri = default_uri(args["tracking.uri"])
-        base = f"http://{args['host']}:{args['port']}/"
-        try:
-            found = links(uri, base)
-        except MlflowException as err:
-            raise store_error(uri, err) from err
-    except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    # The bare address opens MLflow's GenAI welcome page: the first link is the experiments list in the
-    # model-training view (each experiment's description says what it holds).
-    print(f"MLflow UI for {uri} at {base}{EXPERIMENTS_PAGE} (model-training view; in the sidebar, 'Model training' "
-          "keeps it for the browser):")
-    width = max((len(what) for what, _ in found), default=0)
-    for what, url in found:
-        print(f"  {what:<{width}}  {url}")
-    if not found:
-        print(f"  (no runs yet in {uri}; default store {DEFAULT_URI})")
-    sys.stdout.flush()
-    if args["serve"] == "false":
-        return 0
-    command = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", uri, "--host", str(args["host"]),
-               "--port", str(args["port"]), "--workers", "1"]
-    os.execv(sys.executable, command)  # the server takes this process over
-    return 0  # pragma: no cover - execv does not return
+        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server sets it
+            probe.bind((host, port))
+    except OSError as err:
+        if err.errno == errno.EADDRINUSE:
+            raise ValueError(f"pipeline.ui: port {port} on {host} is in use (another server?); expected a free "
+                             f"port, e.g. port={port + 1 if port < 65535 else 5000}") from err
+        raise ValueError(f"pipeline.ui: cannot listen on {host}:{port} ({err.strerror or err}); expected "
+                         "host=127.0.0.1 (this machine only) or host=0.0.0.0 (all its addresses)") from err
 
 
 if __name__ == "__main__":
