@@ -23,6 +23,18 @@ def drawn_map():
     return draw
 
 
+@pytest.fixture(autouse=True)
+def _tracking_uri_kept():
+    """``mlflow.set_tracking_uri`` exports ``MLFLOW_TRACKING_URI``: a test that calls it must not
+    point every later test's subprocesses (and their default store) at its own store."""
+    before = os.environ.get("MLFLOW_TRACKING_URI")
+    yield
+    if before is None:
+        os.environ.pop("MLFLOW_TRACKING_URI", None)
+    else:
+        os.environ["MLFLOW_TRACKING_URI"] = before
+
+
 @pytest.fixture(scope="session")
 def xvfb_display():
     """A virtual X display (``":N"``) from Xvfb for the whole session; skips when Xvfb is absent.

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import pytest
 from mlflow.tracking import MlflowClient
+
+#: One worker builds the shared user store (a session fixture) for every test that reads it.
+pytestmark = pytest.mark.xdist_group("user_store")
 
 
 def test_evaluation_runs__baselines_and_task_evaluate_are_told_apart_by_name_source_and_episodes(user_store):

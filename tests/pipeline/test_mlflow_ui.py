@@ -21,6 +21,9 @@ import optuna
 import pytest
 from mlflow.tracking import MlflowClient
 
+#: One worker builds the shared user store (a session fixture) for every test that reads it.
+pytestmark = pytest.mark.xdist_group("user_store")
+
 ROOT = Path(__file__).resolve().parents[2]
 CHROMIUM = next((p for p in (shutil.which("chromium"), "/usr/bin/chromium") if p and Path(p).is_file()), None)
 #: The first load of a page compiles MLflow's scripts: slow on a loaded 2-core machine.

@@ -5,10 +5,14 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
 from mlflow.tracking import MlflowClient
 
 from components.env.maps.rooms import BUILTIN_ROOMS
 from components.tracking.schema import EVAL_FIELDS
+
+#: One worker builds the shared user store (a session fixture) for every test that reads it.
+pytestmark = pytest.mark.xdist_group("user_store")
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -22,8 +22,11 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def ui(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    # Without MLFLOW_TRACKING_URI: an earlier test's mlflow.set_tracking_uri exports it, and the
+    # default store is what these tests look at.
+    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
     return subprocess.run([sys.executable, "-m", "pipeline.ui", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                          timeout=120, env={**env, "PYTHONPATH": str(ROOT)})
 
 
 def _store(folder: Path) -> str:

@@ -123,8 +123,12 @@ def test_stacked_shaping__power_table_is_correctly_rounded(base):
     # Exact rationals: the table must not depend on a CPU's pow kernel (torch.pow's float64
     # bits differ between instruction sets).
     cap = auto_cap(base)
-    exact = [float(Fraction(base) ** k) for k in range(cap + 1)]
-    assert power_table(base, cap).tolist() == exact
+    # Every power up to 300, then 200 spread to the cap, and the cap: the exact rationals of
+    # base=1.01's 8,222 powers take a minute, and rounding drift would show on the way up anyway.
+    ks = sorted({*range(min(cap, 300) + 1), *range(300, cap + 1, max(1, (cap - 300) // 200)), cap})
+    table = power_table(base, cap).tolist()
+    assert len(table) == cap + 1
+    assert [table[k] for k in ks] == [float(Fraction(base) ** k) for k in ks]
 
 
 def test_stacked_shaping__max_streak_caps_k():
