@@ -71,3 +71,34 @@ lane_tour:
   initial_period: 100
   lkh_seed: 1
   tour_row_bias: 2000
+# Online planners (components/planners/online/, docs/planners.md): they see only the known
+# map of the env's range sensor (env.sensor.radius=R; without a sensor, the whole map).
+# speed_mps and turn_s price their searches (keep equal to eval.speed_mps and eval.turn_s).
+frontier:
+  # The nearest known dirty tile, else the nearest frontier (Yamauchi 1997).
+  _target_: components.planners.online.frontier.FrontierPlanner.from_context
+  speed_mps: 0.3
+  turn_s: 0.5
+bastar:
+  # Boustrophedon motions until blocked, then the best backtracking point (BA*, Viet et al. 2013).
+  _target_: components.planners.online.bastar.BAStarPlanner.from_context
+  # Lanes along columns (north-south, the paper's) or rows; viet_order: the paper's fixed
+  # priority north, south, east, west (false: the lane direction needing the smaller turn
+  # first, and keep shifting the way it last shifted).
+  axis: columns
+  viet_order: false
+  speed_mps: 0.3
+  turn_s: 0.5
+lane_replan:
+  # The lane tour over the known dirty tiles, replanned when the map grows.
+  _target_: components.planners.online.lane_replan.ReplanningLaneTourPlanner.from_context
+  seeds: [rows, columns]
+  # Fewest steps between two plans made because the map grew (1: whenever it grows).
+  replan_every: 1
+  # Lanes walked out of each plan (it is made again as the map grows), and the order's
+  # solver: fast (nearest neighbour, or-opt and node choice, components/planners/online/gtsp.py)
+  # or lkh (lane_tour's LKH; about 20x slower a plan).
+  horizon: 3
+  solver: fast
+  speed_mps: 0.3
+  turn_s: 0.5
