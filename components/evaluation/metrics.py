@@ -65,6 +65,9 @@ class EpisodeMetrics:
         paper_return: the paper's return: the env's unshaped reward summed over the episode
             (tile rewards: dirty 0, clean -1, obstacle or wall -2; plus -0.5 a 45-degree
             turn, or whatever ``env.rewards`` set); 0 is a perfect episode.
+        milestones: for each share of :data:`COVERAGE_MILESTONES`, the ``(distance_m,
+            rotations)`` driven until that share of the reachable tiles was first clean,
+            or None when it never was (empty: not recorded).
     """
 
     steps: int
@@ -76,22 +79,42 @@ class EpisodeMetrics:
     cleaned_all: bool
     capped: bool
     paper_return: float
+    milestones: tuple[tuple[float, int] | None, ...] = ()
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
 
 
+#: Shares of the reachable tiles whose first time clean is reported: T90, T99 and T100, the
+#: times to 90%, 99% and 100% coverage as Explore-Bench (Xu et al., ICRA 2022) and rl-cpp
+#: (Jonnarth et al., ICML 2024) report them.
+COVERAGE_MILESTONES: tuple[float, ...] = (0.9, 0.99, 1.0)
+#: The summary fields of :data:`COVERAGE_MILESTONES`: cleaning time in seconds until each share was clean.
+MILESTONE_FIELDS: tuple[str, ...] = ("t90_s", "t99_s", "t100_s")
+
 #: Fields of a planner's summary in ``results.json``, in order (a public contract; fields
-#: are only ever added: ``cleaning_time_s`` and ``paper_return`` came after ``capped``).
+#: are only ever added: ``cleaning_time_s`` and ``paper_return`` came after ``capped``,
+#: the milestones after ``paper_return``).
 SUMMARY_FIELDS: tuple[str, ...] = (
     "planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
-    "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "path",
+    "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", *MILESTONE_FIELDS, "path",
 )
+
+
+def milestone_seconds(episodes: Sequence[EpisodeMetrics], k: int, time_model: CleaningTime) -> float | None:
+    """The mean cleaning time until milestone ``k`` was reached; None when an episode never reached it."""
+    marks = [e.milestones[k] if len(e.milestones) > k else None for e in episodes]
+    if any(m is None for m in marks):
+        return None
+    return fmean(time_model.seconds(d, r) for d, r in marks)  # type: ignore[misc]
 
 
 def summarize(planner: str, episodes: Sequence[EpisodeMetrics], path: Sequence[PathState],
               time_model: CleaningTime | None = None) -> dict[str, object]:
     """A planner's entry of ``results.json``: means over ``episodes``, ``capped`` a count.
+
+    ``t90_s``, ``t99_s``, ``t100_s``: the mean cleaning time (priced by ``time_model``) until
+    90%, 99%, 100% of the reachable tiles were clean; None when an episode never got there.
 
     Args:
         planner: the planner's name.
@@ -118,5 +141,6 @@ def summarize(planner: str, episodes: Sequence[EpisodeMetrics], path: Sequence[P
         "capped": sum(int(e.capped) for e in episodes),
         "cleaning_time_s": fmean(time_model.seconds(e.distance_m, e.rotations) for e in episodes),
         "paper_return": fmean(e.paper_return for e in episodes),
+        **{key: milestone_seconds(episodes, k, time_model) for k, key in enumerate(MILESTONE_FIELDS)},
         "path": path.tolist() if hasattr(path, "tolist") else [[int(r), int(c), int(h)] for r, c, h in path],
     }

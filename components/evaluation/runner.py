@@ -28,7 +28,7 @@ from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from components.env.env import CleaningEnv
-from components.evaluation.metrics import CleaningTime, EpisodeMetrics, summarize
+from components.evaluation.metrics import COVERAGE_MILESTONES, CleaningTime, EpisodeMetrics, summarize
 from components.evaluation.path_array import PathArray, PathRecorder
 from components.evaluation.progress import EvalProgress
 
@@ -79,13 +79,30 @@ class _Tally:
         self.dirty_left = np.zeros(n, dtype=np.int64)  # now while a row plays, at its end after
         self.terminated = np.zeros(n, dtype=bool)
         self.truncated = np.zeros(n, dtype=bool)
+        # Distance and turns when each coverage milestone was first reached (-1 turns: not yet).
+        self.mark_distance = np.zeros((len(COVERAGE_MILESTONES), n), dtype=np.float64)
+        self.mark_turns = np.full((len(COVERAGE_MILESTONES), n), -1, dtype=np.int64)
+        self.need = np.zeros((len(COVERAGE_MILESTONES), n), dtype=np.int64)
 
-    def start(self, td: TensorDictBase) -> None:
+    def start(self, td: TensorDictBase, reachable: np.ndarray) -> None:
         """Rows with nothing left to clean at reset (a one-tile room) end there, after 0 steps."""
         self.dirty_left = td.get("dirty_left").detach().cpu().numpy().reshape(-1).astype(np.int64)
+        reach = np.asarray(reachable, dtype=np.int64)
+        # Tiles clean at each milestone: ceil(share * reachable), free of float rounding.
+        self.need = np.stack([np.ceil(np.round(q * reach, 9)).astype(np.int64) for q in COVERAGE_MILESTONES])
+        self.reachable = reach
+        self._mark(np.ones_like(self.alive))
         clean = self.dirty_left == 0
         self.terminated |= clean
         self.alive &= ~clean
+
+    def _mark(self, rows: np.ndarray) -> None:
+        """Record the milestones that ``rows`` reach with their current coverage."""
+        covered = self.reachable - self.dirty_left
+        hit = rows & (self.mark_turns < 0) & (covered >= self.need)
+        if hit.any():
+            self.mark_distance = np.where(hit, self.distance, self.mark_distance)
+            self.mark_turns = np.where(hit, self.turns, self.mark_turns)
 
     def add(self, nxt: TensorDictBase) -> None:
         col = lambda key: nxt.get(key).detach().cpu().numpy().reshape(-1)  # noqa: E731
@@ -98,6 +115,7 @@ class _Tally:
         self.revisits += a & ~collision & ~col("new_tile")
         # Every step, not only at a row's end: the progress line reads coverage from it.
         self.dirty_left = np.where(a, col("dirty_left"), self.dirty_left)
+        self._mark(a)
         done = col("done")
         if self.caps is not None:
             done = done | (col("step_count") >= self.caps)
@@ -113,7 +131,10 @@ class _Tally:
                                int(self.collisions[i]), int(self.revisits[i]),
                                float((reachable[i] - self.dirty_left[i]) / reachable[i]),
                                bool(self.terminated[i]), bool(self.truncated[i] and not self.terminated[i]),
-                               float(self.tile_reward[i] + self.per_turn * self.turns[i]))
+                               float(self.tile_reward[i] + self.per_turn * self.turns[i]),
+                               tuple(None if self.mark_turns[k, i] < 0 else
+                                     (float(self.mark_distance[k, i]), int(self.mark_turns[k, i]))
+                                     for k in range(len(COVERAGE_MILESTONES))))
                 for i in range(len(self.steps))]
 
 
@@ -175,7 +196,7 @@ def _play(policy: Policy, env: EnvBase, tally: _Tally, path: PathRecorder) -> np
     """Play every row to its end; returns each row's reachable tile count."""
     td = env.reset()
     reachable = base_env(env).bank.reachable.cpu().numpy()[td.get("map_id").cpu().numpy()]
-    tally.start(td)
+    tally.start(td, reachable)
     _record(path, td)
     progress, step = EvalProgress(type(policy).__name__), 0
     try:

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from components.env.maps.grid_map import GridMap
 from components.evaluation.metrics import CleaningTime
-from components.evaluation.reports.report import format_table, results_document, write_pictures, write_results
+from components.evaluation.reports.report import (format_table, results_document, sensor_info, write_pictures,
+                                                  write_results)
 from components.evaluation.runner import Policy, evaluate_planner
 from pipeline.build import base_env
 from pipeline.settings.env import EnvSettings
@@ -57,6 +58,7 @@ def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env: EnvSetti
         log.info("%s: %d episodes in %.1f s", name, episodes, result.seconds)
         results.append(result)
     doc = results_document(gmap, results, label, time_model)
+    doc["sensor"] = sensor_info(env.sensor_radius, env.sensor_metric)
     if out_dir is not None:
         path = write_results(doc, out_dir)
         log.info("wrote %s", path)

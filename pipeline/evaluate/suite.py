@@ -30,11 +30,11 @@ from omegaconf import OmegaConf
 
 from components.env.maps.grid_map import GridMap
 from components.env.maps.suites import get_suite, suite_rooms
-from components.evaluation.reports.aggregate import CLASSICAL, REFERENCE, aggregate
+from components.evaluation.reports.aggregate import CLASSICAL, REFERENCE, TOUR_REFERENCE, aggregate
 from components.evaluation.batched_rooms import run_rooms
 from components.evaluation.caps import auto_max_steps
 from components.evaluation.metrics import CleaningTime, summarize
-from components.evaluation.reports.report import map_info, time_info
+from components.evaluation.reports.report import map_info, sensor_info, time_info, with_tour_ratio
 from components.evaluation.runner import Policy
 from components.evaluation.reports.suite_report import slim_room, write_suite_results
 from pipeline.build import base_env
@@ -69,8 +69,12 @@ def _quiet(names: tuple[str, ...]) -> Iterator[None]:
             lg.setLevel(level)
 
 
-def _notes(names: list[str]) -> list[str]:
+def _notes(names: list[str], sensor: dict[str, object]) -> list[str]:
     notes = []
+    if sensor["radius"] is not None and TOUR_REFERENCE not in names:
+        notes.append(f"a range sensor is on but {TOUR_REFERENCE} is not among the planners: the price of not knowing "
+                     f"(cleaning_time_vs_lane_tour, against the full-map {TOUR_REFERENCE}) is absent; add it to "
+                     "eval.planners for it")
     if REFERENCE not in names:
         notes.append(f"{REFERENCE} is not among the planners: the *_vs_zigzag ratios are absent (null); "
                      f"add it to eval.planners for them")
@@ -80,9 +84,12 @@ def _notes(names: list[str]) -> list[str]:
 
 
 def _document(suite: str, names: list[str], episodes: int, rooms: list[dict[str, object]],
-              complete: bool, time_model: CleaningTime | None = None) -> dict[str, object]:
+              complete: bool, time_model: CleaningTime | None = None,
+              env: EnvSettings | None = None) -> dict[str, object]:
+    sensor = sensor_info(None) if env is None else sensor_info(env.sensor_radius, env.sensor_metric)
     return {"suite": suite, "episodes": episodes, "planners": names, "complete": complete, **time_info(time_model),
-            "aggregates": aggregate(rooms) if rooms else [], "rooms": rooms, "notes": _notes(names)}
+            "aggregates": aggregate(rooms) if rooms else [], "rooms": rooms, "notes": _notes(names, sensor),
+            "sensor": sensor}
 
 
 def _room_line(i: int, n: int, room: Mapping[str, object], seconds: float) -> str:
@@ -122,8 +129,8 @@ def _batched_rows(rooms: list[GridMap], caps: list[int], planners: Mapping[str, 
         results[name] = run_rooms(planner, batch, caps)
         if progress is not None:
             progress(f"{name}: {len(rooms)} rooms x {episodes} episode(s) in one batch [{time.perf_counter() - t0:.1f} s]")
-    return [slim_room({**map_info(g), **time_info(time_model),
-                       "planners": [summarize(n, results[n][r], (), time_model) for n in planners]}, caps[r])
+    return [slim_room({**map_info(g), **time_info(time_model), "planners": with_tour_ratio(
+                          [summarize(n, results[n][r], (), time_model) for n in planners])}, caps[r])
             for r, g in enumerate(rooms)]
 
 
@@ -165,12 +172,12 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env: EnvSettin
     caps, names, name = [rule(g) for g in rooms], list(planners), get_suite(suite).name
     if batched:
         rows = _batched_rows(rooms, caps, planners, env, episodes, seed, progress, time_model)
-        doc = _document(name, names, episodes, rows, complete=True, time_model=time_model)
+        doc = _document(name, names, episodes, rows, complete=True, time_model=time_model, env=env)
         if out_dir is not None:
             write_suite_results(doc, out_dir)
         return doc
     rows: list[dict[str, object]] = []
-    doc = _document(name, names, episodes, rows, complete=False, time_model=time_model)
+    doc = _document(name, names, episodes, rows, complete=False, time_model=time_model, env=env)
     for i, (gmap, cap) in enumerate(zip(rooms, caps), 1):
         t0 = time.perf_counter()
         with _quiet(_CHATTY):
@@ -179,7 +186,7 @@ def evaluate_suite(suite: str, planners: Mapping[str, Policy], *, env: EnvSettin
         rows.append(slim_room(room, cap))
         if progress is not None:
             progress(_room_line(i, len(rooms), rows[-1], time.perf_counter() - t0))
-        doc = _document(name, names, episodes, rows, complete=i == len(rooms), time_model=time_model)
+        doc = _document(name, names, episodes, rows, complete=i == len(rooms), time_model=time_model, env=env)
         if out_dir is not None:
             write_suite_results(doc, out_dir)
     return doc

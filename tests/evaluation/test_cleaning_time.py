@@ -116,8 +116,10 @@ def test_suite_aggregates__cleaning_time_against_zigzag():
         doc["planners"][0]["cleaning_time_s"] / zig["cleaning_time_s"]) and ratios["zigzag"]["cleaning_time_vs_zigzag"] == 1
     assert zig["cleaning_time_s"] == pytest.approx((DISTANCE_M + 1.0) / 0.3 + (12 + 4 + 4) * 0.5)
     mine_agg = aggregate([doc])[0]
-    assert list(mine_agg) == list(AGGREGATE_FIELDS) and AGGREGATE_FIELDS[-2:] == (
-        "cleaning_time_vs_zigzag_median", "cleaning_time_vs_zigzag_p90")
+    at = AGGREGATE_FIELDS.index("cleaning_time_vs_zigzag_median")  # right after the older ratios
+    assert list(mine_agg) == list(AGGREGATE_FIELDS) and AGGREGATE_FIELDS[at - 2:at + 2] == (
+        "distance_vs_best_classical_median", "distance_vs_best_classical_p90", "cleaning_time_vs_zigzag_median",
+        "cleaning_time_vs_zigzag_p90")
     suite = {"suite": "hand", "episodes": 1, "speed_mps": 0.3, "turn_s": 0.5, "rooms": [doc],
              "aggregates": aggregate([doc])}
     assert "time/zigzag" in format_suite_table(suite) and "0.3 m/s" in format_suite_table(suite)

@@ -23,7 +23,8 @@ from components.planners.zigzag import ZigzagPlanner
 TOP_FIELDS = ["map", "height", "width", "free_tiles", "reachable_tiles", "lower_bound_m", "speed_mps", "turn_s",
               "planners"]
 PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
-                  "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "path"]
+                  "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "t90_s", "t99_s", "t100_s",
+                  "cleaning_time_vs_lane_tour", "path"]
 
 
 def _doc(name: str = "kitchen12x8", label: str | None = None):

@@ -24,7 +24,8 @@ from pipeline.settings.load import load_settings
 ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "pipeline" / "conf"
 PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
-                  "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "path"]
+                  "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "t90_s", "t99_s", "t100_s",
+                  "cleaning_time_vs_lane_tour", "path"]
 
 
 def _cli(tmp_path: Path, *overrides: str) -> subprocess.CompletedProcess:

@@ -20,7 +20,8 @@ from pipeline.evaluate import evaluate_suite
 
 ROOT = Path(__file__).resolve().parents[2]
 PLANNER_FIELDS = ["planner", "episodes", "cleaned_all", "coverage", "steps", "distance_m", "rotations",
-                  "collisions", "revisits", "capped", "cleaning_time_s", "paper_return"]
+                  "collisions", "revisits", "capped", "cleaning_time_s", "paper_return", "t90_s", "t99_s", "t100_s",
+                  "cleaning_time_vs_lane_tour"]
 
 
 def test_cli__suite_writes_rows_aggregates_a_table_and_one_mlflow_run(tmp_path):

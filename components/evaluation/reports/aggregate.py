@@ -13,7 +13,12 @@ The input is one ``results.json`` document per room (``map``, ``lower_bound_m``,
   ``distance_vs_best_classical`` (against the shortest of the classical planners
   :data:`CLASSICAL` that ran and cleaned the room), and ``cleaning_time_vs_zigzag`` (the
   cleaning time in seconds against Zigzag's in the same room; added after the others, so
-  the older fields keep their places).
+  the older fields keep their places), and ``cleaning_time_vs_lane_tour`` (against the
+  full-map ``lane_tour``'s in the same room: for an online planner in an evaluation with a
+  range sensor, ``env.sensor.radius``, this is the *price of not knowing* the room).
+- ``t90_s_median``, ``t99_s_median``, ``t100_s_median``: the median over the rooms of the
+  cleaning time until 90%, 99% and 100% of the reachable tiles were clean (a room whose
+  episodes did not all get there is left out).
 
 Percentiles interpolate linearly between the closest ranks (numpy's default), so the
 median of an even count is the mean of the middle two. A room where a ratio's reference
@@ -29,15 +34,20 @@ import numpy as np
 
 #: The planner the ``*_vs_zigzag`` ratios divide by.
 REFERENCE = "zigzag"
+#: The full-map planner the price of not knowing divides by (``cleaning_time_vs_lane_tour``).
+TOUR_REFERENCE = "lane_tour"
 #: Planners whose best (shortest, room cleaned) the ``distance_vs_best_classical`` ratio divides by.
 CLASSICAL: tuple[str, ...] = ("zigzag", "greedy", "tour", "boustrophedon")
 #: Ratios summarised by a median and a 90th percentile.
 RATIOS: tuple[str, ...] = ("distance_vs_bound", "distance_vs_zigzag", "rotations_vs_zigzag",
-                           "distance_vs_best_classical", "cleaning_time_vs_zigzag")
-#: Fields of each planner's aggregate, in order (a public contract).
+                           "distance_vs_best_classical", "cleaning_time_vs_zigzag", "cleaning_time_vs_lane_tour")
+#: Coverage milestones summarised by their median over the rooms (seconds).
+MILESTONES: tuple[str, ...] = ("t90_s", "t99_s", "t100_s")
+#: Fields of each planner's aggregate, in order (a public contract: fields are only appended).
 AGGREGATE_FIELDS: tuple[str, ...] = (
     "planner", "rooms", "rooms_cleaned", "capped", "collisions", "coverage_mean",
     *(f"{ratio}_{stat}" for ratio in RATIOS for stat in ("median", "p90")),
+    *(f"{m}_median" for m in MILESTONES),
 )
 
 Room = Mapping[str, object]
@@ -77,7 +87,7 @@ def room_ratios(room: Room, reference: str = REFERENCE,
                 classical: Sequence[str] = CLASSICAL) -> dict[str, dict[str, float | None]]:
     """Each planner's :data:`RATIOS` in one room (``None`` where the reference is missing or zero)."""
     entries = {str(p["planner"]): p for p in room["planners"]}  # type: ignore[union-attr]
-    ref = entries.get(reference)
+    ref, tour = entries.get(reference), entries.get(TOUR_REFERENCE)
     best = _best_classical(entries, classical)
     bound = float(room["lower_bound_m"])  # type: ignore[arg-type]
     out: dict[str, dict[str, float | None]] = {}
@@ -89,6 +99,7 @@ def room_ratios(room: Room, reference: str = REFERENCE,
             "rotations_vs_zigzag": _ratio(rotations, float(ref["rotations"]) if ref else None),
             "distance_vs_best_classical": _ratio(distance, best),
             "cleaning_time_vs_zigzag": _time_ratio(_optional(p, "cleaning_time_s"), _optional(ref, "cleaning_time_s")),
+            "cleaning_time_vs_lane_tour": _time_ratio(_optional(p, "cleaning_time_s"), _optional(tour, "cleaning_time_s")),
         }
     return out
 
@@ -107,6 +118,8 @@ def _summary(name: str, entries: Sequence[Mapping[str, object]],
         values = [r[ratio] for r in ratios if r[ratio] is not None]
         out[f"{ratio}_median"] = percentile(values, 50)  # type: ignore[arg-type]
         out[f"{ratio}_p90"] = percentile(values, 90)  # type: ignore[arg-type]
+    for mark in MILESTONES:
+        out[f"{mark}_median"] = percentile([v for p in entries if (v := _optional(p, mark)) is not None], 50)
     return out
 
 

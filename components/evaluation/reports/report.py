@@ -7,11 +7,17 @@
      "planners": [{"planner": "zigzag", "episodes": K, "cleaned_all": ..., "coverage": ...,
                    "steps": ..., "distance_m": ..., "rotations": ..., "collisions": ...,
                    "revisits": ..., "capped": ..., "cleaning_time_s": ..., "paper_return": ...,
-                   "path": [[row, col, heading], ...]}]}
+                   "t90_s": ..., "t99_s": ..., "t100_s": ..., "cleaning_time_vs_lane_tour": ...,
+                   "path": [[row, col, heading], ...]}],
+     "sensor": {"radius": null, "metric": "lidar"}}
 
 ``cleaning_time_s`` is ``distance_m / speed_mps + rotations * turn_s`` (the settings that
 priced it are the document's ``speed_mps`` and ``turn_s``); ``paper_return`` is the env's
 unshaped reward summed over the episode (see :class:`~components.evaluation.metrics.EpisodeMetrics`).
+``t90_s``, ``t99_s``, ``t100_s``: the cleaning time until 90%, 99% and 100% of the reachable
+tiles were clean (None: not reached). ``cleaning_time_vs_lane_tour``: the cleaning time over
+the full-map ``lane_tour``'s on the same room (None without it); for an online planner with
+a range sensor (``sensor``, radius None: the full map) that is the price of not knowing the room.
 
 On the paper's room (``living20``) the table shows the paper's Table I beside ours.
 """
@@ -24,6 +30,7 @@ from pathlib import Path
 
 from components.env.maps.grid_map import GridMap
 from components.evaluation.metrics import CleaningTime
+from components.evaluation.reports.aggregate import TOUR_REFERENCE
 from components.evaluation.runner import PlannerResult
 
 #: The room the paper's Table I was measured on (our stand-in for its Fig. 11a).
@@ -52,14 +59,38 @@ def time_info(time_model: CleaningTime | None = None) -> dict[str, float]:
     return {"speed_mps": float(time_model.speed_mps), "turn_s": float(time_model.turn_s)}
 
 
+def sensor_info(radius: int | None, metric: str = "lidar") -> dict[str, object]:
+    """What the robot knew of the room, for ``results.json``: the range sensor's radius (None: the full map)."""
+    return {"radius": radius, "metric": metric}
+
+
 def results_document(gmap: GridMap, results: Iterable[PlannerResult], label: str | None = None,
                      time_model: CleaningTime | None = None) -> dict[str, object]:
     """The ``results.json`` document of ``results`` on ``gmap`` (``label``: the map's name in it;
     ``time_model``: prices ``cleaning_time_s``, default :class:`CleaningTime`'s defaults)."""
     time_model = CleaningTime() if time_model is None else time_model
     doc = {**map_info(gmap, label), **time_info(time_model)}
-    doc["planners"] = [r.summary(time_model) for r in results]
+    doc["planners"] = with_tour_ratio([r.summary(time_model) for r in results])
     return doc
+
+
+def with_tour_ratio(planners: Sequence[Mapping[str, object]], reference: str = TOUR_REFERENCE) -> list[dict[str, object]]:
+    """The planners' entries of one room with ``cleaning_time_vs_lane_tour`` added (before ``path``).
+
+    The ratio is each planner's ``cleaning_time_s`` over ``reference``'s (the full-map lane
+    tour); None when it did not run or took no time.
+    """
+    ref = next((p for p in planners if p["planner"] == reference), None)
+    base = None if ref is None or not ref.get("cleaning_time_s") else float(ref["cleaning_time_s"])  # type: ignore[arg-type]
+    out = []
+    for p in planners:
+        ratio = None if base is None else float(p["cleaning_time_s"]) / base  # type: ignore[arg-type]
+        entry = {k: v for k, v in p.items() if k != "path"}
+        entry["cleaning_time_vs_lane_tour"] = ratio
+        if "path" in p:
+            entry["path"] = p["path"]
+        out.append(entry)
+    return out
 
 
 def dumps(doc: Mapping[str, object]) -> str:
@@ -110,6 +141,10 @@ def _opt(value: object) -> str:
     return "-" if value is None else f"{float(value):.1f}"  # type: ignore[arg-type]
 
 
+def _ratio(value: object) -> str:
+    return "-" if value is None else f"{float(value):.3f}x"  # type: ignore[arg-type]
+
+
 def _gap(distance: float, bound: float) -> str:
     return f"{100 * (distance - bound) / bound:+.1f}%" if bound > 0 else "-"
 
@@ -126,7 +161,7 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
     # (a start in a pocket reports 100% coverage of a sliver of the room).
     floor = doc["reachable_tiles"] / doc["free_tiles"] if doc["free_tiles"] else 1.0
     head = ["planner", "episodes", "cleaned", "coverage", "of floor", "steps", "distance m", "vs bound",
-            "rotations", "collisions", "revisits", "capped", "time s", "return"]
+            "rotations", "collisions", "revisits", "capped", "time s", "return", "T90 s", "T99 s", "vs lane_tour"]
     if paper:
         head += ["paper m", "paper rot"]
     rows: list[Sequence[str]] = []
@@ -135,7 +170,8 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
                f"{100 * p['coverage'] * floor:.1f}%", f"{p['steps']:.1f}", f"{p['distance_m']:.1f}",
                _gap(p["distance_m"], doc["lower_bound_m"]),
                f"{p['rotations']:.1f}", f"{p['collisions']:.1f}", f"{p['revisits']:.1f}", str(p["capped"]),
-               _opt(p.get("cleaning_time_s")), _opt(p.get("paper_return"))]
+               _opt(p.get("cleaning_time_s")), _opt(p.get("paper_return")), _opt(p.get("t90_s")),
+               _opt(p.get("t99_s")), _ratio(p.get("cleaning_time_vs_lane_tour"))]
         if paper:
             ref = PAPER_TABLE_I.get(p["planner"])
             row += [f"{ref[1]:.1f}", str(ref[2])] if ref else ["", ""]
@@ -149,7 +185,13 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
     if "speed_mps" in doc:
         lines.append(f"time s: cleaning time, distance / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s "
                      "per 45 degrees (eval.speed_mps, eval.turn_s); return: the env's unshaped reward summed "
-                     "over the episode, as Moon et al. score it (0 is perfect)")
+                     "over the episode, as Moon et al. score it (0 is perfect); T90/T99 s: the time until 90%/99% "
+                     "of the reachable tiles were clean; vs lane_tour: time over the full-map lane tour's")
+    sensor = doc.get("sensor")
+    if isinstance(sensor, Mapping) and sensor.get("radius") is not None:
+        lines.append(f"range sensor: radius {sensor['radius']} ({sensor.get('metric', 'lidar')}); planners that see only "
+                     "what it showed (frontier, bastar, lane_replan) are online, the others read the whole map: an "
+                     "online planner's 'vs lane_tour' is the price of not knowing the room")
     if paper:
         lines.append("paper: Table I of the paper, its own 20x20 room (Random / Zigzag / ALL(PPO)); "
                      "ours is the built-in living20")

@@ -16,7 +16,8 @@ from components.evaluation.reports.aggregate import RATIOS, room_ratios
 SUITE_PNG = "suite.png"
 _TITLES = {"distance_vs_bound": "distance / lower bound", "distance_vs_zigzag": "distance / Zigzag",
            "rotations_vs_zigzag": "rotations / Zigzag", "distance_vs_best_classical": "distance / best classical",
-           "cleaning_time_vs_zigzag": "cleaning time / Zigzag"}
+           "cleaning_time_vs_zigzag": "cleaning time / Zigzag",
+           "cleaning_time_vs_lane_tour": "cleaning time / lane tour"}
 
 
 def _points(rooms: Sequence[Mapping[str, object]], names: Sequence[str],

@@ -32,7 +32,7 @@ ROOMS_CSV = "rooms.csv"
 _ROOM_FIELDS = ("map", "height", "width", "reachable_tiles", "lower_bound_m", "max_steps")
 _LABELS = {"distance_vs_bound": "dist/bound", "distance_vs_zigzag": "dist/zigzag",
            "rotations_vs_zigzag": "rot/zigzag", "distance_vs_best_classical": "dist/best",
-           "cleaning_time_vs_zigzag": "time/zigzag"}
+           "cleaning_time_vs_zigzag": "time/zigzag", "cleaning_time_vs_lane_tour": "time/lane_tour"}
 
 
 def slim_room(doc: Mapping[str, object], max_steps: int) -> dict[str, object]:
