@@ -22,6 +22,10 @@ suite      rooms
            (:data:`STYLES_DIR`): two flats with rooms and 1-2 tile doors, an L-shaped
            one, a pillar hall and a lab (text and ROS), a corridor maze and a studio
            (MovingAI), a furnished flat (ROS): for judging how a policy generalises
+``unknown`` 6 floor plans drawn for the online planners (issue 26), none of them tuned on:
+           a flat off a corridor and an office floor (text), a loft with pillars
+           (MovingAI), a school wing (text), a house and a clinic (ROS, 0.05 m pixels,
+           0.15 m walls): rooms behind doors, the setting where not knowing costs most
 =========  ==========================================================================
 
 Training never sees a suite room: room ``i`` of a training bank (``env.map=generated``,
@@ -114,6 +118,8 @@ SUITES: dict[str, Suite] = {
     "builtin": Suite("builtin", builtin=BUILTIN_ROOMS),
     "styles": Suite("styles", files=("flat_two_bedroom.txt", "flat_l_shaped.txt", "pillar_hall.txt", "lab.yaml",
                                      "corridor_maze.map", "studio.map", "flat.yaml")),
+    "unknown": Suite("unknown", files=("unknown_corridor_flat.txt", "unknown_office_floor.txt", "unknown_loft.map",
+                                       "unknown_school.txt", "unknown_house.yaml", "unknown_clinic.yaml")),
 }
 
 
