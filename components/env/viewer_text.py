@@ -31,7 +31,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from components.env.constants import CLEAN, DIRTY, HEADING_NAMES, N_HEADINGS, OBSTACLE
+from components.env.constants import CLEAN, DIRTY, HEADING_NAMES, N_HEADINGS, OBSTACLE, UNKNOWN
 from components.env.maps.grid_map import GridMap
 
 #: Robot glyph per heading 0..7 (E, NE, N, NW, W, SW, S, SE).
@@ -42,6 +42,8 @@ TILES_ASCII: tuple[str, ...] = (".", "o", "#")
 TILES_UNICODE: tuple[str, ...] = ("·", "○", "█")
 START_GLYPH: str = "S"
 UNKNOWN_HEADING_GLYPH: str = "R"
+#: A tile the range sensor has not shown yet (``render_text(..., known=...)``).
+UNSEEN_ASCII, UNSEEN_UNICODE = "?", "░"
 
 State = tuple[int, int, int]
 
@@ -174,7 +176,7 @@ def _robot_state(position: tuple[int, int] | None, heading: int | None,
 
 
 def render_text(grid: np.ndarray, position: tuple[int, int] | None = None, heading: int | None = None,
-                path: Sequence[State] | None = None, unicode: bool = False) -> str:
+                path: Sequence[State] | None = None, unicode: bool = False, known: np.ndarray | None = None) -> str:
     """A readable terminal picture of a tile grid, with rulers and a legend.
 
     Args:
@@ -185,6 +187,8 @@ def render_text(grid: np.ndarray, position: tuple[int, int] | None = None, headi
         path: optional ``(row, col, heading)`` states; its first tile is marked ``S``
             (unless the robot stands there).
         unicode: use box/arrow glyphs instead of ASCII.
+        known: the env's known map ``[H, W]`` with a range sensor: tiles it holds as unknown
+            (code 3) are drawn ``?`` (``░``), whatever the grid says.
 
     Returns:
         The picture as lines joined by ``"\\n"`` (layout in the module docstring).
@@ -198,6 +202,12 @@ def render_text(grid: np.ndarray, position: tuple[int, int] | None = None, headi
     position, heading = _robot_state(position, heading, states)
     tiles, robots = (TILES_UNICODE, ROBOT_UNICODE) if unicode else (TILES_ASCII, ROBOT_ASCII)
     cells = [[tiles[v] for v in row] for row in g.tolist()]
+    unseen = None if known is None else np.asarray(known) == UNKNOWN
+    if unseen is not None:
+        if unseen.shape != g.shape:
+            raise ValueError(f"known: expected the grid's shape {g.shape}, got {unseen.shape}")
+        for r, c in np.argwhere(unseen):
+            cells[r][c] = UNSEEN_UNICODE if unicode else UNSEEN_ASCII
     if states is not None:
         cells[int(states[0, 0])][int(states[0, 1])] = START_GLYPH
     if position is not None:
@@ -209,6 +219,9 @@ def render_text(grid: np.ndarray, position: tuple[int, int] | None = None, headi
     lines = _col_rulers(w, rw + 1)
     lines += [f"{r:>{rw}} " + " ".join(row) for r, row in enumerate(cells)]
     lines.append(_legend(tiles, robots, states is not None))
+    if unseen is not None:
+        lines[-1] += f"  {UNSEEN_UNICODE if unicode else UNSEEN_ASCII} not seen yet"
     counts = [int((g == code).sum()) for code in (DIRTY, CLEAN, OBSTACLE)]
-    lines.append(f"{h}x{w} grid: {counts[0]} dirty, {counts[1]} clean, {counts[2]} obstacle")
+    lines.append(f"{h}x{w} grid: {counts[0]} dirty, {counts[1]} clean, {counts[2]} obstacle"
+                 + ("" if unseen is None else f"; {int(unseen.sum())} not seen yet"))
     return "\n".join(lines)

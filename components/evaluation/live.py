@@ -50,6 +50,8 @@ class LiveFrame:
         terminated: no dirty tile left.
         truncated: cut at the episode cap.
         episode: 1 for the first episode, counting restarts.
+        known: int8 ``[H, W]``, the env's known map with a range sensor (3: not seen yet), else None.
+        sensor: the sensor's ``(radius, metric)``, else None.
     """
 
     gmap: GridMap
@@ -66,6 +68,8 @@ class LiveFrame:
     terminated: bool
     truncated: bool
     episode: int
+    known: np.ndarray | None = None
+    sensor: tuple[int, str] | None = None
 
     @property
     def done(self) -> bool:
@@ -127,9 +131,13 @@ class LiveEpisode:
         reachable = int(self.base.bank.reachable[map_id])
         dirty_left = int((grid == 0).sum())
         pos = td.get("position")[0]
+        known = td.get("known", None)
+        known = None if known is None else known[0, :h, :w].cpu().numpy().copy()
+        sensor = None if self.base.sensor is None else (self.base.sensor_radius, self.base.sensor_metric)
         return LiveFrame(gmap=gmap, grid=grid, position=(int(pos[0]), int(pos[1])),
                          heading=int(td.get("heading").reshape(-1)[0]), step=int(td.get("step_count")[0, 0]),
                          distance_m=self._sums["distance"], rotations=self._sums["turns"],
                          collisions=self._sums["collision"], coverage=(reachable - dirty_left) / reachable,
                          clean_tiles=reachable - dirty_left, reachable_tiles=reachable,
-                         terminated=terminated, truncated=truncated and not terminated, episode=self.episode)
+                         terminated=terminated, truncated=truncated and not terminated, episode=self.episode,
+                         known=known, sensor=sensor)

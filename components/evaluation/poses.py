@@ -6,7 +6,9 @@ radians (the robot's heading after that step), in the frame of
 :class:`~components.env.maps.frame.MapFrame`.
 
 ``path.csv``: the header ``step,x,y,theta,row,col``, one line a state (``step`` 0 is the
-start). ``path.yaml``, for a ROS node to load::
+start); with a range sensor (``seen`` given to :func:`path_poses`, from :func:`seen_counts`)
+a last column ``seen``: how many tiles the robot knew of at that pose, so a follower can
+tell the poses planned on what was seen. ``path.yaml``, for a ROS node to load::
 
     frame_id: map
     map: docs/maps/flat.yaml
@@ -23,7 +25,10 @@ import csv
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
+from components.env.constants import UNKNOWN
 from components.env.maps.frame import MapFrame
+from components.env.maps.grid_map import GridMap
+from components.env.sensor.replay import known_along_path
 
 PATH_CSV, PATH_YAML = "path.csv", "path.yaml"
 #: Columns of ``path.csv``, in order.
@@ -32,11 +37,20 @@ POSE_FIELDS: tuple[str, ...] = ("step", "x", "y", "theta", "row", "col")
 DECIMALS = 6
 
 
-def path_poses(path: Iterable[Sequence[int]], frame: MapFrame) -> list[dict[str, float | int]]:
-    """One pose a state of ``path`` (``[row, col, heading]``, start first): :data:`POSE_FIELDS`.
+def seen_counts(gmap: GridMap, path: Sequence[Sequence[int]], radius: int, metric: str = "lidar") -> list[int]:
+    """The tiles known (seen, or bumped into) after each state of ``path`` with a range sensor."""
+    known = known_along_path(gmap, path, radius, metric)
+    return [int(n) for n in (known != UNKNOWN).sum(axis=(1, 2))]
+
+
+def path_poses(path: Iterable[Sequence[int]], frame: MapFrame,
+               seen: Sequence[int] | None = None) -> list[dict[str, float | int]]:
+    """One pose a state of ``path`` (``[row, col, heading]``, start first): :data:`POSE_FIELDS`,
+    and ``seen`` (one count a state, :func:`seen_counts`) when given.
 
     Raises:
-        ValueError: a state that is not ``[row, col, heading]``, or a heading outside 0..7.
+        ValueError: a state that is not ``[row, col, heading]``, a heading outside 0..7, or a
+            ``seen`` of another length than the path.
     """
     poses: list[dict[str, float | int]] = []
     for step, state in enumerate(path):
@@ -46,6 +60,11 @@ def path_poses(path: Iterable[Sequence[int]], frame: MapFrame) -> list[dict[str,
         x, y, theta = frame.pose(row, col, heading)
         poses.append({"step": step, "x": round(x, DECIMALS), "y": round(y, DECIMALS),
                       "theta": round(theta, DECIMALS), "row": row, "col": col})
+    if seen is not None:
+        if len(seen) != len(poses):
+            raise ValueError(f"seen: expected one count a state ({len(poses)}), got {len(seen)}")
+        for pose, n in zip(poses, seen):
+            pose["seen"] = int(n)
     return poses
 
 
@@ -61,9 +80,10 @@ def write_path_csv(poses: Sequence[Mapping[str, float | int]], out_dir: str | Pa
     out = Path(out_dir) / PATH_CSV
     out.parent.mkdir(parents=True, exist_ok=True)
     with out.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(POSE_FIELDS))
+        fields = [*POSE_FIELDS, *(["seen"] if poses and "seen" in poses[0] else [])]
+        writer = csv.DictWriter(fh, fieldnames=fields)
         writer.writeheader()
-        writer.writerows({k: number(p[k]) if k in ("x", "y", "theta") else p[k] for k in POSE_FIELDS} for p in poses)
+        writer.writerows({k: number(p[k]) if k in ("x", "y", "theta") else p[k] for k in fields} for p in poses)
     return out
 
 

@@ -5,6 +5,8 @@ The window shows dirty tiles (yellow circles), clean tiles (blue circles), obsta
 (black), free tiles the start cannot reach (grey), the robot (a red square with a white
 dot on its heading side) and counters for steps, distance, rotations, collisions and
 coverage. Colours are the PNG and GIF pictures' (:data:`components.env.viewer_image.COLORS`).
+With a range sensor (``env.sensor.radius``) tiles the robot has not seen yet are slate fog
+and a teal outline follows the sensor's range around the robot.
 
 Keys: ``space`` pause / run, ``n`` or ``Right`` one step (pauses), ``+`` / ``-`` faster /
 slower, ``r`` restart, ``s`` save a screenshot, ``q`` or ``Escape`` close.
@@ -27,7 +29,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from components.env.constants import CLEAN, DELTAS, DIRTY, OBSTACLE
+from components.env.constants import CLEAN, DELTAS, DIRTY, OBSTACLE, UNKNOWN
+from components.env.sensor.replay import footprint_outline
 from components.env.viewer_image import COLORS, PngLayout
 
 if TYPE_CHECKING:
@@ -179,6 +182,8 @@ class WatchWindow:
         self._shown = np.full((h, w), -1, dtype=np.int16)
 
     def _tile_colours(self, code: int, free: bool) -> tuple[str, str]:
+        if code == UNKNOWN:
+            return COLORS["unknown"], ""
         if code == DIRTY:
             return COLORS["dirty_bg"], COLORS["dirty"]
         if code == CLEAN:
@@ -189,12 +194,20 @@ class WatchWindow:
         """Redraw what changed since the last frame, the robot and the counters."""
         c, lay = self.canvas, self.layout
         obstacles = frame.gmap.obstacles
-        codes = frame.grid.astype(np.int16) + 3 * (~obstacles & (frame.grid == OBSTACLE))
+        grid = frame.grid if frame.known is None else np.where(frame.known == UNKNOWN, UNKNOWN, frame.grid)
+        codes = grid.astype(np.int16) + 4 * (~obstacles & (grid == OBSTACLE))
         for r, col in np.argwhere(codes != self._shown):
-            bg, fg = self._tile_colours(int(frame.grid[r, col]), not obstacles[r, col])
+            bg, fg = self._tile_colours(int(grid[r, col]), not obstacles[r, col])
             c.itemconfigure(self._bg[r, col], fill=bg)
             c.itemconfigure(self._disc[r, col], fill=fg, state="normal" if fg else "hidden")
         self._shown = codes
+        c.delete("footprint")
+        if frame.sensor is not None:  # the sensor's range around the robot
+            for (x0, y0), (x1, y1) in footprint_outline(frame.position, *frame.sensor, frame.gmap.shape):
+                c.create_line(lay.left + x0 * lay.cell, lay.top + y0 * lay.cell, lay.left + x1 * lay.cell,
+                              lay.top + y1 * lay.cell, fill=COLORS["footprint"], width=2, tags="footprint")
+            c.tag_raise(self._robot)
+            c.tag_raise(self._dot)
         (r, col), half = frame.position, _ROBOT * lay.cell / 2
         x, y = lay.tile_centre(r, col)
         c.coords(self._robot, x - half, y - half, x + half, y + half)

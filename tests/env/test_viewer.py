@@ -24,7 +24,7 @@ from components.env.viewer import (
     render_path_png,
     render_text,
 )
-from components.env.viewer_image import _frame_indices
+from components.env.viewer_replay import _frame_indices
 
 # 3x5 room:          cols 0 1 2 3 4
 #             row 0:      . . . . #

@@ -6,7 +6,7 @@ import pytest
 
 from components.env.env import CleaningEnv
 from components.env.maps.rooms import load_room
-from components.env.viewer_image import EpisodeFrames
+from components.env.viewer_replay import EpisodeFrames
 from components.env.viewer_replay import episode_replay, path_counters
 from components.evaluation.runner import run_episodes
 from components.planners.greedy import GreedyPlanner

@@ -112,7 +112,8 @@ def write_results(doc: Mapping[str, object], out_dir: str | Path) -> Path:
 
 
 def write_pictures(gmap: GridMap, doc: Mapping[str, object], out_dir: str | Path) -> list[Path]:
-    """A PNG of each planner's path, ``out_dir/path_<planner>.png``; returns the files."""
+    """A PNG of each planner's path, ``out_dir/path_<planner>.png``; returns the files (with the
+    document's range sensor, ``sensor``, the tiles never seen drawn in fog)."""
     from components.env.viewer import render_path_png  # matplotlib only when pictures are asked for
 
     files = []
@@ -123,8 +124,10 @@ def write_pictures(gmap: GridMap, doc: Mapping[str, object], out_dir: str | Path
         if p["coverage"] < 1:
             metrics["coverage"] = f"{100 * p['coverage']:.1f}%"
         title = f"{p['planner']} on {doc['map']} ({gmap.height}x{gmap.width})"
+        sensor = doc.get("sensor") if isinstance(doc.get("sensor"), Mapping) else {}
         files.append(render_path_png(gmap, p["path"], Path(out_dir) / f"path_{p['planner']}.png",
-                                     title=title, metrics=metrics))
+                                     title=title, metrics=metrics, sensor_radius=sensor.get("radius"),
+                                     sensor_metric=sensor.get("metric", "lidar")))
     return files
 
 
