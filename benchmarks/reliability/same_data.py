@@ -6,16 +6,16 @@ A speed-up of the env, its transforms, the policy's forward or the collector mus
 one bit of what is learned. Those bits follow the machine's float kernels (docs/reliability.md,
 "What is reproducible"), so they are compared on one machine, in one run: the working tree and
 ``COMMIT`` (default ``HEAD``; its whole tree, ``git archive``) each run the short training of
-``tests/training/test_trajectories.py`` (``fingerprint``: 10 iterations of each recipe, the
-digests of every collected batch, of every batch an update received and of the final weights)
-in a fresh process, and one JSON line per recipe says whether they are identical and where
-they first differ. The fingerprint code is today's; the env, trainer and config are each tree's.
+``training_digests.fingerprint`` (16 iterations of each recipe: the digests of every collected
+batch, every batch an update received, every update's losses, the greedy checks, the final
+weights and optimiser state) in a fresh process, and one JSON line per recipe says whether
+they are identical and where they first differ. The fingerprint code is today's; the env,
+trainer and config are each tree's (a tree from before the config layer works too).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import io
 import json
 import subprocess
@@ -25,8 +25,9 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-FINGERPRINT = ROOT / "tests" / "training" / "test_trajectories.py"
-RECIPES = ("default", "paper_literal")
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.reliability.training_digests import RECIPES, fingerprint  # noqa: E402
 
 
 def extract(commit: str, into: Path) -> Path:
@@ -41,14 +42,10 @@ def extract(commit: str, into: Path) -> Path:
 
 def emit(root: Path, recipes: list[str]) -> None:
     """Print ``{recipe: fingerprint}`` of the tree at ``root`` as one JSON line (run in a child)."""
-    sys.path.insert(0, str(root))
+    sys.path.insert(0, str(root))  # that tree's components and pipeline, today's fingerprint
     import components  # noqa: F401  (before torch: the OpenMP wait policy)
 
-    spec = importlib.util.spec_from_file_location("trajectory_fingerprint", FINGERPRINT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    module.CONF = root / "pipeline" / "conf"  # that tree's config, not today's
-    print(json.dumps({name: module.fingerprint(name) for name in recipes}))
+    print(json.dumps({name: fingerprint(name, root) for name in recipes}))
 
 
 def run_tree(root: Path, recipes: list[str]) -> dict:
@@ -68,12 +65,13 @@ def first_difference(a: list[str], b: list[str]) -> int | None:
 
 
 def compare(base: dict, today: dict) -> dict:
-    out = {"equal": base["collected"] == today["collected"] and base["learned"] == today["learned"]
-           and base["weights"] == today["weights"]}
+    """Whether two fingerprints are identical, and for each digest list where it first differs."""
+    differ = sorted(k for k in set(base) | set(today) if base.get(k) != today.get(k))
+    out: dict = {"equal": not differ, "differ": differ}
     for key in ("collected", "learned"):
-        out[f"{key}_first_difference"] = first_difference(base[key], today[key])
-    out["weights_equal"] = base["weights"] == today["weights"]
-    out["episodes"] = {"base": base["episodes"], "today": today["episodes"]}
+        out[f"{key}_first_difference"] = first_difference(base.get(key, []), today.get(key, []))
+    out["weights_equal"] = base.get("weights") == today.get("weights")
+    out["episodes"] = {"base": base.get("episodes"), "today": today.get("episodes")}
     return out
 
 

@@ -22,7 +22,7 @@ LEARNING_SECTIONS = ("seed", "env", "variant", "algo", "shaping", "dnut")
 #: fresh run reads (its starting weights: a resume takes them from the checkpoint).
 TRAIN_OPERATIONAL = {"resume", "resume_override", "progress", "checkpoint_dir", "checkpoint_every", "max_seconds",
                      "eval_maps", "eval_planners", "eval_episodes", "eval_policies", "eval_start", "init_from",
-                     "warm_start"}
+                     "warm_start", "collect_threads", "update_threads"}
 OVERRIDE_KEY = "train.resume_override"
 
 
