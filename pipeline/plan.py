@@ -7,7 +7,8 @@ poses in the map's frame to ``DIR/path.csv`` and ``DIR/path.yaml``
 (:mod:`components.evaluation.poses`): the tile centres in metres and the heading after
 each step in radians. A ROS map's poses use its YAML's ``origin`` and ``resolution`` (``y``
 up the image); other maps' the top-left corner, ``x`` east and ``y`` north
-(:mod:`components.env.maps.frame`, ``docs/maps.md``).
+(:mod:`components.env.maps.frame`, ``docs/maps.md``). With a range sensor
+(``env.sensor.radius``) a last column ``seen`` counts the tiles known at each pose.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from components.env.maps.frame import MapFrame, grid_frame
 from components.env.maps.rooms import BUILTIN_ROOMS
 from components.env.maps.rosmap import ros_frame
 from components.evaluation.metrics import summarize
-from components.evaluation.poses import path_poses, write_path_csv, write_path_yaml
+from components.evaluation.poses import path_poses, seen_counts, write_path_csv, write_path_yaml
 from components.evaluation.runner import evaluate_planner
 from pipeline.build import base_env
 from pipeline.runs.outputs import output_dir
@@ -43,7 +44,9 @@ def plan_task(settings: Settings) -> dict[str, object]:
     make_env = lambda n: base_env(settings.env, gmap, n_envs=n, max_steps=max_steps, seed=settings.seed)  # noqa: E731
     result = evaluate_planner(planner, make_env, 1, name=name)
     summary = summarize(name, result.episodes, result.path, settings.eval.time)
-    poses = path_poses(summary["path"], frame)  # type: ignore[arg-type]
+    path, radius = summary["path"], settings.env.sensor_radius
+    seen = None if radius is None else seen_counts(gmap, path, radius, settings.env.sensor_metric)  # type: ignore[arg-type]
+    poses = path_poses(path, frame, seen)  # type: ignore[arg-type]
     out = output_dir()
     files = [write_path_csv(poses, out), write_path_yaml(poses, out, frame, {"map": spec, "planner": name})]
     coverage = 100 * float(summary["coverage"])  # type: ignore[arg-type]

@@ -10,7 +10,7 @@ import numpy as np
 from components.env.constants import DELTAS, DIRTY, N_HEADINGS
 from components.planners.base import PlannerContext, State
 from components.planners.online.base import OnlinePlanner, OnlineRow
-from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, move_ok, nearest_path
+from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, check_weight, edge_cost, move_ok, nearest_path
 from components.planners.tours.lanes import turn_add
 
 EAST, NORTH, WEST, SOUTH = 0, 2, 4, 6
@@ -57,8 +57,9 @@ class BAStarPlanner(OnlinePlanner):
     """
 
     def __init__(self, block_corner_cutting: bool = False, axis: str = "columns", viet_order: bool = False,
-                 speed_mps: float = 0.3, turn_s: float = 0.5) -> None:
+                 speed_mps: float = 0.3, turn_s: float = 0.5, edge_weight: float = 1.0) -> None:
         super().__init__(block_corner_cutting, speed_mps, turn_s)
+        self.edge_weight = check_weight(edge_weight)
         if axis not in AXES:
             raise ValueError(f"axis: expected one of {sorted(AXES)}, got {axis!r}")
         self.axis = axis
@@ -96,9 +97,10 @@ class BAStarPlanner(OnlinePlanner):
         a = self._motion(row, known, state)
         if a >= 0:
             return [a]
+        tile_add = edge_cost(known, self.edge_weight)
         for targets, add in ((DIRTY_TARGET, self._lane_add), (UNKNOWN_TARGET, None)):
             path = nearest_path(known, state, self.scratch, targets=targets, turn_units=self.turn_units,
-                                block_corner_cutting=self.block_corner_cutting, add=add)
+                                block_corner_cutting=self.block_corner_cutting, add=add, tile_add=tile_add)
             if path:
                 return path
         return []

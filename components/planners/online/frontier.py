@@ -6,7 +6,7 @@ import numpy as np
 
 from components.planners.base import State
 from components.planners.online.base import OnlinePlanner, OnlineRow
-from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, nearest_path
+from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, check_weight, edge_cost, nearest_path
 
 
 class FrontierPlanner(OnlinePlanner):
@@ -36,10 +36,16 @@ class FrontierPlanner(OnlinePlanner):
 
     replan_on_growth = True
 
+    def __init__(self, block_corner_cutting: bool = False, speed_mps: float = 0.3, turn_s: float = 0.5,
+                 edge_weight: float = 0.5) -> None:
+        super().__init__(block_corner_cutting, speed_mps, turn_s)
+        self.edge_weight = check_weight(edge_weight)
+
     def new_plan(self, row: OnlineRow, known: np.ndarray, state: State) -> list[int]:
+        tile_add = edge_cost(known, self.edge_weight)
         for targets in (DIRTY_TARGET, UNKNOWN_TARGET):
             path = nearest_path(known, state, self.scratch, targets=targets, turn_units=self.turn_units,
-                                block_corner_cutting=self.block_corner_cutting)
+                                block_corner_cutting=self.block_corner_cutting, tile_add=tile_add)
             if path:
                 return path
         return []

@@ -13,8 +13,9 @@ from components.planners.online.base import OnlinePlanner, OnlineRow
 from components.planners.online.search import UNKNOWN_TARGET, nearest_path
 from components.planners.paths import GridGraph
 from components.planners.online.gtsp import order_gtsp
+from components.planners.online.lane_window import costs, nearest_lanes
 from components.planners.tours.lane_tour import _SCALE, LaneNodes, follow_lanes, lane_nodes, solve_gtsp
-from components.planners.tours.lanes import INF, STEP_UNITS, Tile, cost_matrix_kernel, decompose_lanes
+from components.planners.tours.lanes import INF, STEP_UNITS, Tile, decompose_lanes
 from components.planners.tours.tsp import LKHSettings
 
 #: Lane axes by seed name (:func:`~components.planners.tours.lanes.decompose_lanes`).
@@ -35,8 +36,7 @@ def order_known_lanes(graph: GridGraph, lanes: list[tuple[int, tuple[Tile, ...]]
     """
     nodes = lane_nodes(graph, lanes, turn_units, start_state)
     sources = np.concatenate([[start_state], nodes.exit_state]).astype(np.int64)
-    full = cost_matrix_kernel(graph.table, STEP_UNITS, np.int64(turn_units), sources, nodes.entry_tile,
-                              nodes.entry_add)
+    full = costs(graph.table, turn_units, sources, nodes)
     if (full >= INF).any():  # a lane the known free tiles do not reach (never, with a lidar footprint)
         full = np.where(full >= INF, full[full < INF].max() * 10, full)
     if settings is None:
@@ -80,7 +80,7 @@ class ReplanningLaneTourPlanner(OnlinePlanner):
     def __init__(self, block_corner_cutting: bool = False, seeds: Sequence[str] = ("rows", "columns"),
                  replan_every: int = 1, speed_mps: float = 0.3, turn_s: float = 0.5, runs: int = 1,
                  max_trials: int = 100, initial_period: int = 100, lkh_seed: int = 1, solver: str = "fast",
-                 horizon: int = 3) -> None:
+                 horizon: int = 3, window: int | None = None) -> None:
         super().__init__(block_corner_cutting, speed_mps, turn_s)
         names = [seeds] if isinstance(seeds, str) else list(seeds)
         if not names or any(s not in SEEDS for s in names):
@@ -91,7 +91,9 @@ class ReplanningLaneTourPlanner(OnlinePlanner):
             raise ValueError(f"solver: expected one of {list(SOLVERS)}, got {solver!r}")
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
             raise ValueError(f"horizon: expected an integer >= 1 (lanes), got {horizon!r}")
-        self.solver, self.horizon = solver, horizon
+        if window is not None and (isinstance(window, bool) or not isinstance(window, int) or window < horizon):
+            raise ValueError(f"window: expected null or an integer >= horizon ({horizon}) (lanes), got {window!r}")
+        self.solver, self.horizon, self.window = solver, horizon, window
         self.seeds = [SEEDS[s] for s in dict.fromkeys(names)]
         self.replan_every = replan_every
         self.settings = LKHSettings(runs, max_trials, initial_period, lkh_seed, 0)
@@ -110,11 +112,19 @@ class ReplanningLaneTourPlanner(OnlinePlanner):
             return []
         graph = GridGraph(known >= OBSTACLE, self.block_corner_cutting)  # paths over known free tiles
         start = graph.flat(state[:2]) * N_HEADINGS + state[2]
-        tours = [order_known_lanes(graph, decompose_lanes(dirty, axis), start, self.turn_units,
-                                   None if self.solver == "fast" else self.settings) for axis in self.seeds]
+        tours = [order_known_lanes(graph, self._near(graph, decompose_lanes(dirty, axis), start), start,
+                                   self.turn_units, None if self.solver == "fast" else self.settings)
+                 for axis in self.seeds]
         nodes, chosen, _ = min(tours, key=lambda t: t[2])
         # Only the first lanes are walked out: the plan is made again as soon as the map grows.
         return follow_lanes(graph, known, state, nodes, chosen[:self.horizon], self.turn_units)
+
+    def _near(self, graph: GridGraph, lanes: list[tuple[int, tuple[Tile, ...]]],
+              start: int) -> list[tuple[int, tuple[Tile, ...]]]:
+        if self.window is None or len(lanes) <= self.window:
+            return lanes
+        return nearest_lanes(graph.table, self.turn_units, start, lane_nodes(graph, lanes, self.turn_units, start),
+                             self.window)
 
     def new_plan(self, row: OnlineRow, known: np.ndarray, state: State) -> list[int]:
         return self.lane_tour(known, state) or nearest_path(

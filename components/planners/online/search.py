@@ -48,12 +48,14 @@ def move_ok(known, r, c, a, bcc):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
-def nearest_kernel(known, r0, c0, h0, bcc, turn_units, targets, add, dist, prev, touched):  # pragma: no cover
+def nearest_kernel(known, r0, c0, h0, bcc, turn_units, targets, add, tile_add, dist, prev,  # pragma: no cover
+                   touched):
     """Actions of the cheapest path from ``(r0, c0, h0)`` to the nearest target tile.
 
     ``targets``: bit flags, :data:`DIRTY_TARGET` (known dirty tiles) and/or
     :data:`UNKNOWN_TARGET` (unknown tiles one legal move from a known free one).
-    ``add[h]``: extra cost of arriving at a target facing ``h`` (e.g. the turn into a lane).
+    ``add[h]``: extra cost of arriving at a target facing ``h`` (e.g. the turn into a lane);
+    ``tile_add[r * W + c]``: extra cost of target tile ``(r, c)`` (all >= 0; length 0: none).
     ``dist`` (all ``_INF``), ``prev`` (all -1), ``touched``: scratch of ``H * W * 8`` entries,
     restored before returning. Returns the actions (empty: no target reachable).
     """
@@ -79,7 +81,8 @@ def nearest_kernel(known, r0, c0, h0, bcc, turn_units, targets, add, dist, prev,
         uc = u % w
         code = known[ur, uc]
         if u != src and ((targets & 1 and code == DIRTY) or (targets & 2 and code == UNKNOWN)):
-            heapq.heappush(heap, (d + add[hh], np.int64(s + n)))
+            extra = add[hh] + (tile_add[u] if tile_add.shape[0] > 0 else 0)
+            heapq.heappush(heap, (d + extra, np.int64(s + n)))
             continue  # a path never runs on through a target (nor through an unknown tile)
         if code >= OBSTACLE:
             continue
@@ -133,10 +136,12 @@ class Scratch:
 
 
 _NO_ADD = np.zeros(N_HEADINGS, dtype=np.int64)
+_NO_TILE_ADD = np.zeros(0, dtype=np.int64)
 
 
 def nearest_path(known: np.ndarray, state: tuple[int, int, int], scratch: Scratch, *, targets: int,
-                 turn_units: int, block_corner_cutting: bool = False, add: np.ndarray | None = None) -> list[int]:
+                 turn_units: int, block_corner_cutting: bool = False, add: np.ndarray | None = None,
+                 tile_add: np.ndarray | None = None) -> list[int]:
     """The actions of the cheapest path over known free tiles to the nearest target (see :func:`nearest_kernel`).
 
     Args:
@@ -147,6 +152,7 @@ def nearest_path(known: np.ndarray, state: tuple[int, int, int], scratch: Scratc
         turn_units: path units a 45-degree turn costs.
         block_corner_cutting: the env's diagonal rule.
         add: int64 ``[8]``, extra cost of arriving facing each heading (default none).
+        tile_add: int64 ``[H, W]``, extra cost of each target tile, >= 0 (default none).
 
     Returns:
         The actions, first first; empty when no target can be reached.
@@ -155,7 +161,35 @@ def nearest_path(known: np.ndarray, state: tuple[int, int, int], scratch: Scratc
     r, c, h = (int(v) for v in state)
     return [int(a) for a in nearest_kernel(known, r, c, h, bool(block_corner_cutting), np.int64(turn_units),
                                            np.int64(targets), _NO_ADD if add is None else add,
+                                           _NO_TILE_ADD if tile_add is None else np.ascontiguousarray(
+                                               tile_add, dtype=np.int64).reshape(-1),
                                            *scratch.get(known.shape))]
 
 
-__all__ = ["DIRTY_TARGET", "UNKNOWN_TARGET", "Scratch", "move_ok", "nearest_path"]
+def check_weight(weight: object) -> float:
+    """``edge_weight`` checked: a number >= 0.
+
+    Raises:
+        ValueError: anything else.
+    """
+    if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not weight >= 0:
+        raise ValueError(f"edge_weight: expected a number >= 0 (tiles of travel), got {weight!r}")
+    return float(weight)
+
+
+def edge_cost(known: np.ndarray, weight: float) -> np.ndarray | None:
+    """Per target tile, ``weight`` tiles of travel for each of its 4 neighbours still open (dirty or unknown).
+
+    A search priced with it (``tile_add`` of :func:`nearest_path`) prefers the edge of the
+    dirty region, along walls and cleaned tiles, to a tile in its middle: the region
+    shrinks from its rim instead of being split, so fewer slivers are left to come back for.
+    None when ``weight`` is 0 (no extra cost).
+    """
+    if weight == 0:
+        return None
+    open_ = np.pad((known == DIRTY) | (known == UNKNOWN), 1)
+    count = open_[:-2, 1:-1].astype(np.int64) + open_[2:, 1:-1] + open_[1:-1, :-2] + open_[1:-1, 2:]
+    return np.rint(count * weight * 10000).astype(np.int64)
+
+
+__all__ = ["DIRTY_TARGET", "UNKNOWN_TARGET", "Scratch", "check_weight", "edge_cost", "move_ok", "nearest_path"]

@@ -77,6 +77,9 @@ lane_tour:
 frontier:
   # The nearest known dirty tile, else the nearest frontier (Yamauchi 1997).
   _target_: components.planners.online.frontier.FrontierPlanner.from_context
+  # Tiles of travel a target costs more for each of its 4 neighbours still dirty or unknown:
+  # the dirty region is cleaned from its rim, not split (0: the plain nearest tile; chosen on suite:dev).
+  edge_weight: 0.5
   speed_mps: 0.3
   turn_s: 0.5
 bastar:
@@ -87,6 +90,8 @@ bastar:
   # first, and keep shifting the way it last shifted).
   axis: columns
   viet_order: false
+  # The backtracking point's extra cost per open neighbour (frontier's edge_weight; chosen on suite:dev).
+  edge_weight: 1.0
   speed_mps: 0.3
   turn_s: 0.5
 lane_replan:

@@ -97,11 +97,26 @@ def test_bastar__refuses_bad_settings(kwargs, message):
         BAStarPlanner(**kwargs)
 
 
+@pytest.mark.parametrize("cls", [FrontierPlanner, BAStarPlanner])
+@pytest.mark.parametrize("weight", [-1.0, True, "1"])
+def test_edge_weight__refuses_what_is_not_a_number_at_least_zero(cls, weight):
+    with pytest.raises(ValueError, match="edge_weight: expected a number >= 0"):
+        cls(edge_weight=weight)
+
+
+def test_lane_replan__a_window_of_near_lanes_still_cleans_a_room_with_furniture():
+    room = suite_rooms("smoke")[2]
+    planner = ReplanningLaneTourPlanner(window=4)
+    episodes, _ = _episode(planner, room, radius=4)
+    assert episodes[0].cleaned_all and episodes[0].collisions == 0
+
+
 @pytest.mark.parametrize("kwargs,message", [
     ({"seeds": ["zigzag"]}, "seeds: expected a non-empty list of"),
     ({"replan_every": 0}, r"replan_every: expected an integer >= 1"),
     ({"solver": "exact"}, "solver: expected one of"),
     ({"horizon": 0}, r"horizon: expected an integer >= 1"),
+    ({"window": 2}, r"window: expected null or an integer >= horizon \(3\)"),
 ])
 def test_lane_replan__refuses_bad_settings(kwargs, message):
     with pytest.raises(ValueError, match=message):
