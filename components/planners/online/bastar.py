@@ -10,7 +10,7 @@ import numpy as np
 from components.env.constants import DELTAS, DIRTY, N_HEADINGS
 from components.planners.base import PlannerContext, State
 from components.planners.online.base import OnlinePlanner, OnlineRow
-from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, check_weight, edge_cost, move_ok, nearest_path
+from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, check_weight, move_ok, nearest_path
 from components.planners.tours.lanes import turn_add
 
 EAST, NORTH, WEST, SOUTH = 0, 2, 4, 6
@@ -97,10 +97,10 @@ class BAStarPlanner(OnlinePlanner):
         a = self._motion(row, known, state)
         if a >= 0:
             return [a]
-        tile_add = edge_cost(known, self.edge_weight)
         for targets, add in ((DIRTY_TARGET, self._lane_add), (UNKNOWN_TARGET, None)):
             path = nearest_path(known, state, self.scratch, targets=targets, turn_units=self.turn_units,
-                                block_corner_cutting=self.block_corner_cutting, add=add, tile_add=tile_add)
+                                block_corner_cutting=self.block_corner_cutting, add=add,
+                                edge_weight=self.edge_weight)
             if path:
                 return path
         return []

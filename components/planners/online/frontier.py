@@ -6,7 +6,7 @@ import numpy as np
 
 from components.planners.base import State
 from components.planners.online.base import OnlinePlanner, OnlineRow
-from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, check_weight, edge_cost, nearest_path
+from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, check_weight, nearest_path
 
 
 class FrontierPlanner(OnlinePlanner):
@@ -42,10 +42,9 @@ class FrontierPlanner(OnlinePlanner):
         self.edge_weight = check_weight(edge_weight)
 
     def new_plan(self, row: OnlineRow, known: np.ndarray, state: State) -> list[int]:
-        tile_add = edge_cost(known, self.edge_weight)
         for targets in (DIRTY_TARGET, UNKNOWN_TARGET):
             path = nearest_path(known, state, self.scratch, targets=targets, turn_units=self.turn_units,
-                                block_corner_cutting=self.block_corner_cutting, tile_add=tile_add)
+                                block_corner_cutting=self.block_corner_cutting, edge_weight=self.edge_weight)
             if path:
                 return path
         return []

@@ -48,14 +48,26 @@ def move_ok(known, r, c, a, bcc):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
-def nearest_kernel(known, r0, c0, h0, bcc, turn_units, targets, add, tile_add, dist, prev,  # pragma: no cover
+def open_neighbours(known, r, c):  # pragma: no cover - numba
+    """How many of ``(r, c)``'s 4 neighbours inside the map are dirty or unknown (still to clean or see)."""
+    h, w = known.shape
+    count = 0
+    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+        rr, cc = r + dr, c + dc
+        if 0 <= rr < h and 0 <= cc < w and (known[rr, cc] == DIRTY or known[rr, cc] == UNKNOWN):
+            count += 1
+    return count
+
+
+@numba.njit(cache=True)
+def nearest_kernel(known, r0, c0, h0, bcc, turn_units, targets, add, edge_units, dist, prev,  # pragma: no cover
                    touched):
     """Actions of the cheapest path from ``(r0, c0, h0)`` to the nearest target tile.
 
     ``targets``: bit flags, :data:`DIRTY_TARGET` (known dirty tiles) and/or
     :data:`UNKNOWN_TARGET` (unknown tiles one legal move from a known free one).
     ``add[h]``: extra cost of arriving at a target facing ``h`` (e.g. the turn into a lane);
-    ``tile_add[r * W + c]``: extra cost of target tile ``(r, c)`` (all >= 0; length 0: none).
+    ``edge_units``: extra cost of a target per 4-neighbour still open (:func:`open_neighbours`).
     ``dist`` (all ``_INF``), ``prev`` (all -1), ``touched``: scratch of ``H * W * 8`` entries,
     restored before returning. Returns the actions (empty: no target reachable).
     """
@@ -81,7 +93,7 @@ def nearest_kernel(known, r0, c0, h0, bcc, turn_units, targets, add, tile_add, d
         uc = u % w
         code = known[ur, uc]
         if u != src and ((targets & 1 and code == DIRTY) or (targets & 2 and code == UNKNOWN)):
-            extra = add[hh] + (tile_add[u] if tile_add.shape[0] > 0 else 0)
+            extra = add[hh] + (edge_units * open_neighbours(known, ur, uc) if edge_units > 0 else 0)
             heapq.heappush(heap, (d + extra, np.int64(s + n)))
             continue  # a path never runs on through a target (nor through an unknown tile)
         if code >= OBSTACLE:
@@ -136,12 +148,11 @@ class Scratch:
 
 
 _NO_ADD = np.zeros(N_HEADINGS, dtype=np.int64)
-_NO_TILE_ADD = np.zeros(0, dtype=np.int64)
 
 
 def nearest_path(known: np.ndarray, state: tuple[int, int, int], scratch: Scratch, *, targets: int,
                  turn_units: int, block_corner_cutting: bool = False, add: np.ndarray | None = None,
-                 tile_add: np.ndarray | None = None) -> list[int]:
+                 edge_weight: float = 0.0) -> list[int]:
     """The actions of the cheapest path over known free tiles to the nearest target (see :func:`nearest_kernel`).
 
     Args:
@@ -152,7 +163,11 @@ def nearest_path(known: np.ndarray, state: tuple[int, int, int], scratch: Scratc
         turn_units: path units a 45-degree turn costs.
         block_corner_cutting: the env's diagonal rule.
         add: int64 ``[8]``, extra cost of arriving facing each heading (default none).
-        tile_add: int64 ``[H, W]``, extra cost of each target tile, >= 0 (default none).
+        edge_weight: tiles of travel a target costs more for each of its 4 neighbours still
+            open, dirty or unknown (default 0: none). A search priced so prefers the rim of
+            the dirty region, along walls and cleaned tiles, to a tile in its middle: the
+            region shrinks from its edge instead of being split, so fewer slivers are left
+            to come back for.
 
     Returns:
         The actions, first first; empty when no target can be reached.
@@ -161,8 +176,7 @@ def nearest_path(known: np.ndarray, state: tuple[int, int, int], scratch: Scratc
     r, c, h = (int(v) for v in state)
     return [int(a) for a in nearest_kernel(known, r, c, h, bool(block_corner_cutting), np.int64(turn_units),
                                            np.int64(targets), _NO_ADD if add is None else add,
-                                           _NO_TILE_ADD if tile_add is None else np.ascontiguousarray(
-                                               tile_add, dtype=np.int64).reshape(-1),
+                                           np.int64(round(edge_weight * 10000)),
                                            *scratch.get(known.shape))]
 
 
@@ -177,19 +191,4 @@ def check_weight(weight: object) -> float:
     return float(weight)
 
 
-def edge_cost(known: np.ndarray, weight: float) -> np.ndarray | None:
-    """Per target tile, ``weight`` tiles of travel for each of its 4 neighbours still open (dirty or unknown).
-
-    A search priced with it (``tile_add`` of :func:`nearest_path`) prefers the edge of the
-    dirty region, along walls and cleaned tiles, to a tile in its middle: the region
-    shrinks from its rim instead of being split, so fewer slivers are left to come back for.
-    None when ``weight`` is 0 (no extra cost).
-    """
-    if weight == 0:
-        return None
-    open_ = np.pad((known == DIRTY) | (known == UNKNOWN), 1)
-    count = open_[:-2, 1:-1].astype(np.int64) + open_[2:, 1:-1] + open_[1:-1, :-2] + open_[1:-1, 2:]
-    return np.rint(count * weight * 10000).astype(np.int64)
-
-
-__all__ = ["DIRTY_TARGET", "UNKNOWN_TARGET", "Scratch", "check_weight", "edge_cost", "move_ok", "nearest_path"]
+__all__ = ["DIRTY_TARGET", "UNKNOWN_TARGET", "Scratch", "check_weight", "move_ok", "open_neighbours", "nearest_path"]

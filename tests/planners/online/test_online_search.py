@@ -7,7 +7,7 @@ import numpy as np
 from components.env.constants import CLEAN, DIRTY, OBSTACLE, UNKNOWN
 from components.env.maps.generator import generate_room
 from components.planners.online.lane_window import costs, nearest_lanes
-from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, Scratch, edge_cost, nearest_path
+from components.planners.online.search import DIRTY_TARGET, UNKNOWN_TARGET, Scratch, nearest_path, open_neighbours
 from components.planners.paths import GridGraph
 from components.planners.tours.lane_tour import lane_nodes
 from components.planners.tours.lanes import STEP_UNITS, cost_matrix_kernel, decompose_lanes
@@ -79,9 +79,8 @@ def test_nearest_path__edge_cost_prefers_the_rim_of_the_dirty_region():
     # neighbour outweighs the diagonal's extra length and turn.
     assert nearest_path(k, (1, 0, 0), Scratch(), targets=DIRTY_TARGET, turn_units=TURN) == [0]
     assert nearest_path(k, (1, 0, 0), Scratch(), targets=DIRTY_TARGET, turn_units=TURN,
-                        tile_add=edge_cost(k, 1.0)) == [1]
-    assert edge_cost(k, 0) is None
-    assert edge_cost(k, 1.0)[1, 1] == 3 * 10000 and edge_cost(k, 1.0)[0, 2] == 2 * 10000
+                        edge_weight=1.0) == [1]
+    assert open_neighbours(k, 1, 1) == 3 and open_neighbours(k, 0, 2) == 2 and open_neighbours(k, 1, 0) == 1
 
 
 def test_bounded_costs__equal_the_full_cost_matrix_on_generated_rooms():
