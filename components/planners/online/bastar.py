@@ -54,6 +54,8 @@ class BAStarPlanner(OnlinePlanner):
         axis: lanes along ``"columns"`` (north-south, the paper's) or ``"rows"``.
         viet_order: the paper's fixed priority (north, south, east, west).
         speed_mps, turn_s: the cleaning time the backtracking search prices.
+        edge_weight: the backtracking target's extra cost per open neighbour, in tiles of
+            travel (:class:`~components.planners.online.frontier.FrontierPlanner`'s; 0: none).
     """
 
     def __init__(self, block_corner_cutting: bool = False, axis: str = "columns", viet_order: bool = False,

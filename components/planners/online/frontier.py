@@ -29,9 +29,14 @@ class FrontierPlanner(OnlinePlanner):
     tiles the robot knows to be free. The plan is made again whenever a new tile comes
     into view (a nearer dirty tile may have appeared): one bounded search a step.
 
+    ``edge_weight`` tiles of travel are added to a target for each of its 4 neighbours still
+    dirty or unknown, so the rim of the dirty region goes first (chosen on ``suite:dev``,
+    ``docs/planners.md``).
+
     Args:
         block_corner_cutting: the env's diagonal rule.
         speed_mps, turn_s: the cleaning time the search prices.
+        edge_weight: the extra cost per open neighbour of a target, in tiles of travel (0: none).
     """
 
     replan_on_growth = True

@@ -49,22 +49,23 @@ def order_known_lanes(graph: GridGraph, lanes: list[tuple[int, tuple[Tile, ...]]
 
 
 class ReplanningLaneTourPlanner(OnlinePlanner):
-    """The lane tour (``lane_tour``'s lanes and their LKH order) over what the robot knows, replanned.
+    """The lane tour (``lane_tour``'s lanes and a GTSP order of them) over what the robot knows, replanned.
 
     At each plan the known dirty tiles are split into straight lanes
-    (:func:`~components.planners.tours.lanes.decompose_lanes`, rows first and columns
+    (:func:`~components.planners.tours.lanes.decompose_lanes`, each axis of ``seeds``
     first), the lanes and their sweep directions are ordered as a generalised TSP priced
-    in cleaning time from the robot's pose (:func:`~components.planners.tours.lane_tour.order_lanes`,
-    exact for up to 5 lanes, LKH beyond; every path over known free tiles), and the cheaper
-    of the two tours is followed. ``lane_tour``'s local search on the exact cleaning time
-    is left out: it costs seconds a plan.
+    in cleaning time from the robot's pose (:func:`order_known_lanes`; every path over known
+    free tiles), and the cheaper of the tours is kept; its first ``horizon`` lanes are
+    walked. ``lane_tour``'s local search on the exact cleaning time is left out: it costs
+    seconds a plan.
 
     The plan is made again when the known map has grown (a tile came into view) and at
     least ``replan_every`` steps have passed since the last one, when it is used up and
     when the robot is not where it expects. With no known dirty tile left it drives to the
     nearest frontier (:class:`~components.planners.online.frontier.FrontierPlanner`'s rule).
-    A plan costs a search from every lane end (``O(lanes x area)``) and an LKH solve;
-    ``benchmarks/planners/online_planners.py`` measures it per step.
+    A plan costs a search from the robot and from every lane end (``O(lanes x area)``, each
+    stopped once every lane start is settled) and the order's solve;
+    ``benchmarks/planners/online_planners.py`` measures it per step (``docs/planners.md``).
 
     Args:
         block_corner_cutting: the env's diagonal rule.
@@ -72,7 +73,11 @@ class ReplanningLaneTourPlanner(OnlinePlanner):
         replan_every: the fewest steps between two plans made because the map grew (1:
             every time it grows).
         speed_mps, turn_s: the cleaning time the tour and the searches price.
-        runs, max_trials, initial_period, lkh_seed: LKH settings of the lane order.
+        runs, max_trials, initial_period, lkh_seed: LKH settings of the lane order (``solver="lkh"``).
+        solver: ``"fast"`` (:func:`~components.planners.online.gtsp.order_gtsp`) or ``"lkh"``.
+        horizon: lanes of a plan walked before it is made again (at the latest).
+        window: order only this many lanes, those cheapest to reach from the robot
+            (:func:`~components.planners.online.lane_window.nearest_lanes`); None: all.
     """
 
     replan_on_growth = True
