@@ -67,6 +67,25 @@ def move_table(obstacles: np.ndarray, block_corner_cutting: bool = False) -> np.
 
 
 @numba.njit(cache=True)
+def actions_back(prev, found, s0):  # pragma: no cover - numba
+    """The actions of the search path from state ``s0`` to state ``found`` (-1: none), read back along ``prev``.
+
+    States are ``tile * 8 + heading``, and a state's heading is the action that entered it.
+    """
+    count = 0
+    s = found
+    while s >= 0 and s != s0:
+        count += 1
+        s = prev[s]
+    out = np.empty(count, dtype=np.int64)
+    s = found
+    for k in range(count - 1, -1, -1):
+        out[k] = s % 8
+        s = prev[s]
+    return out
+
+
+@numba.njit(cache=True)
 def _plan_kernel(table, step_units, target, src, heading, turn_scale, dist, prev, touched):  # pragma: no cover
     """Lexicographic (length, turns) Dijkstra over (tile, heading); actions to the nearest target.
 
@@ -106,17 +125,7 @@ def _plan_kernel(table, step_units, target, src, heading, turn_scale, dist, prev
                 dist[ns] = nd
                 prev[ns] = s
                 heapq.heappush(heap, (nd, np.int64(ns)))
-    count = 0
-    if found >= 0:
-        s = found
-        while s != s0:
-            count += 1
-            s = prev[s]
-    out = np.empty(count, dtype=np.int64)
-    s = found
-    for k in range(count - 1, -1, -1):
-        out[k] = s % 8
-        s = prev[s]
+    out = actions_back(prev, found, s0)
     for k in range(n_touched):
         dist[touched[k]] = _INF
         prev[touched[k]] = -1

@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from components.env.constants import DELTAS, DIRTY, N_HEADINGS, OBSTACLE, UNKNOWN
+from components.planners.paths import actions_back
 
 _INF = np.iinfo(np.int64).max // 4
 _DELTAS = np.array(DELTAS, dtype=np.int64)
@@ -116,16 +117,7 @@ def nearest_kernel(known, r0, c0, h0, bcc, turn_units, targets, add, edge_units,
                 dist[ns] = nd
                 prev[ns] = s
                 heapq.heappush(heap, (nd, np.int64(ns)))
-    count = 0
-    s = found
-    while s >= 0 and s != s0:
-        count += 1
-        s = prev[s]
-    out = np.empty(count, dtype=np.int64)
-    s = found
-    for k in range(count - 1, -1, -1):
-        out[k] = s % 8
-        s = prev[s]
+    out = actions_back(prev, found, s0)
     for k in range(n_touched):
         dist[touched[k]] = _INF
         prev[touched[k]] = -1

@@ -32,7 +32,7 @@ import numba
 import numpy as np
 
 from components.env.constants import CLEAN, DIRTY, N_HEADINGS
-from components.planners.paths import DIAGONAL_UNITS, METRES_PER_UNIT, STRAIGHT_UNITS, GridGraph
+from components.planners.paths import DIAGONAL_UNITS, METRES_PER_UNIT, STRAIGHT_UNITS, GridGraph, actions_back
 
 #: Length units of each action's move (straight 10000, diagonal 14142: a tile is 10000).
 STEP_UNITS = np.array([DIAGONAL_UNITS if a % 2 else STRAIGHT_UNITS for a in range(N_HEADINGS)], dtype=np.int64)
@@ -180,17 +180,7 @@ def leg_kernel(table, step_units, turn_units, src_state, tile, add):  # pragma: 
         d = dist[tile * 8 + h]
         if d < INF and add[h] < INF and d + add[h] < best:
             best, found = d + add[h], tile * 8 + h
-    count = 0
-    s = found
-    while found >= 0 and s != src_state:
-        count += 1
-        s = prev[s]
-    out = np.empty(count, dtype=np.int64)
-    s = found
-    for k in range(count - 1, -1, -1):
-        out[k] = s % 8
-        s = prev[s]
-    return out
+    return actions_back(prev, found, src_state)
 
 
 def turn_add(direction: int, turn_units: int) -> np.ndarray:
