@@ -19,6 +19,7 @@ Usage::
     python benchmarks/planners/online_planners.py                      # test, styles, unknown; radius 1 and 4
     python benchmarks/planners/online_planners.py --suites dev --radii 4 --planners frontier,bastar
     python benchmarks/planners/online_planners.py --parts step
+    python benchmarks/planners/online_planners.py --planners lane_replan --reference-cache /tmp/lane_tour_times.json
 
 The machine is shared and noisy: the seconds are for comparing planners within one run.
 """
@@ -58,15 +59,29 @@ def _rows(doc: dict, name: str) -> dict[str, dict]:
     return {room["map"]: next(p for p in room["planners"] if p["planner"] == name) for room in doc["rooms"]}
 
 
-def reference_times(suite: str, max_rooms: int | None) -> dict[str, float]:
-    """The full-map lane tour's cleaning time on every room of ``suite`` (and its line)."""
+def reference_times(suite: str, max_rooms: int | None, cache: Path | None = None) -> dict[str, float]:
+    """The full-map lane tour's cleaning time on every room of ``suite`` (and its line).
+
+    With ``cache`` (a JSON file of ``{suite: {room: seconds}}``) a suite found there is read
+    back instead of planned again (the tour is deterministic; minutes on ``suite:test``), and
+    one planned is added to it.
+    """
+    key = f"{suite}:{max_rooms}"
+    stored = json.loads(cache.read_text()) if cache is not None and cache.exists() else {}
+    if key in stored:
+        _emit({"bench": "online_planners", "part": "quality", "suite": suite, "radius": "full", "planner": REFERENCE,
+               "rooms": len(stored[key]), "cached": str(cache)})
+        return stored[key]
     t0 = time.perf_counter()
     doc = evaluate_suite(suite, {REFERENCE: LaneTourPlanner()}, max_rooms=max_rooms, batched=True, progress=None)
     rows = _rows(doc, REFERENCE)
     _emit({"bench": "online_planners", "part": "quality", "suite": suite, "radius": "full", "planner": REFERENCE,
            "rooms": len(rows), "cleaned": sum(p["cleaned_all"] == 1 for p in rows.values()),
            "collisions": sum(p["collisions"] for p in rows.values()), "seconds": round(time.perf_counter() - t0, 1)})
-    return {m: float(p["cleaning_time_s"]) for m, p in rows.items()}
+    times = {m: float(p["cleaning_time_s"]) for m, p in rows.items()}
+    if cache is not None:
+        cache.write_text(json.dumps({**stored, key: times}))
+    return times
 
 
 def _median(values: list[float | None]) -> float | None:
@@ -136,6 +151,8 @@ def main() -> None:
     parser.add_argument("--max-rooms", type=int, default=None)
     parser.add_argument("--step-rooms", type=int, default=4)
     parser.add_argument("--seed", type=int, default=4040)
+    parser.add_argument("--reference-cache", type=Path, default=None,
+                        help="JSON file keeping the full-map lane tour's times per suite between runs")
     args = parser.parse_args()
     names = [n for n in args.planners.split(",") if n]
     unknown = [n for n in names if n not in ONLINE]
@@ -149,7 +166,7 @@ def main() -> None:
     if "quality" in parts:
         best: dict[int, dict[str, list[float]]] = {r: {n: [] for n in names} for r in radii}
         for suite in args.suites.split(","):
-            ref = reference_times(suite, args.max_rooms)
+            ref = reference_times(suite, args.max_rooms, args.reference_cache)
             for radius in radii:
                 for name, med in quality(suite, radius, names, ref, args.max_rooms).items():
                     best[radius][name].append(med)
