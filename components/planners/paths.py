@@ -86,6 +86,20 @@ def actions_back(prev, found, s0):  # pragma: no cover - numba
 
 
 @numba.njit(cache=True)
+def finish_search(dist, prev, touched, n_touched, found, s0, inf):  # pragma: no cover - numba
+    """The path's actions (:func:`actions_back`), after restoring the scratch the search touched.
+
+    ``dist`` back to ``inf`` (the caller's "unreached") and ``prev`` to -1 at the first
+    ``n_touched`` states of ``touched``.
+    """
+    out = actions_back(prev, found, s0)
+    for k in range(n_touched):
+        dist[touched[k]] = inf
+        prev[touched[k]] = -1
+    return out
+
+
+@numba.njit(cache=True)
 def _plan_kernel(table, step_units, target, src, heading, turn_scale, dist, prev, touched):  # pragma: no cover
     """Lexicographic (length, turns) Dijkstra over (tile, heading); actions to the nearest target.
 
@@ -125,11 +139,7 @@ def _plan_kernel(table, step_units, target, src, heading, turn_scale, dist, prev
                 dist[ns] = nd
                 prev[ns] = s
                 heapq.heappush(heap, (nd, np.int64(ns)))
-    out = actions_back(prev, found, s0)
-    for k in range(n_touched):
-        dist[touched[k]] = _INF
-        prev[touched[k]] = -1
-    return out
+    return finish_search(dist, prev, touched, n_touched, found, s0, _INF)
 
 
 @numba.njit(cache=True)

@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from components.env.constants import DELTAS, DIRTY, N_HEADINGS, OBSTACLE, UNKNOWN
-from components.planners.paths import actions_back
+from components.planners.paths import finish_search
 
 _INF = np.iinfo(np.int64).max // 4
 _DELTAS = np.array(DELTAS, dtype=np.int64)
@@ -117,11 +117,7 @@ def nearest_kernel(known, r0, c0, h0, bcc, turn_units, targets, add, edge_units,
                 dist[ns] = nd
                 prev[ns] = s
                 heapq.heappush(heap, (nd, np.int64(ns)))
-    out = actions_back(prev, found, s0)
-    for k in range(n_touched):
-        dist[touched[k]] = _INF
-        prev[touched[k]] = -1
-    return out
+    return finish_search(dist, prev, touched, n_touched, found, s0, _INF)
 
 
 class Scratch:
