@@ -66,9 +66,12 @@ dnut:
 train:
   # Frame budget (a cap; the paper recipe stops at train.episodes first, ~1.6M frames).
   frames: 4000000
-  # Stop early once a greedy evaluation on the training map cleans it within this many
-  # steps on average (null: use the whole budget; 26 suits empty5x5, optimum 24).
+  # Solved (components/training/reports/solved.py): a greedy check on the training rooms cleans every
+  # episode, within this many steps on average when set (26 suits empty5x5, optimum 24); each
+  # run records summary/solved and summary/frames_to_solve of its first solve.
   target_steps: null
+  # Stop at the first solve (null: when target_steps is set, else train the whole budget).
+  stop_when_solved: null
   # Stop once this many training episodes have ended (null: none): the paper's 50,000
   # (Fig. 10 also reports 10,000).
   episodes: 50000
@@ -163,8 +166,9 @@ tracking:
   eval_experiment: ${tracking.experiment}-evaluate
   # Artefact root of new experiments (null: beside a local store, e.g. ./mlartifacts next to mlflow.db).
   artifacts: null
-  # CPU, memory and disk as system/* metrics, sampled every 10 s.
-  system_metrics: true
+  # CPU, memory and disk as system/* metrics, sampled every 10 s (off by default: MLflow lists
+  # them first on a run's page, and a run shorter than 10 s has none, a row of NaN in the compare view).
+  system_metrics: false
   # Register each training run's policy as <model_prefix>-<algo>-<variant> in the model registry.
   register_model: true
   # A run that learned nothing (0 finished episodes, ES kept no data, weights unchanged) is
