@@ -120,8 +120,10 @@ class PolicyPlanner(TensorDictModuleBase):
     out_keys = ["action"]
 
     def __init__(self, net: nn.Module, make_transforms: Callable[[], list[Transform]] | None = None,
-                 obs_key: str = "observation", mode: str = "greedy") -> None:
+                 obs_key: str = "observation", mode: str = "greedy", obs_dim: int | None = None) -> None:
         super().__init__()
+        #: The width of ``obs_key`` the network was trained on (None: not known).
+        self.obs_dim = obs_dim
         if mode not in MODES:
             raise ValueError(f"policy mode: expected one of {list(MODES)}, got {mode!r}")
         self.net = net
@@ -142,6 +144,16 @@ class PolicyPlanner(TensorDictModuleBase):
         from components.transforms.compose import make_transforms
 
         return TransformedEnv(env, make_transforms(self.make_transforms(), observation_key=self.obs_key))
+
+    def fits(self, env: EnvBase) -> bool:
+        """Whether the observation its transforms build on ``env`` has the width it was trained on.
+
+        A policy trained with the full map cannot read a sensor's known map (the cleaner's coarse
+        maps gain an unknown channel), nor one trained with a sensor the full map.
+        """
+        if self.obs_dim is None or self.make_transforms is None:
+            return True
+        return int(self.wrap_env(env).observation_spec[self.obs_key].shape[-1]) == self.obs_dim
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if self._greedy is not None:
@@ -177,7 +189,7 @@ class PolicyPlanner(TensorDictModuleBase):
             raise ValueError(f"checkpoint {str(path)!r}: expected 'policy_spec' and 'trainer' entries")
         observation_transforms(variant)  # fail now, not in the middle of an evaluation
         net = build_network(spec, state["trainer"]).to(device)
-        return cls(net, lambda: observation_transforms(variant), mode=mode)
+        return cls(net, lambda: observation_transforms(variant), mode=mode, obs_dim=int(spec["obs_dim"]))
 
     @classmethod
     def from_shipped(cls, ctx: PlannerContext, name: str = "cleaner", mode: str = "greedy") -> "PolicyPlanner":

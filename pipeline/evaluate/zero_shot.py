@@ -27,7 +27,7 @@ from components.tracking.evaluation_runs import log_run
 from components.tracking.mlflow_run import TrackedRun
 from components.tracking.schema import ZEROSHOT_PREFIX, planner_metrics
 from components.tracking.store import run_url
-from pipeline.build import make_env
+from pipeline.build import base_env, make_env
 from pipeline.evaluate.room import evaluate_map
 from pipeline.runs.tracking import log_room
 from pipeline.settings.env import GENERATED
@@ -72,6 +72,12 @@ def evaluate_trained(settings: Settings, checkpoint: Path, out_dir: Path, tracke
     env = settings.env.with_start(t.eval_start)  # each room's own start (Table I), whatever training drew
     for i, (name, gmap) in enumerate(maps):
         planners = settings.planners.build([*t.eval_policies, *t.eval_planners], checkpoint=str(checkpoint))
+        planners, misfits = _acting(planners, settings, gmap)
+        if misfits:
+            line = (f"zero-shot on {name}: skipped {', '.join(misfits)}: a policy whose input does not fit this env "
+                    f"(trained with another env.sensor)")
+            log.info(line)
+            result.skipped = line if result.skipped is None else f"{result.skipped}; {line}"
         doc = evaluate_map(gmap, planners, env=env, episodes=t.eval_episodes,
                            max_steps=episode_cap(settings.eval, settings.env, gmap, env_override=False),
                            seed=settings.seed, label=name, time_model=settings.eval.time)
@@ -81,6 +87,13 @@ def evaluate_trained(settings: Settings, checkpoint: Path, out_dir: Path, tracke
             _track(settings, tracker, gmap, doc, folder, i == 0, frames, result)
         result.documents.append(doc)
     return result
+
+
+def _acting(planners: dict[str, Any], settings: Settings, gmap: GridMap) -> tuple[dict[str, Any], list[str]]:
+    """``planners`` less the policies that cannot read this env's observation, and their names."""
+    env = base_env(settings.env, [gmap], n_envs=1)
+    misfits = [n for n, p in planners.items() if hasattr(p, "fits") and not p.fits(env)]
+    return {n: p for n, p in planners.items() if n not in misfits}, misfits
 
 
 def observation_size(settings: Settings, gmap: GridMap) -> int:

@@ -71,3 +71,7 @@ lane_tour:
   initial_period: 100
   lkh_seed: 1
   tour_row_bias: 2000
+known_greedy:
+  # Online (reads only the known map with env.sensor.radius=R): the nearest known dirty tile,
+  # else the nearest frontier, by path; the least turn breaks ties (components/planners/known_greedy.py).
+  _target_: components.planners.known_greedy.KnownGreedyPlanner.from_context
