@@ -141,6 +141,15 @@ class PolicyPlanner(TensorDictModuleBase):
         """``env`` with the observation transforms (``CatTensors`` into ``obs_key`` last)."""
         if self.make_transforms is None:
             return env
+        wrapped = self._wrap(env)
+        width = int(wrapped.observation_spec[self.obs_key].shape[-1])
+        if self.obs_dim is not None and width != self.obs_dim:
+            raise ValueError(f"policy: expected an env whose {self.obs_key!r} has the {self.obs_dim} values it was "
+                             f"trained on, got {width}: a policy trained with the full map cannot read a range "
+                             f"sensor's known map, nor one trained with a sensor the full map (env.sensor)")
+        return wrapped
+
+    def _wrap(self, env: EnvBase) -> EnvBase:
         from components.transforms.compose import make_transforms
 
         return TransformedEnv(env, make_transforms(self.make_transforms(), observation_key=self.obs_key))
@@ -153,7 +162,7 @@ class PolicyPlanner(TensorDictModuleBase):
         """
         if self.obs_dim is None or self.make_transforms is None:
             return True
-        return int(self.wrap_env(env).observation_spec[self.obs_key].shape[-1]) == self.obs_dim
+        return int(self._wrap(env).observation_spec[self.obs_key].shape[-1]) == self.obs_dim
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if self._greedy is not None:

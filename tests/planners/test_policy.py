@@ -87,3 +87,15 @@ def test_policy__greedy_through_the_logits_acts_as_the_actor_does():
             action = fast(td.clone())["action"]
             assert torch.equal(action, slow(td.clone())["action"])
             td = env.step(td.set("action", action)).get("next")
+
+
+def test_policy__a_full_map_policy_does_not_fit_a_sensor_env_and_says_so():
+    # The shipped cleaner reads the full map; with a range sensor its coarse maps gain an
+    # unknown channel, and the shipped online cleaner is the other way round.
+    room = load_room("kitchen12x8")
+    full, online = (PolicyPlanner.from_shipped(PlannerContext(), n) for n in ("cleaner", "cleaner_online"))
+    plain, sensed = CleaningEnv(room, 1), CleaningEnv(room, 1, sensor_radius=4)
+    assert full.fits(plain) and not full.fits(sensed)
+    assert online.fits(sensed) and not online.fits(plain)
+    with pytest.raises(ValueError, match="trained on, got .*env.sensor"):
+        online.wrap_env(plain)

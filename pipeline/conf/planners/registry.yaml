@@ -75,3 +75,11 @@ known_greedy:
   # Online (reads only the known map with env.sensor.radius=R): the nearest known dirty tile,
   # else the nearest frontier, by path; the least turn breaks ties (components/planners/known_greedy.py).
   _target_: components.planners.known_greedy.KnownGreedyPlanner.from_context
+cleaner_online:
+  # The learned online cleaner shipped in the package (components/policies/cleaner_online.pt,
+  # model card components/policies/MODEL_CARD.md): +experiment=cleaner_online's policy, acting by
+  # argmax on the known map. Run it with a range sensor (env.sensor.radius=R); with the full
+  # map its input does not fit (use cleaner there).
+  _target_: components.planners.policy.PolicyPlanner.from_shipped
+  name: cleaner_online
+  mode: greedy
