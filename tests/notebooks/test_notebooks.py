@@ -27,6 +27,7 @@ TINY = {
     "04_ablation_and_transfer.ipynb": f'VARIANTS = ["original", "all"]\nFRAMES = 2048\nN_ENVS = 32\n'
                                       f'EVAL_MAP = "kitchen12x8"\nZERO_SHOT_CAP = 200\nEXTRA = {TINY_PPO}',
     "05_learned_cleaner.ipynb": 'SUITE = "smoke"\nPATH_ROOM = "kitchen12x8"',
+    "07_learned_online_cleaner.ipynb": 'SUITE = "smoke"\nMAX_ROOMS = 2\nPATH_ROOM = "kitchen12x8"',
 }
 
 
