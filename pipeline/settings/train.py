@@ -56,6 +56,8 @@ class TrainSettings:
     checkpoint_dir: Path
     checkpoint_every: int
     eval_every: int
+    collect_threads: int | None
+    update_threads: int | None
     eval_max_steps: int | None
     progress: bool
     eval_maps: tuple[str, ...]
@@ -163,6 +165,8 @@ def load_train(t: DictConfig, registry: list[str], frames_per_batch: int, *, che
         checkpoint_dir=_checkpoint_dir(t.checkpoint_dir, check_folder),
         checkpoint_every=positive_int(t.checkpoint_every, "train.checkpoint_every"),
         eval_every=non_negative_int(t.eval_every, "train.eval_every", "0: no greedy checks"),
+        collect_threads=optional_positive_int(t.get("collect_threads", 1), "train.collect_threads"),
+        update_threads=optional_positive_int(t.get("update_threads"), "train.update_threads"),
         eval_max_steps=optional_positive_int(t.eval_max_steps, "train.eval_max_steps"),
         progress=boolean(t.progress, "train.progress"),
         eval_maps=_eval_maps(t.eval_maps), eval_planners=baselines,

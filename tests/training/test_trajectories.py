@@ -24,9 +24,10 @@ its final weight norms within tolerance of the recorded ones (float noise moves 
 ~1e-9; another seed by 1e-2), and repeats bit for bit within one process.
 
 Same data before and after a change (a speed-up must not alter one bit of what is learned),
-on one machine: ``python benchmarks/reliability/same_data.py --base <commit>`` runs the short
-training of both recipes for the working tree and for ``<commit>`` and prints, per recipe,
-whether the collected batches, learned batches and final weights are bit-identical.
+on one machine: ``python benchmarks/reliability/same_data.py --base <commit>`` runs a short
+training of each recipe for the working tree and for ``<commit>`` and prints, per recipe,
+whether the collected batches, learned batches, losses, greedy checks, final weights and
+optimiser state are bit-identical.
 ``python -m tests.training.test_trajectories`` prints today's values to record.
 """
 
@@ -45,6 +46,8 @@ from tensordict.nn import TensorDictModuleBase
 
 from components.env.maps.suites import suite_rooms
 from components.training.loop import LoopConfig, train_loop
+from pipeline.build import elite_marker, make_env, make_trainer
+from pipeline.settings.load import load_settings
 
 CONF = Path(__file__).resolve().parents[2] / "pipeline" / "conf"
 #: What each hashed batch holds: the update's inputs (the ES hold's input and output).
@@ -160,15 +163,7 @@ class FixedTrainer:
 
 
 def _builders(cfg):
-    """``(settings, maps, make_env, make_trainer, elite_marker)`` of the pipeline that is imported: today's
-    config layer, or the older ``pipeline.builders`` when ``benchmarks/reliability/same_data.py`` runs this
-    fingerprint on a tree from before it (issue 25)."""
-    try:
-        from pipeline.build import elite_marker, make_env, make_trainer
-        from pipeline.settings.load import load_settings
-    except ImportError:
-        from pipeline.builders import elite_marker, make_env, make_trainer, training_maps
-        return cfg, training_maps(cfg), make_env, make_trainer, elite_marker
+    """``(settings, maps, make_env, make_trainer, elite_marker)`` of a composed config."""
     settings = load_settings(cfg)
     return settings, settings.maps, make_env, make_trainer, elite_marker
 
