@@ -17,7 +17,8 @@ Prints JSON lines:
 - one ``inference`` line per radius: greedy steps/s of the first policy at 4096 envs.
 
 The full-map reference is planned once per suite and kept in ``--reference-cache`` (it does
-not depend on the radius).
+not depend on the radius); with ``--online-cache`` the online planners' per-room results are
+kept too, per suite and radius (they do not change between runs of policies).
 
 Usage::
 
@@ -91,14 +92,38 @@ def reference_times(suite: str, planner: str, max_rooms: int | None, cache: Path
     return stored[key]
 
 
+KEPT = (TIME, "cleaned_all", "capped", "collisions")
+
+
+def played(suite: str, radius: int | None, planners: dict[str, object], max_rooms: int | None,
+           cache: Path | None, cached: set[str]) -> dict[str, dict[str, dict]]:
+    """``{planner: {room: entry}}`` at ``radius``; the planners named in ``cached`` are read from
+    ``cache`` when it holds them (and stored there once played): online planners do not change
+    between runs, and some are slow (``lane_replan``)."""
+    stored = json.loads(cache.read_text()) if cache is not None and cache.exists() else {}
+    def key(name: str) -> str:
+        return f"{suite}:{radius}:{max_rooms}:{name}"
+
+    table = {n: stored[key(n)] for n in planners if n in cached and key(n) in stored}
+    todo = {n: p for n, p in planners.items() if n not in table}
+    if todo:
+        env = replace(default_env(), sensor_radius=radius)
+        doc = evaluate_suite(suite, todo, env=env, max_rooms=max_rooms, progress=None, batched=True)
+        table.update({n: {r: {k: e[k] for k in KEPT} for r, e in rooms.items()} for n, rooms in per_room(doc).items()})
+    if cache is not None and any(n in cached and key(n) not in stored for n in table):
+        stored.update({key(n): table[n] for n in table if n in cached})
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        cache.write_text(json.dumps(stored))
+    return {n: table[n] for n in planners}
+
+
 def radius_lines(suite: str, radius: int | None, policies: dict[str, object], online: dict[str, object],
-                 ref: dict[str, float], max_rooms: int | None, pairs: list[tuple[str, str]]) -> list[dict]:
+                 ref: dict[str, float], max_rooms: int | None, pairs: list[tuple[str, str]],
+                 online_cache: Path | None = None) -> list[dict]:
     """One line per policy and online planner at ``radius``, then the RL/clone pairs."""
-    env = replace(default_env(), sensor_radius=radius)
     t0 = time.perf_counter()
-    doc = evaluate_suite(suite, {**policies, **online}, env=env, max_rooms=max_rooms, progress=None, batched=True)
+    table = played(suite, radius, {**policies, **online}, max_rooms, online_cache, set(online))
     seconds = time.perf_counter() - t0
-    table = per_room(doc)
     medians = {n: statistics.median(e[TIME] for e in table[n].values()) for n in online}
     best = min(medians, key=medians.get) if medians else None
     best_times = {r: e[TIME] for r, e in table[best].items()} if best else {}
@@ -166,6 +191,8 @@ def main() -> None:
     parser.add_argument("--online", nargs="*", default=["known_greedy"], help="online planners of the registry")
     parser.add_argument("--reference", default="lane_tour", help="the full-map planner of the price of not knowing")
     parser.add_argument("--reference-cache", type=Path, default=Path("/tmp/online_quality_reference.json"))
+    parser.add_argument("--online-cache", type=Path, default=None,
+                        help="a JSON file keeping the online planners' per-room results between runs")
     parser.add_argument("--max-rooms", type=int, default=None)
     parser.add_argument("--no-inference", action="store_true")
     args = parser.parse_args()
@@ -185,7 +212,7 @@ def main() -> None:
           flush=True)
     for radius in args.radius:
         online = registry_planners(args.online)
-        lines = radius_lines(args.suite, radius, policies, online, ref, args.max_rooms, pairs)
+        lines = radius_lines(args.suite, radius, policies, online, ref, args.max_rooms, pairs, args.online_cache)
         for prefix in ("ckpt", "clone"):
             if (line := median_line(lines, prefix)) is not None:
                 lines.append(line)
