@@ -21,11 +21,11 @@ from omegaconf import DictConfig
 
 from components.tracking.mlflow_run import TrackedRun
 from components.tracking.schema import EPISODES, FIG9_STEPS, train_summary
-from components.training.checkpoint import load_checkpoint, restore_rng, rng_state, save_checkpoint
-from components.training.learning_checks import learning_gaps, weights_digest
+from components.training.checkpoints.files import load_checkpoint, restore_rng, rng_state, save_checkpoint
+from components.training.reports.learning_checks import learning_gaps, weights_digest
 from components.training.loop import LoopConfig, LoopState, loop_checkpoint, train_loop
-from components.training.resume import maps_fingerprint
-from components.training.run_lock import RunLock
+from components.training.checkpoints.resume import maps_fingerprint
+from components.training.checkpoints.run_lock import RunLock
 from pipeline.build import elite_marker, make_env, make_trainer
 from pipeline.runs import interrupts
 from pipeline.runs.ending import end_run
@@ -65,6 +65,7 @@ def run_session(settings: Settings, parent_run_id: str | None = None,
     further.
     """
     torch.manual_seed(settings.seed)
+    _say_budget(settings.train.frames, settings.algo.frames_per_batch, settings.env.n_envs)
     maps = settings.maps
     env = make_env(settings, maps, seed=settings.seed)
     eval_env = None
@@ -95,6 +96,19 @@ def run_session(settings: Settings, parent_run_id: str | None = None,
         raise
 
 
+def _say_budget(frames: int, frames_per_batch: int, rows: int) -> None:
+    """A budget that is not a whole number of batches ends with the batch that reaches it (never cut short).
+
+    A batch holds ``frames_per_batch`` rounded up to a whole number of steps of every row
+    (TorchRL's collector does so, and warns).
+    """
+    batch = -(-frames_per_batch // rows) * rows
+    if frames % batch:
+        batches = -(-frames // batch)
+        log.info("train.frames=%d is not a whole number of batches of %d frames: training ends after batch %d, "
+                 "at %d frames (a batch is never cut short)", frames, batch, batches, batches * batch)
+
+
 def run_tags(settings: Settings) -> dict[str, Any]:
     tags: dict[str, Any] = {"variant": settings.variant.name, "algo": settings.algo.name, "map": settings.env.map,
                             "seed": settings.seed, "task": "train", "kind": "train"}
@@ -118,6 +132,7 @@ def loop_config(settings: Settings) -> LoopConfig:
     t = settings.train
     return LoopConfig(frames=t.frames, max_seconds=t.max_seconds, eval_every=t.eval_every,
                       eval_max_steps=greedy_cap(settings), target_steps=t.target_steps,
+                      stop_when_solved=t.stop_when_solved,
                       checkpoint_every=t.checkpoint_every, progress=t.progress, episodes=t.episodes,
                       collect_threads=t.collect_threads, update_threads=t.update_threads)
 
