@@ -8,7 +8,7 @@
 # +experiment=cleaner_rl). Measured in benchmarks/LOG.md ("Unknown rooms, learned"), run in two
 # stages (the clone, then this from its checkpoint with critic_warmup 200k and 3M frames): on
 # suite:test, 3 seeds, every room cleaned at radius 1 and 4 with no collision; 1.033x the
-# replanning lane tour's cleaning time at radius 4, 0.982x frontier's at radius 1; the RL
+# replanning lane tour's cleaning time at radius 4, 1.000x at radius 1; the RL
 # stage 0-0.8% faster than its clone (the issue's aim, 5%, is missed).
 defaults:
   - cleaner_rl
