@@ -28,6 +28,7 @@ TINY = {
                                       f'EVAL_MAP = "kitchen12x8"\nZERO_SHOT_CAP = 200\nEXTRA = {TINY_PPO}',
     "05_learned_cleaner.ipynb": 'SUITE = "smoke"\nPATH_ROOM = "kitchen12x8"',
     "06_unknown_rooms.ipynb": 'ROOM = "kitchen12x8"\nSUITE = "smoke"\nSUITE_PLANNERS = ["frontier", "lane_tour"]',
+    "07_learned_online_cleaner.ipynb": 'SUITE = "smoke"\nMAX_ROOMS = 2\nPATH_ROOM = "kitchen12x8"',
 }
 
 
