@@ -23,6 +23,7 @@ from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig
 
 from components.env.maps.errors import MapError
+from components.training.collectors.parallel import CollectorFailed
 from components.training.loop import TrainingDiverged
 from pipeline.runs import interrupts
 from pipeline.runs.ending import reason
@@ -35,7 +36,7 @@ log = logging.getLogger(__name__)
 USER_ERRORS = (ConfigError, MapError, FileNotFoundError)
 #: Failures of the machine or the store during the work (a full disk, a store gone away, a
 #: diverged training): one line, exit status 1; the run they hit ends FAILED with the reason.
-RUN_ERRORS = (OSError, MlflowException, TrainingDiverged)
+RUN_ERRORS = (OSError, MlflowException, TrainingDiverged, CollectorFailed)
 
 
 def run_task(cfg: DictConfig | Settings, overrides: Sequence[str] | None = None) -> dict:

@@ -82,6 +82,17 @@ class CategoricalSampler(TensorDictModuleBase):
         self.in_keys = list(net.in_keys) + ([mask_key] if mask_key is not None else [])
         self.out_keys = [net.out_keys[0], action_key, log_prob_key]
 
+    def __getstate__(self) -> dict:
+        # The lean forward is a closure over the layers (a lambda pickle refuses): a collector
+        # worker receives this module pickled and rebuilds it over its own copy of the layers.
+        state = dict(super().__getstate__())
+        state.pop("_logits", None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        super().__setstate__(state)
+        self._logits = lean_forward(self.net.module)
+
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         logits = self._logits(*(tensordict.get(k) for k in self.net.in_keys))

@@ -15,6 +15,8 @@ from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 from tqdm.auto import tqdm
 
+from components.training.collectors.parallel import CollectorFailed
+from components.training.collectors.per_worker import PerWorker, hold_like
 from components.training.elite_hold import EliteHold
 from components.training.episode_stats import EpisodeTracker, finite
 from components.tracking.schema import greedy_metrics
@@ -178,9 +180,13 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
         on_checkpoint: called with the loop's part of a checkpoint (trainer, counters).
         checkpoint_due: asked after every iteration; True writes a checkpoint then too (the
             tracked run checkpoints whenever its metrics are due to be sent).
-        collector: what yields the ``[N, T]`` batches of ``env`` (a TorchRL collector; the
-            caller keeps it and shuts it down); ``None``: the loop makes
+        collector: what yields the ``[N, T]`` batches of ``env`` (a TorchRL collector, or a
+            ``ParallelCollection`` of several workers, whose ``metrics`` join each
+            iteration's; the caller keeps it and shuts it down); ``None``: the loop makes
             :func:`make_collector`'s and shuts it down at the end.
+
+    A collector whose worker died (``CollectorFailed``) stops the loop after a checkpoint
+    of the last finished iteration (``on_checkpoint``), from which a resume goes on.
 
     A ``state`` that already meets a stop condition (a resumed run whose training had
     finished) is returned as it is: no batch is collected, nothing is logged.
@@ -192,7 +198,9 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
     own = collector is None
     collector = make_collector(env, trainer) if own else collector
     threads.collecting()
-    tracker = EpisodeTracker(env.batch_size[0], env.base_env.bank.reachable)
+    reachable = env.base_env.bank.reachable
+    trackers = PerWorker(lambda rows: EpisodeTracker(rows, reachable), EpisodeTracker(env.batch_size[0], reachable))
+    elites = None if elite is None else PerWorker(lambda rows: hold_like(elite, rows), elite)
     check = GreedyCheck(eval_env, trainer.policy) if eval_env is not None else None
     bar = tqdm(total=config.frames, initial=state.frames, unit="frames", disable=not config.progress,
                dynamic_ncols=True, desc=trainer.algo)
@@ -200,7 +208,8 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
     try:
         for batch in collector:
             threads.updating()
-            metrics, stats = _learn(batch, trainer, tracker, elite, state, start)
+            metrics, stats = _learn(batch, trainer, trackers(batch), elites and elites(batch), state, start)
+            metrics.update(getattr(collector, "metrics", {}))
             threads.collecting()  # the greedy check plays a few rows a step, as collection does
             if _solved(check, config, state, metrics):
                 state.solved_at_s, state.solved_at_frames = state.wall_s, state.frames
@@ -218,6 +227,10 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
                 on_checkpoint(loop_checkpoint(trainer, state))
             if stop:
                 break
+    except CollectorFailed:
+        if on_checkpoint is not None:  # the counters and weights of the last whole iteration
+            on_checkpoint(loop_checkpoint(trainer, state))
+        raise
     finally:
         if own:
             collector.shutdown()

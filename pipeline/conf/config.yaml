@@ -89,6 +89,14 @@ train:
   # parallel region resets it, so the loop sets it at every phase.
   collect_threads: 1
   update_threads: null
+  # Who steps the envs (docs/training.md, "Training on more cores or machines"): single (this
+  # process, between updates), sync (train.workers processes, each with env.n_envs / workers
+  # rows and its own seed; the update waits for all of them: PPO stays on-policy), async
+  # (the same, each worker's batch learned as it comes while the others go on collecting:
+  # its policy lag is logged as collect/policy_lag_mean), or ray (the workers are Ray actors:
+  # see the ray section below).
+  collector: single
+  workers: 2
   # Cap of those greedy checks (null: just past target_steps, else 4 steps a tile).
   eval_max_steps: null
   progress: true
@@ -108,6 +116,16 @@ train:
   # optionally dagger_rounds (rounds of DAgger after cloning: the clone drives, the planner
   # labels; with planner_settings.recover=order for the tour) and dagger_epochs.
   warm_start: null
+
+# train.collector=ray: the Ray cluster (pip install -e '.[ray]'). address: null starts a local
+# Ray for the run; 'auto' joins the cluster this machine is part of (ray start --head, then
+# ray start --address=HEAD:6379 on the others), or ray://HEAD:10001. sync: wait for every
+# worker's batch (as train.collector=sync) or learn each as it comes (as async).
+# cpus_per_worker: the CPUs each worker asks the cluster for.
+ray:
+  address: null
+  sync: false
+  cpus_per_worker: 1
 
 eval:
   planners: [random, zigzag, greedy, tour, boustrophedon, cleaner]

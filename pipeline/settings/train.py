@@ -14,6 +14,7 @@ from components.env.env import STARTS
 from components.env.maps.errors import MapError
 from components.env.maps.loader import load_map
 from components.training.behaviour_cloning import CloneConfig
+from components.training.collectors.parallel import MODES
 from pipeline.settings.errors import (ConfigError, boolean, choice, names, non_negative_int, number,
                                       optional_positive_int, positive_int)
 
@@ -66,6 +67,11 @@ class TrainSettings:
     eval_start: str
     eval_episodes: int
     warm_start: WarmStartSettings | None
+    collector: str = "single"
+    workers: int = 1
+    ray_address: str | None = None
+    ray_sync: bool = False
+    ray_cpus: float = 1.0
 
 
 def writable_folder(value: object, key: str) -> Path:
@@ -138,7 +144,34 @@ def load_warm_start(node: Any, registry: list[str]) -> WarmStartSettings | None:
         dagger_epochs=positive_int(node.get("dagger_epochs", clone.epochs), "train.warm_start.dagger_epochs"))
 
 
-def load_train(t: DictConfig, registry: list[str], frames_per_batch: int, *, check_folder: bool = True) -> TrainSettings:
+def _collection(t: DictConfig, ray: Any, n_envs: int, algo: str, frames_per_batch: int) -> dict[str, Any]:
+    """``train.collector``, ``train.workers`` and the ``ray`` section, checked against the env's rows."""
+    mode = choice(t.get("collector", "single"), "train.collector", MODES)
+    workers = positive_int(t.get("workers", 1), "train.workers")
+    ray = ray or {}
+    address = ray.get("address")
+    if address is not None and (not isinstance(address, str) or not address):
+        raise ConfigError(f"ray.address: expected null (start a local Ray) or a cluster address such as "
+                          f"'auto' or 'ray://head:10001', got {address!r}")
+    out = {"collector": mode, "workers": workers, "ray_address": address,
+           "ray_sync": boolean(ray.get("sync", False), "ray.sync"),
+           "ray_cpus": number(ray.get("cpus_per_worker", 1.0), "ray.cpus_per_worker", minimum=0.01)}
+    if mode == "single":
+        return out
+    if algo != "ppo":
+        raise ConfigError(f"train.collector={mode}: expected algo=ppo (parallel collection sends PPO's policy "
+                          f"to the workers), got algo={algo}; use train.collector=single")
+    if n_envs % workers:
+        raise ConfigError(f"train.workers: expected a divisor of env.n_envs ({n_envs}: each worker steps an equal "
+                          f"share of the rows), got {workers}")
+    if frames_per_batch % n_envs:
+        raise ConfigError(f"algo.config.frames_per_batch: expected a multiple of env.n_envs ({n_envs}) with "
+                          f"train.collector={mode} (every worker steps whole rows), got {frames_per_batch}")
+    return out
+
+
+def load_train(t: DictConfig, registry: list[str], frames_per_batch: int, *, check_folder: bool = True,
+               ray: Any = None, n_envs: int = 1, algo: str = "ppo") -> TrainSettings:
     """The checked ``train`` section.
 
     Args:
@@ -146,6 +179,8 @@ def load_train(t: DictConfig, registry: list[str], frames_per_batch: int, *, che
         registry: the planner registry's names.
         frames_per_batch: the algorithm's batch (a budget smaller than one is refused).
         check_folder: check that ``train.checkpoint_dir`` can be written (the tasks that train).
+        ray: the ``ray`` section (``train.collector=ray``'s cluster).
+        n_envs, algo: ``env.n_envs`` and ``algo``'s name, which parallel collection must fit.
     """
     frames = positive_int(t.frames, "train.frames")
     if frames < frames_per_batch:
@@ -173,4 +208,4 @@ def load_train(t: DictConfig, registry: list[str], frames_per_batch: int, *, che
         eval_policies=_eval_policies(t.get("eval_policies", [POLICY]), registry),
         eval_start=choice(t.get("eval_start", "fixed"), "train.eval_start", STARTS),
         eval_episodes=positive_int(t.eval_episodes, "train.eval_episodes"),
-        warm_start=load_warm_start(t.get("warm_start"), registry))
+        warm_start=load_warm_start(t.get("warm_start"), registry), **_collection(t, ray, n_envs, algo, frames_per_batch))

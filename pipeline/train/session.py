@@ -35,6 +35,7 @@ from pipeline.settings.load import Settings, load_settings, prepare
 from pipeline.settings.resume import checkpoint_path
 from pipeline.train.metrics_queue import CheckpointedMetrics, stored_episodes
 from pipeline.train.warm_start import warm_start
+from pipeline.train.workers import start_collection
 
 log = logging.getLogger(__name__)
 #: Run tag of a training that ended without learning (its value says why).
@@ -209,9 +210,14 @@ def _tracked_training(settings: Settings, tracker: TrackedRun, session: _Session
     if resumed is None:  # from now on a kill at any moment can resume into this run
         on_checkpoint(loop_checkpoint(trainer, state))
     start = time.perf_counter()
-    state = train_loop(env, trainer, session.loop_cfg, state=state, eval_env=session.eval_env,
-                       elite=session.elite, on_metrics=_both(_metrics_logger(queue), on_metrics),
-                       on_checkpoint=on_checkpoint, checkpoint_due=queue.due)
+    collection = start_collection(settings, trainer, state.frames)  # None: the loop collects itself
+    try:
+        state = train_loop(env, trainer, session.loop_cfg, state=state, eval_env=session.eval_env,
+                           elite=session.elite, on_metrics=_both(_metrics_logger(queue), on_metrics),
+                           on_checkpoint=on_checkpoint, checkpoint_due=queue.due, collector=collection)
+    finally:
+        if collection is not None:
+            collection.shutdown()
     tracker.flush()
     gaps = learning_gaps(episodes=state.episodes, updates=state.updates, elite=session.elite is not None,
                          initial_digest=initial, final_digest=weights_digest(trainer.network))

@@ -1,0 +1,1 @@
+"""Parallel collection: TorchRL's multi-process and Ray collectors around the training loop."""
