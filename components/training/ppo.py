@@ -13,6 +13,7 @@ from torchrl.data import Categorical, TensorSpec
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from components.training.collectors.lag_correction import decouple
 from components.training.fast_policy import sampler_for
 from components.training.kl_anchor import KLAnchor
 from components.training.networks import ExportedPolicy, make_actor, make_critic
@@ -127,6 +128,9 @@ class PPOTrainer:
         self.anchor = KLAnchor(self.actor, self._sampler, config.anchor_coeff)
         self._gae_keys = gae_keys(self.critic, self.loss)
         self._loss_keys = loss_keys(self.loss)
+        #: Decoupled PPO for batches of older weights (``collectors.lag_correction``): set for
+        #: asynchronous collection; False keeps PPO's own objective (and its data, bit for bit).
+        self.decoupled = False
 
     @property
     def frames_per_batch(self) -> int:
@@ -176,6 +180,12 @@ class PPOTrainer:
         flat = data.select(*self._loss_keys).reshape(-1)
         if keep is not None:
             flat = flat[keep.reshape(-1)]
+        extra = {}
+        if self.decoupled:
+            keys = self.loss.tensor_keys
+            extra = decouple(flat, self.actor, action_key=keys.action, log_prob_key=keys.sample_log_prob,
+                             advantage_key=keys.advantage)
+        self.loss.normalize_advantage = not self.decoupled
         size = flat.numel()
         mb = min(self.config.minibatch_size, size)
         logged: list[torch.Tensor] = []
@@ -197,7 +207,7 @@ class PPOTrainer:
             logged.append(torch.stack([out[k].detach().float().reshape(()) for k in names]))
         # One conversion at the end: a float() per loss term and minibatch cost more than the term.
         means = torch.stack(logged).mean(0).tolist()
-        return {_LOGGED[k]: v for k, v in zip(names, means)}
+        return {**{_LOGGED[k]: v for k, v in zip(names, means)}, **extra}
 
     def state_dict(self) -> dict:
         state = {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),

@@ -97,6 +97,11 @@ train:
   # see the ray section below).
   collector: single
   workers: 2
+  # PPO on the batches of asynchronous collection (async, or ray with ray.sync=false), whose
+  # weights are an update or two old: none (PPO as on-policy, the default: measured best) or
+  # decoupled (clip around the learner's policy, weight each sample by its probability ratio
+  # to the collecting one: slower on empty5x5, docs/training.md). sync and single never need it.
+  lag_correction: none
   # Cap of those greedy checks (null: just past target_steps, else 4 steps a tile).
   eval_max_steps: null
   progress: true

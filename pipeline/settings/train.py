@@ -18,6 +18,8 @@ from components.training.collectors.parallel import MODES
 from pipeline.settings.errors import (ConfigError, boolean, choice, names, non_negative_int, number,
                                       optional_positive_int, positive_int)
 
+#: ``train.lag_correction``: PPO on asynchronous batches (``components.training.collectors.lag_correction``).
+LAG_CORRECTIONS = ("none", "decoupled")
 #: The registry entry that plays the freshly trained policy: Table I's row and ``zeroshot/*``.
 POLICY = "policy"
 
@@ -72,6 +74,7 @@ class TrainSettings:
     ray_address: str | None = None
     ray_sync: bool = False
     ray_cpus: float = 1.0
+    lag_correction: str = "none"
 
 
 def writable_folder(value: object, key: str) -> Path:
@@ -154,6 +157,7 @@ def _collection(t: DictConfig, ray: Any, n_envs: int, algo: str, frames_per_batc
         raise ConfigError(f"ray.address: expected null (start a local Ray) or a cluster address such as "
                           f"'auto' or 'ray://head:10001', got {address!r}")
     out = {"collector": mode, "workers": workers, "ray_address": address,
+           "lag_correction": choice(t.get("lag_correction", "none"), "train.lag_correction", LAG_CORRECTIONS),
            "ray_sync": boolean(ray.get("sync", False), "ray.sync"),
            "ray_cpus": number(ray.get("cpus_per_worker", 1.0), "ray.cpus_per_worker", minimum=0.01)}
     if mode == "single":

@@ -55,8 +55,12 @@ def parallel_config(settings: Settings) -> ParallelConfig:
 
 
 def start_collection(settings: Settings, trainer, frames: int = 0) -> ParallelCollection | None:
-    """The workers of ``train.collector`` (None for ``single``: the loop collects itself)."""
+    """The workers of ``train.collector`` (None for ``single``: the loop collects itself); with
+    asynchronous batches the trainer learns by ``train.lag_correction``."""
     if settings.train.collector == "single":
         return None
+    config = parallel_config(settings)
+    if not config.synchronous and hasattr(trainer, "decoupled"):
+        trainer.decoupled = settings.train.lag_correction == "decoupled"
     return ParallelCollection.start(worker_envs(settings, frames), VersionedPolicy(trainer.collect_policy),
-                                    trainer.frames_per_batch, parallel_config(settings))
+                                    trainer.frames_per_batch, config)

@@ -35,3 +35,23 @@ def force_action(trainer, action: int) -> None:
         last.weight.zero_()
         last.bias.fill_(-50.0)
         last.bias[action] = 50.0
+
+
+def workers_acting_on(batches, collection, sent: int, action: int, tries: int = 8) -> set[int]:
+    """The workers whose frames stamped ``sent`` or later (the weights sent after the change)
+    all took ``action``, over the next batches until both workers showed such frames."""
+    from components.training.collectors.per_worker import worker_of
+    from components.training.collectors.versioned_policy import VERSION_KEY
+
+    fresh_from: set[int] = set()
+    for _ in range(tries):
+        batch = next(batches)
+        stamps = batch[VERSION_KEY]
+        lag = collection.metrics["collect/policy_lag_mean"]
+        assert abs(lag - (collection.policy.version - stamps).float().mean().item()) < 1e-6
+        assert batch["action"][stamps >= sent].eq(action).all()  # stamped: acted with the weights sent
+        if (stamps >= sent).any():
+            fresh_from.add(worker_of(batch))
+        if fresh_from == {0, 1}:
+            break
+    return fresh_from

@@ -13,7 +13,7 @@ from components.training.collectors.versioned_policy import VERSION_KEY
 from components.training.collectors.worker_tag import WORKER_KEY
 from components.training.loop import LoopConfig, train_loop
 from pipeline.train.workers import start_collection, worker_envs, worker_seed
-from tests.training.collectors.helpers import force_action, learner, tiny_settings
+from tests.training.collectors.helpers import force_action, learner, tiny_settings, workers_acting_on
 
 
 def test_parallel__sync_batch_joins_every_worker_rows_on_the_latest_weights(tmp_path):
@@ -55,16 +55,7 @@ def test_parallel__async_trains_with_per_worker_holds_acts_on_sent_weights_and_d
         assert first["action"].unique().numel() > 1
         force_action(trainer, 3)
         sent = int(collection.policy.version) + 1  # the version the next request sends
-        fresh_from = set()
-        for _ in range(8):
-            batch = next(batches)
-            stamps, lag = batch[VERSION_KEY], collection.metrics["collect/policy_lag_mean"]
-            assert lag == pytest.approx((collection.policy.version - stamps).float().mean().item())
-            assert batch["action"][stamps >= sent].eq(3).all()  # stamped: acted with the weights sent
-            if (stamps >= sent).any():
-                fresh_from.add(worker_of(batch))
-            if fresh_from == {0, 1}:
-                break
+        fresh_from = workers_acting_on(batches, collection, sent, 3)
         assert fresh_from == {0, 1}, "both workers received the new weights"
 
         collection.collector.procs[1].kill()

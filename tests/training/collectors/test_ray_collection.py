@@ -5,11 +5,9 @@ from __future__ import annotations
 import ray
 import pytest
 
-from components.training.collectors.per_worker import worker_of
-from components.training.collectors.versioned_policy import VERSION_KEY
 from components.training.loop import LoopConfig, train_loop
 from pipeline.train.workers import start_collection
-from tests.training.collectors.helpers import force_action, learner, tiny_settings
+from tests.training.collectors.helpers import force_action, learner, tiny_settings, workers_acting_on
 
 
 @pytest.fixture(scope="module")
@@ -34,15 +32,7 @@ def test_ray__two_workers_train_and_act_with_the_weights_sent(tmp_path, local_ra
         assert before["action"].unique().numel() > 1
         force_action(trainer, 3)
         sent = int(collection.policy.version) + 1  # the version the next request sends
-        fresh_from = set()
-        for _ in range(8):
-            batch = next(batches)
-            stamps = batch[VERSION_KEY]
-            assert batch["action"][stamps >= sent].eq(3).all()
-            if (stamps >= sent).any():
-                fresh_from.add(worker_of(batch))
-            if fresh_from == {0, 1}:
-                break
+        fresh_from = workers_acting_on(batches, collection, sent, 3)
         assert fresh_from == {0, 1}, "both Ray workers act with the weights sent after the update"
     finally:
         collection.shutdown()
