@@ -63,16 +63,23 @@ def _workers(proc: subprocess.Popen) -> list[psutil.Process]:
     return [p for p in psutil.Process(proc.pid).children(recursive=True) if "spawn" in " ".join(p.cmdline())]
 
 
+def _trained_frames(tmp: Path) -> int:
+    found = list(tmp.glob("ckpt/*/*/last.pt"))
+    try:
+        return load_checkpoint(str(found[0]))["loop"]["frames"] if found else 0
+    except (OSError, ValueError, EOFError, RuntimeError):  # caught mid-write
+        return 0
+
+
 @pytest.mark.slow
 def test_cli__a_killed_worker_ends_the_run_in_one_line_and_it_resumes(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "pipeline.run", *_tiny(tmp_path)]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 240
-    while len(_workers(proc)) < 2 or not list(tmp_path.glob("ckpt/*/*/last.pt")):
+    deadline = time.monotonic() + 300
+    while not _trained_frames(tmp_path):  # the workers run and batches were learned: mid-run
         assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.poll() else "timeout"
         time.sleep(0.5)
-    time.sleep(8)  # a few batches in
     _workers(proc)[-1].send_signal(signal.SIGKILL)
     _, stderr = proc.communicate(timeout=120)
     lines = [line for line in stderr.splitlines() if line.startswith("error:")]

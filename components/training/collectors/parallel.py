@@ -189,7 +189,8 @@ class ParallelCollection:
         except Exception as err:  # noqa: BLE001 - a worker that could not start
             if owns_ray:
                 _stop_ray()
-            raise CollectorFailed(f"the collector workers did not start: {_line(err)}") from err
+            raise CollectorFailed(f"the collector workers did not start: {_line(err)}; the run's last checkpoint "
+                                  "resumes it") from err
 
     def _send(self) -> None:
         try:
