@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import json
 import statistics
 import sys
@@ -113,7 +114,10 @@ class _ZigzagCase:
     def _episode(self) -> None:
         self.td = self.env.reset()
         self.tally = self.runner._Tally(1, None, per_turn=self.env.rewards[3])
-        self.tally.start(self.td)
+        if "reachable" in inspect.signature(self.tally.start).parameters:  # the T90/T99 milestones need it
+            self.tally.start(self.td, self.env.bank.reachable.cpu().numpy()[self.td.get("map_id").cpu().numpy()])
+        else:  # a base tree from before them
+            self.tally.start(self.td)
         self.path = self.path_array.PathRecorder()
 
     def step(self) -> None:
