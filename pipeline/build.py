@@ -78,3 +78,19 @@ def build_planners(settings: Settings, names: Sequence[str] | None = None,
                    checkpoint: str | None = None) -> dict[str, Policy]:
     """Fresh planners by name (default: ``eval.planners``); ``checkpoint`` stands in for ``eval.checkpoint``."""
     return settings.planners.build(settings.eval.planners if names is None else names, checkpoint=checkpoint)
+
+
+def check_planners_fit(planners: dict[str, Policy], env: EnvBase, key: str) -> None:
+    """Refuse, in one line, a learned policy whose input does not fit ``env`` (before any episode).
+
+    A policy trained with the full map cannot read a range sensor's known map, nor one trained with
+    a sensor the full map: its observation width differs (``PolicyPlanner.fits``).
+    """
+    misfits = [name for name, p in planners.items() if hasattr(p, "fits") and not p.fits(env)]
+    if misfits:
+        sensor = getattr(env, "sensor_radius", None)
+        now = "the full map (env.sensor.radius=full)" if sensor is None else f"a range sensor (env.sensor.radius={sensor})"
+        raise ConfigError(f"{key}: {', '.join(repr(n) for n in misfits)} cannot read this env's observation: the env "
+                          f"gives {now}, and the policy was trained on the other; expected env.sensor as in its model "
+                          "card (components/policies/MODEL_CARD.md: cleaner reads the full map, cleaner_online "
+                          "a range sensor of any radius), or leave it out")

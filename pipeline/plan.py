@@ -23,7 +23,7 @@ from components.env.maps.rosmap import ros_frame
 from components.evaluation.metrics import summarize
 from components.evaluation.poses import path_poses, seen_counts, write_path_csv, write_path_yaml
 from components.evaluation.runner import evaluate_planner
-from pipeline.build import base_env
+from pipeline.build import base_env, check_planners_fit
 from pipeline.runs.outputs import output_dir
 from pipeline.settings.evaluate import episode_cap
 from pipeline.settings.load import Settings
@@ -42,6 +42,7 @@ def plan_task(settings: Settings) -> dict[str, object]:
     planner = settings.planners.build([name])[name]
     log.info("plan %s on %s: cap %d steps", name, spec, max_steps)
     make_env = lambda n: base_env(settings.env, gmap, n_envs=n, max_steps=max_steps, seed=settings.seed)  # noqa: E731
+    check_planners_fit({name: planner}, make_env(1), "plan.planner")
     result = evaluate_planner(planner, make_env, 1, name=name)
     summary = summarize(name, result.episodes, result.path, settings.eval.time)
     path, radius = summary["path"], settings.env.sensor_radius

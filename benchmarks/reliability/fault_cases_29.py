@@ -72,11 +72,19 @@ def _ship(name: str) -> Command:
     return lambda tmp: cli(tmp, [str(shipped_policy_path("cleaner")), name], timeout=120, module="pipeline.ship_policy")
 
 
-def _no_stray_policy(tmp: Path) -> list[str]:
+def _policy_files() -> set[Path]:
     from components.policies import shipped_policy_path
 
     folder = shipped_policy_path("cleaner").parent
-    stray = [p.name for p in (*folder.glob("*.pt"), *folder.parent.glob("*.pt")) if p.name != "cleaner.pt"]
+    return {*folder.glob("*.pt"), *folder.parent.glob("*.pt")}
+
+
+#: The policies the project ships (cleaner, cleaner_online, ...), as found before any case runs.
+SHIPPED = _policy_files()
+
+
+def _no_stray_policy(tmp: Path) -> list[str]:
+    stray = sorted(p.name for p in _policy_files() - SHIPPED)
     return [f"wrote {stray}"] if stray else []
 
 
@@ -192,7 +200,8 @@ def _study_true(tmp: Path) -> list[str]:
     rerun = json.loads((tmp / "rerun.txt").read_text())
     trials = sorted(t.state.name for t in optuna.load_study(study_name="shaping",
                                                             storage=f"sqlite:///{tmp}/optuna.db").trials)
-    summary = next((ln for ln in rerun["out"].splitlines() if ln.startswith("study shaping:")), "")
+    # The counts line (the rankings' lines, which come first, start alike since the answer is said once).
+    summary = next((ln for ln in rerun["out"].splitlines() if ln.startswith("study shaping:") and " running," in ln), "")
     runs = _study_runs(tmp)
     parent = [r.info.status for r in runs if r.data.tags.get("study_role") == "parent"]
     problems = [] if trials == ["COMPLETE", "FAIL"] else [f"trials {trials}"]

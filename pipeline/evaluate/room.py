@@ -15,7 +15,7 @@ from components.evaluation.metrics import CleaningTime
 from components.evaluation.reports.report import (format_table, results_document, sensor_info, write_pictures,
                                                   write_results)
 from components.evaluation.runner import Policy, evaluate_planner
-from pipeline.build import base_env
+from pipeline.build import base_env, check_planners_fit
 from pipeline.settings.env import EnvSettings
 
 log = logging.getLogger(__name__)
@@ -52,6 +52,7 @@ def evaluate_map(gmap: GridMap, planners: Mapping[str, Policy], *, env: EnvSetti
         time_model: prices ``cleaning_time_s`` (default: ``CleaningTime()``, the config's defaults).
     """
     make_env = lambda n: base_env(env, gmap, n_envs=n, max_steps=max_steps, seed=seed)  # noqa: E731
+    check_planners_fit(dict(planners), make_env(1), "eval.planners")
     results = []
     for name, planner in planners.items():
         result = evaluate_planner(planner, make_env, episodes, name=name)

@@ -37,7 +37,7 @@ from components.evaluation.metrics import CleaningTime, summarize
 from components.evaluation.reports.report import map_info, sensor_info, time_info, with_tour_ratio
 from components.evaluation.runner import Policy
 from components.evaluation.reports.suite_report import slim_room, write_suite_results
-from pipeline.build import base_env
+from pipeline.build import base_env, check_planners_fit
 from pipeline.evaluate.room import evaluate_map
 from pipeline.settings.env import EnvSettings, load_env
 
@@ -121,16 +121,19 @@ def _batched_rows(rooms: list[GridMap], caps: list[int], planners: Mapping[str, 
                   episodes: int, seed: int, progress: Callable[[str], None] | None,
                   time_model: CleaningTime | None = None) -> list[dict[str, object]]:
     """Every room at once, one batched env per planner (:mod:`components.evaluation.batched_rooms`)."""
-    results = {}
+    results, sensor = {}, sensor_info(None)
     for name, planner in planners.items():
         t0 = time.perf_counter()
         batch = base_env(env, rooms, n_envs=len(rooms) * episodes, max_steps=max(caps), seed=seed,
                          map_sampling="cycle")
+        sensor = sensor_info(batch.sensor_radius, batch.sensor_metric)  # as each room's own run says it
+        check_planners_fit({name: planner}, batch, "eval.planners")
         results[name] = run_rooms(planner, batch, caps)
         if progress is not None:
             progress(f"{name}: {len(rooms)} rooms x {episodes} episode(s) in one batch [{time.perf_counter() - t0:.1f} s]")
-    return [slim_room({**map_info(g), **time_info(time_model), "planners": with_tour_ratio(
-                          [summarize(n, results[n][r], (), time_model) for n in planners])}, caps[r])
+    return [{**slim_room({**map_info(g), **time_info(time_model), "planners": with_tour_ratio(
+                          [summarize(n, results[n][r], (), time_model) for n in planners])}, caps[r]),
+             "sensor": sensor}
             for r, g in enumerate(rooms)]
 
 

@@ -121,8 +121,9 @@ def test_evaluate_task__other_user_errors_are_the_kinds_run_reports_in_one_line(
 def test_planner_names__checked_against_the_registry():
     assert planner_names(_settings()) == ["random", "zigzag", "greedy", "tour", "boustrophedon", "cleaner"]
     assert planner_names(_settings("eval.planners=greedy")) == ["greedy"]
-    with pytest.raises(ConfigError, match=r"expected names from \['boustrophedon', 'cleaner', 'greedy', 'lane_tour', 'policy', 'policy_sample', "
-                                         r"'random', 'tour', 'zigzag'\]"):
+    with pytest.raises(ConfigError, match=r"expected names from \['bastar', 'boustrophedon', 'cleaner', 'cleaner_online', "
+                                         r"'frontier', 'greedy', 'known_greedy', 'lane_replan', 'lane_tour', 'policy', "
+                                         r"'policy_sample', 'random', 'tour', 'zigzag'\]"):
         planner_names(_settings("eval.planners=[greedy,nope]"))
     with pytest.raises(ConfigError, match="expected each planner once"):
         planner_names(_settings("eval.planners=[greedy,greedy]"))

@@ -59,7 +59,10 @@ def test_cli__suite_writes_rows_aggregates_a_table_and_one_mlflow_run(tmp_path):
     metrics = run.data.metrics
     assert metrics["suite/greedy/rooms_cleaned"] == 5.0
     assert metrics["suite/greedy/distance_vs_zigzag_p90"] == greedy["distance_vs_zigzag_p90"]
-    assert len([k for k in metrics if k.startswith("suite/zigzag/")]) == len(AGGREGATE_FIELDS) - 1
+    # A metric per numeric field; a field with no value (no lane_tour ran: no price of not knowing) is none.
+    logged = {k.split("/", 2)[2] for k in metrics if k.startswith("suite/zigzag/")}
+    assert logged == {k for k, v in zigzag.items() if k != "planner" and v is not None}
+    assert zigzag["cleaning_time_vs_lane_tour_median"] is None and zigzag["t90_s_median"] is not None
     assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"results.json", "rooms.csv", "suite.png"}
     # The suite's run reads on its page (the aggregate table, rounded) and lasts as long as the evaluation did.
     note = run.data.tags["mlflow.note.content"]

@@ -23,6 +23,9 @@ from components.policies import shipped_policy_path
 
 REGISTRY_FILE = Path(__file__).resolve().parents[2] / "pipeline" / "conf" / "planners" / "registry.yaml"
 PLANNERS = list(yaml.safe_load(REGISTRY_FILE.read_text()))
+#: Learned policies trained with a range sensor: they read the known map, so they run with one.
+SENSOR_ONLY = {"cleaner_online"}
+FULL_MAP = [p for p in PLANNERS if p not in SENSOR_ONLY]
 #: The room: 5 x 7 tiles, two obstacles, free tile (0, 0) the start.
 ROWS = [".......", ".#.....", ".......", "....#..", "......."]
 #: Planners whose plan describes itself in a line under the results table.
@@ -75,16 +78,22 @@ def test_maps__the_three_formats_hold_the_same_room(maps):
 
 @pytest.mark.parametrize("fmt", ["text", "movingai", "ros"])
 def test_cli__evaluate_plays_every_registered_planner(tmp_path, maps, fmt, capsys):
-    args = ["task=evaluate", f"env.map={maps[fmt]}", f"eval.planners=[{','.join(PLANNERS)}]",
+    args = ["task=evaluate", f"env.map={maps[fmt]}", f"eval.planners=[{','.join(FULL_MAP)}]",
             f"eval.checkpoint={shipped_policy_path('cleaner')}", "eval.pictures=false", *FAST,
             f"hydra.run.dir={tmp_path / 'run'}", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db"]
     code, err = run_cli(args, tmp_path)
     assert code == 0 and "Traceback" not in err, err[-3000:]
     doc = json.loads((tmp_path / "run" / "results.json").read_text())
     assert (doc["height"], doc["width"], doc["free_tiles"], doc["reachable_tiles"]) == (5, 7, 33, 33)
-    assert [p["planner"] for p in doc["planners"]] == PLANNERS
+    assert [p["planner"] for p in doc["planners"]] == FULL_MAP
+    code, err = run_cli([*args[:2], f"eval.planners=[{','.join(SENSOR_ONLY)}]", "env.sensor.radius=4", *args[3:-2],
+                         f"hydra.run.dir={tmp_path / 'sensor'}", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db"],
+                        tmp_path)
+    assert code == 0 and "Traceback" not in err, err[-3000:]
+    rows = [*doc["planners"], *json.loads((tmp_path / "sensor" / "results.json").read_text())["planners"]]
+    assert [p["planner"] for p in rows] == [*FULL_MAP, *SENSOR_ONLY]
     free = ~load_map(str(maps[fmt])).obstacles
-    for row in doc["planners"]:
+    for row in rows:
         assert row["episodes"] == 1 and 0 < row["coverage"] <= 1 and row["steps"] == len(row["path"]) - 1
         assert all(len(step) == 3 and 0 <= step[2] < 8 for step in row["path"])
         _assert_walk([(r, c) for r, c, _ in row["path"]], free)
@@ -99,12 +108,14 @@ def test_cli__evaluate_plays_every_registered_planner(tmp_path, maps, fmt, capsy
 @pytest.mark.parametrize("fmt", ["text", "movingai", "ros"])
 def test_cli__plan_writes_the_path_of_every_registered_planner(tmp_path, maps, fmt, planner):
     args = ["task=plan", f"env.map={maps[fmt]}", f"plan.planner={planner}",
-            f"eval.checkpoint={shipped_policy_path('cleaner')}", *FAST, f"hydra.run.dir={tmp_path / 'run'}"]
+            f"eval.checkpoint={shipped_policy_path('cleaner')}", *FAST, f"hydra.run.dir={tmp_path / 'run'}",
+            *(["env.sensor.radius=4"] if planner in SENSOR_ONLY else [])]
     code, err = run_cli(args, tmp_path)
     assert code == 0 and "Traceback" not in err, err[-3000:]
     with (tmp_path / "run" / "path.csv").open(newline="", encoding="utf-8") as handle:
         rows = list(csv.DictReader(handle))
-    assert rows and list(rows[0]) == ["step", "x", "y", "theta", "row", "col"]
+    seen = ["seen"] if planner in SENSOR_ONLY else []  # with a sensor: the tiles known after each step
+    assert rows and list(rows[0]) == ["step", "x", "y", "theta", "row", "col", *seen]
     assert [int(r["step"]) for r in rows] == list(range(len(rows)))
     doc = yaml.safe_load((tmp_path / "run" / "path.yaml").read_text())
     assert doc["frame_id"] == "map" and doc["planner"] == planner and doc["map"] == str(maps[fmt])
@@ -117,3 +128,12 @@ def test_cli__plan_writes_the_path_of_every_registered_planner(tmp_path, maps, f
         assert (float(r["x"]), float(r["y"])) == pytest.approx(((col + 0.5) * 0.5, y))
     if planner != "random":
         assert set(cells) == {(r, c) for r in range(5) for c in range(7) if ROWS[r][c] == "."}
+
+
+def test_cli__a_policy_trained_with_a_sensor_on_the_full_map_is_one_line(tmp_path, maps):
+    code, err = run_cli(["task=plan", f"env.map={maps['text']}", "plan.planner=cleaner_online",
+                         f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    lines = err.strip().splitlines()
+    assert code == 2 and "Traceback" not in err and len(lines) == 1, err[-3000:]
+    assert lines[0].startswith("error: plan.planner: 'cleaner_online' cannot read this env's observation") and \
+        "env.sensor.radius=full" in lines[0]

@@ -80,4 +80,4 @@ def test_help__lists_the_studies_not_their_shared_keys(tmp_path):
                          timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr[-2000:]
     [line] = [ln for ln in out.stdout.splitlines() if ln.startswith("study: ")]
-    assert line == "study: ablation, algorithms, none, shaping, sizes, table1"
+    assert line == "study: ablation, algorithms, none, sensor_radius, shaping, sizes, table1"

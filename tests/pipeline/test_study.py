@@ -102,7 +102,7 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
 
 
 @pytest.mark.parametrize("arg, message", [
-    ("study=foo", "error: study: expected one of ['ablation', 'algorithms', 'none', 'shaping', 'sizes', 'table1'], "
+    ("study=foo", "error: study: expected one of ['ablation', 'algorithms', 'none', 'sensor_radius', 'shaping', 'sizes', 'table1'], "
                   "got 'foo'"),
     ("study.storage=mysql://x", "error: study.storage: expected sqlite:///FILE or postgresql://"),
 ])

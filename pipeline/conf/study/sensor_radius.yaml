@@ -3,7 +3,7 @@
 # (frontier is the best at radius 1 on suite:dev, the replanning lane tour at radius 4:
 # benchmarks/LOG.md) and the learned online cleaner, 3 seeds of random starts (issue 27). A grid.
 defaults:
-  - _common
+  - /study_common@_here_
   - _self_
 name: sensor_radius
 definition:
