@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import components  # noqa: F401  (first: the OpenMP wait policy)
-from components.training.checkpoints.files import load_checkpoint, previous_path, save_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint, previous_path, save_checkpoint
 
 POLICIES = Path(components.__file__).parent / "policies"
 #: A shipped policy's name: a file name in the package's policies folder and a registry name.

@@ -29,7 +29,7 @@ import components  # noqa: E402,F401  (before torch: the OpenMP wait policy)
 from hydra import compose, initialize_config_dir  # noqa: E402
 
 from components.tracking.mlflow_run import FLUSH_EVERY_S  # noqa: E402
-from components.training.checkpoints.files import rng_state, save_checkpoint  # noqa: E402
+from components.training.run_state.checkpoint import rng_state, save_checkpoint  # noqa: E402
 from components.training.loop import LoopState, loop_checkpoint  # noqa: E402
 from pipeline.build import make_env, make_trainer  # noqa: E402
 from pipeline.settings.load import load_settings  # noqa: E402

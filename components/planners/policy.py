@@ -6,7 +6,7 @@ env's state; so :class:`PolicyPlanner` also says how to wrap the evaluation env
 transforms, which pass the env's report keys through untouched). The runner calls it
 and then plays the episodes exactly as for every other planner.
 
-Checkpoints are the training task's (``components.training.checkpoints.files``, format
+Checkpoints are the training task's (``components.training.run_state.checkpoint``, format
 ``cleaning-robot-checkpoint/1``, loaded with ``weights_only=True``): ``"policy_spec"``
 (``kind`` ``"actor"`` or ``"qnet"``, ``obs_dim``, ``hidden``, ``activation``, ``n_actions``,
 ``dueling``), ``"trainer"`` (``"actor"`` or ``"qnet"`` weights) and ``"variant"`` (the
@@ -190,7 +190,7 @@ class PolicyPlanner(TensorDictModuleBase):
             FileNotFoundError: no such file.
             ValueError: not a checkpoint of this project, or one whose parts do not fit.
         """
-        from components.training.checkpoints.files import load_checkpoint
+        from components.training.run_state.checkpoint import load_checkpoint
 
         state = load_checkpoint(Path(path))
         spec, variant = state.get("policy_spec"), state.get("variant")

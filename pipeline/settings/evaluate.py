@@ -10,7 +10,7 @@ from omegaconf import DictConfig
 from components.env.maps.grid_map import GridMap
 from components.evaluation.caps import auto_max_steps
 from components.evaluation.metrics import DEFAULT_SPEED_MPS, DEFAULT_TURN_S, CleaningTime
-from components.training.checkpoints.files import load_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint
 from pipeline.settings.env import EnvSettings
 from pipeline.settings.errors import ConfigError, boolean, names, optional_positive_int, positive_int
 

@@ -2,7 +2,7 @@
 
 The newest run of this run key in the store is looked up, its checkpoint folder locked (a
 second resume of the same run stops here in one line), its checkpoint read, and its settings
-and training maps compared with this command's (:mod:`components.training.checkpoints.resume`).
+and training maps compared with this command's (:mod:`components.training.run_state.resume`).
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from mlflow.tracking import MlflowClient
 
 from components.env.maps.grid_map import GridMap
 from components.tracking.store import RUN_KEY_TAG, runs_with_tags
-from components.training.checkpoints.files import load_latest, previous_path
-from components.training.checkpoints.resume import OVERRIDE_KEY, ResumeRefused, check_resume
-from components.training.checkpoints.run_lock import RunLock, RunLocked
+from components.training.run_state.checkpoint import load_latest, previous_path
+from components.training.run_state.resume import OVERRIDE_KEY, ResumeRefused, check_resume
+from components.training.run_state.run_lock import RunLock, RunLocked
 from pipeline.settings.errors import ConfigError
 from pipeline.settings.tracking import TrackingSettings
 from pipeline.settings.train import TrainSettings

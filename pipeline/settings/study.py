@@ -11,7 +11,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from components.training.checkpoints.resume import flat_changes, flat_settings, learning_settings
+from components.training.run_state.resume import flat_changes, flat_settings, learning_settings
 from components.tracking.store_guard import sqlite_tables
 from pipeline.settings.env import instantiate_node
 from pipeline.settings.errors import ConfigError, boolean, booleans_as_shipped, optional_positive_int, positive_int

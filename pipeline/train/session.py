@@ -21,11 +21,11 @@ from omegaconf import DictConfig
 
 from components.tracking.mlflow_run import TrackedRun
 from components.tracking.schema import EPISODES, FIG9_STEPS, train_summary
-from components.training.checkpoints.files import load_checkpoint, restore_rng, rng_state, save_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint, restore_rng, rng_state, save_checkpoint
 from components.training.reports.learning_checks import learning_gaps, weights_digest
 from components.training.loop import LoopConfig, LoopState, loop_checkpoint, train_loop
-from components.training.checkpoints.resume import maps_fingerprint
-from components.training.checkpoints.run_lock import RunLock
+from components.training.run_state.resume import maps_fingerprint
+from components.training.run_state.run_lock import RunLock
 from pipeline.build import elite_marker, make_env, make_trainer
 from pipeline.runs import interrupts
 from pipeline.runs.ending import end_run

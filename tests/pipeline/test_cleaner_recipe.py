@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from components.training.checkpoints.files import load_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -14,7 +14,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 
-from components.training.checkpoints.files import load_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint
 from pipeline.settings.errors import ConfigError
 from pipeline.settings.load import load_settings
 

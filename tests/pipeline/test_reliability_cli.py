@@ -12,7 +12,7 @@ import torch
 from mlflow.tracking import MlflowClient
 
 from cli_inprocess import assert_one_line_error, run_cli
-from components.training.checkpoints.files import load_checkpoint, previous_path
+from components.training.run_state.checkpoint import load_checkpoint, previous_path
 
 RUN = "ppo-all-empty5x5-s0"
 

@@ -10,7 +10,7 @@ from pathlib import Path
 from mlflow.tracking import MlflowClient
 
 from cli_inprocess import assert_one_line_error, run_cli
-from components.training.checkpoints.run_lock import RunLock
+from components.training.run_state.run_lock import RunLock
 from test_reliability_cli import runs, tiny
 
 ROOM_A = ".....\n.....\n.....\n.....\n.....\n"

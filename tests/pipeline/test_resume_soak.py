@@ -3,7 +3,7 @@ two resumes started at once, resume each time, then let it finish. The metric hi
 one uninterrupted run would log: every step of every metric once, none missing, the running
 episode count never going down, and one Fig. 9 point for every iteration that finished
 episodes. Of two resumes at once one owns the run and the other stops in one line. (Resume is
-not bit-exact, see components/training/checkpoints/files.py, so the final values are not compared
+not bit-exact, see components/training/run_state/checkpoint.py, so the final values are not compared
 with an uninterrupted run's.)"""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from components.training.checkpoints.files import load_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN = "ppo-all-empty5x5-s0"

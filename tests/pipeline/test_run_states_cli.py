@@ -157,7 +157,7 @@ def test_cli__a_server_that_does_not_answer_is_reported_within_30_s(tmp_path):
 def test_save_checkpoint__a_full_disk_is_an_oserror_wherever_the_write_stops(small_disk):
     import torch
 
-    from components.training.checkpoints.files import save_checkpoint
+    from components.training.run_state.checkpoint import save_checkpoint
 
     stopped = 0
     for n in range(8_000, 24_000, 500):  # 32-96 kB of weights against 64 KiB of disk

@@ -19,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from mlflow.tracking import MlflowClient
 
 from components.env.maps.generator import RoomGenerator
-from components.training.checkpoints.files import load_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint
 from pipeline.settings.errors import ConfigError
 from pipeline.run import run_task
 

@@ -11,7 +11,7 @@ from components.env.maps.rooms import load_room
 from components.evaluation.runner import evaluate_planner
 from components.planners.base import PlannerContext
 from components.planners.policy import PolicyPlanner, observation_transforms
-from components.training.checkpoints.files import save_checkpoint
+from components.training.run_state.checkpoint import save_checkpoint
 from components.training.networks import make_actor, make_qnet
 from components.transforms.compose import make_transforms
 

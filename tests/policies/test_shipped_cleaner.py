@@ -16,7 +16,7 @@ from components.evaluation.runner import evaluate_planner
 from components.planners.base import PlannerContext
 from components.planners.policy import PolicyPlanner
 from components.policies import shipped_policies, shipped_policy_path
-from components.training.checkpoints.files import load_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from components.training.checkpoints.resume import config_changes, flat_changes
+from components.training.run_state.resume import config_changes, flat_changes
 
 
 def test_resume_changes__a_key_added_since_at_its_null_default_is_no_change():

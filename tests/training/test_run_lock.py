@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from components.training.checkpoints.run_lock import RunLock, RunLocked
+from components.training.run_state.run_lock import RunLock, RunLocked
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -25,7 +25,7 @@ def test_run_lock__a_second_owner_is_refused_with_the_first_ones_pid(tmp_path):
 
 
 def test_run_lock__a_killed_owner_does_not_leave_it_stuck(tmp_path):
-    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from components.training.checkpoints.run_lock import RunLock; "
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from components.training.run_state.run_lock import RunLock; "
             f"lock = RunLock({str(tmp_path / 'run')!r}); print('held', flush=True); import time; time.sleep(120)")
     owner = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:

@@ -8,7 +8,7 @@ from tensordict import TensorDict
 from torchrl.envs import TransformedEnv
 
 from components.env.env import CleaningEnv
-from components.training.checkpoints.files import load_checkpoint, load_latest, previous_path, save_checkpoint
+from components.training.run_state.checkpoint import load_checkpoint, load_latest, previous_path, save_checkpoint
 from components.training.dqn import DQNConfig, DQNTrainer
 from components.training.reports.episode_stats import EpisodeTracker
 from components.training.loop import LoopConfig, LoopState, make_collector, train_loop
