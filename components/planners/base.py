@@ -98,19 +98,21 @@ def ahead(tile: tuple[int, int], action: int) -> tuple[int, int]:
     return (tile[0] + DELTAS[action][0], tile[1] + DELTAS[action][1])
 
 
-def as_batch(td: TensorDictBase) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None,
-                                          np.ndarray | None]:
-    """``grid [N,H,W]``, ``position [N,2]``, ``heading [N]``, ``step_count [N]``, ``done [N]``.
+def as_batch(td: TensorDictBase, map_key: str = "grid", hint: str = "") -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """``td[map_key] [N,H,W]`` (the grid), ``position [N,2]``, ``heading [N]``, ``step_count [N]``, ``done [N]``.
+
+    ``hint`` follows the missing key's name in the error (where the key depends on the env).
 
     Raises:
         ValueError: a tensordict without a batch dimension or without the env's keys.
     """
     if td.batch_dims != 1:
         raise ValueError(f"expected a tensordict of batch shape [N] from CleaningEnv, got {tuple(td.batch_size)}")
-    for key in ("grid", "position", "heading"):
+    for key in (map_key, "position", "heading"):
         if key not in td.keys():
-            raise ValueError(f"expected the env key {key!r} in the tensordict, got keys {sorted(td.keys())}")
-    grid = td.get("grid").detach().cpu().numpy()
+            raise ValueError(f"expected the env key {key!r}{hint} in the tensordict, got keys {sorted(td.keys())}")
+    grid = td.get(map_key).detach().cpu().numpy()
     pos = td.get("position").detach().cpu().numpy()
     heading = td.get("heading").detach().cpu().numpy().reshape(-1)
     steps = td.get("step_count", None)

@@ -27,7 +27,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from components.env.constants import DELTAS, OBSTACLE, UNKNOWN
-from components.planners.base import PlannerContext, State
+from components.planners.base import PlannerContext, State, as_batch
 from components.planners.online.search import Scratch
 from components.planners.tours.lanes import turn_cost_units
 
@@ -69,17 +69,9 @@ def known_batch(td: TensorDictBase) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     Raises:
         ValueError: a tensordict without a batch dimension or without the env's keys.
     """
-    if td.batch_dims != 1:
-        raise ValueError(f"expected a tensordict of batch shape [N] from CleaningEnv, got {tuple(td.batch_size)}")
     key = "known" if "known" in td.keys() else "grid"
-    for name in (key, "position", "heading"):
-        if name not in td.keys():
-            raise ValueError(f"expected the env key {name!r} ('known' with a sensor) in the tensordict, "
-                             f"got keys {sorted(td.keys())}")
-    col = lambda name: None if td.get(name, None) is None else td.get(name).detach().cpu().numpy().reshape(-1)  # noqa: E731
-    known = np.ascontiguousarray(td.get(key).detach().cpu().numpy())
-    pos = td.get("position").detach().cpu().numpy()
-    return known, pos, col("heading"), col("step_count"), col("done")
+    known, pos, heading, steps, done = as_batch(td, key, " ('known' with a sensor)")
+    return np.ascontiguousarray(known), pos, heading, steps, done
 
 
 class OnlinePlanner(TensorDictModuleBase):
