@@ -14,6 +14,7 @@ from components.evaluation.reports.report import (
     format_table,
     results_document,
     write_pictures,
+    with_tour_ratio,
     write_results,
 )
 from components.evaluation.runner import evaluate_planner
@@ -71,6 +72,18 @@ def test_table__paper_columns_only_on_living20():
     assert "201.0" in zig and "172" in zig
     assert "paper m" in table and PAPER_TABLE_I["random"] == ("Random", 33830.1, 24847)
     assert PAPER_TABLE_I["policy"][1:] == (194.0, 162)
+
+
+def test_table__lane_tour_column_only_when_a_row_has_the_ratio():
+    _, doc = _doc()
+    header = format_table(doc).splitlines()[1]
+    assert "T99 s" in header and "vs lane_tour" not in header
+    assert "lane tour" not in format_table(doc)
+    doc["planners"] = with_tour_ratio(doc["planners"], reference="zigzag")
+    table = format_table(doc).splitlines()
+    assert table[1].rstrip().endswith("vs lane_tour")
+    zig = next(line for line in table if line.startswith("zigzag"))
+    assert zig.rstrip().endswith("1.000x")
 
 
 def test_pictures__one_png_per_planner(tmp_path):

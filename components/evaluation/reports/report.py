@@ -163,8 +163,11 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
     # coverage counts reachable tiles; "of floor" says what that is of the whole free floor
     # (a start in a pocket reports 100% coverage of a sliver of the room).
     floor = doc["reachable_tiles"] / doc["free_tiles"] if doc["free_tiles"] else 1.0
+    # The price-of-not-knowing column only where a lane tour was played to divide by.
+    vs_tour = any(p.get("cleaning_time_vs_lane_tour") is not None for p in doc["planners"])
     head = ["planner", "episodes", "cleaned", "coverage", "of floor", "steps", "distance m", "vs bound",
-            "rotations", "collisions", "revisits", "capped", "time s", "return", "T90 s", "T99 s", "vs lane_tour"]
+            "rotations", "collisions", "revisits", "capped", "time s", "return", "T90 s", "T99 s"]
+    head += ["vs lane_tour"] if vs_tour else []
     if paper:
         head += ["paper m", "paper rot"]
     rows: list[Sequence[str]] = []
@@ -174,7 +177,8 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
                _gap(p["distance_m"], doc["lower_bound_m"]),
                f"{p['rotations']:.1f}", f"{p['collisions']:.1f}", f"{p['revisits']:.1f}", str(p["capped"]),
                _opt(p.get("cleaning_time_s")), _opt(p.get("paper_return")), _opt(p.get("t90_s")),
-               _opt(p.get("t99_s")), _ratio(p.get("cleaning_time_vs_lane_tour"))]
+               _opt(p.get("t99_s"))]
+        row += [_ratio(p.get("cleaning_time_vs_lane_tour"))] if vs_tour else []
         if paper:
             ref = PAPER_TABLE_I.get(p["planner"])
             row += [f"{ref[1]:.1f}", str(ref[2])] if ref else ["", ""]
@@ -189,12 +193,13 @@ def format_table(doc: Mapping[str, object], paper: bool | None = None) -> str:
         lines.append(f"time s: cleaning time, distance / {doc['speed_mps']:g} m/s + rotations x {doc['turn_s']:g} s "
                      "per 45 degrees (eval.speed_mps, eval.turn_s); return: the env's unshaped reward summed "
                      "over the episode, as Moon et al. score it (0 is perfect); T90/T99 s: the time until 90%/99% "
-                     "of the reachable tiles were clean; vs lane_tour: time over the full-map lane tour's")
+                     "of the reachable tiles were clean"
+                     + ("; vs lane_tour: time over the full-map lane tour's" if vs_tour else ""))
     sensor = doc.get("sensor")
     if isinstance(sensor, Mapping) and sensor.get("radius") is not None:
         lines.append(f"range sensor: radius {sensor['radius']} ({sensor.get('metric', 'lidar')}); planners that see only "
-                     "what it showed (frontier, bastar, lane_replan) are online, the others read the whole map: an "
-                     "online planner's 'vs lane_tour' is the price of not knowing the room")
+                     "what it showed (frontier, bastar, lane_replan) are online, the others read the whole map"
+                     + (": an online planner's 'vs lane_tour' is the price of not knowing the room" if vs_tour else ""))
     if paper:
         lines.append("paper: Table I of the paper, its own 20x20 room (Random / Zigzag / ALL(PPO)); "
                      "ours is the built-in living20")
