@@ -154,6 +154,23 @@ def trial_name(t: optuna.trial.FrozenTrial) -> str:
     return str(t.user_attrs.get("label", f"trial {t.number}"))
 
 
+def objective_of(t: optuna.trial.FrozenTrial) -> float | None:
+    """A trial's objective: its value when it completed, else None.
+
+    Optuna stores a pruned trial's last intermediate value as its value (for the sampler):
+    the pruner's measure (a greedy check's steps), not an objective, so it is never shown as one.
+    """
+    return t.value if t.state == optuna.trial.TrialState.COMPLETE else None
+
+
+def pruned_at(t: optuna.trial.FrozenTrial) -> str | None:
+    """Where a pruned trial stopped, in words (its last reported step and value); None otherwise."""
+    if t.state != optuna.trial.TrialState.PRUNED or not t.intermediate_values:
+        return None
+    step = max(t.intermediate_values)
+    return f"pruned at step {step:,} (last reported value {t.intermediate_values[step]:.4g}, not an objective)"
+
+
 def completed(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
     return study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import optuna
 
-from pipeline.study.definition import StudyDefinition, trial_name
+from pipeline.study.definition import StudyDefinition, objective_of, pruned_at, trial_name
 from pipeline.study.ranking import Ranking
 
 COLUMNS = (("objective", "objective"), ("frames_to_solve", "frames to solve"), ("solved", "solved seeds"),
@@ -56,8 +56,9 @@ def results_table(trials: Sequence[optuna.trial.FrozenTrial], zero_map: str | No
         row: Mapping[str, Any] = t.user_attrs.get("row", {})
         name = trial_name(t) + (f" (retry of {t.system_attrs['failed_trial']})" if "failed_trial" in t.system_attrs
                                 else "")
-        values = [row.get(key, t.value if key == "objective" else None) for key, _ in COLUMNS]
-        rows.append([name, t.state.name, *[cell(v, DECIMALS.get(key)) for (key, _), v in zip(COLUMNS, values)]])
+        values = [row.get(key, objective_of(t) if key == "objective" else None) for key, _ in COLUMNS]
+        state = t.state.name + (f" at step {max(t.intermediate_values):,}" if pruned_at(t) else "")
+        rows.append([name, state, *[cell(v, DECIMALS.get(key)) for (key, _), v in zip(COLUMNS, values)]])
     return markdown_rows(head, rows)
 
 

@@ -73,6 +73,19 @@ def optuna_best(study: optuna.Study) -> str | None:
     return f"{names}{more} (objective {best[0].value:.4f}{f', a tie of {len(best)}' if len(best) > 1 else ''})"
 
 
+def write_trials_csv(study: optuna.Study, path: Path) -> Path:
+    """``trials.csv``: a row a trial (number, objective, parameters, state, duration).
+
+    The objective is empty but for complete trials: Optuna keeps a pruned trial's last
+    intermediate value as its value, the pruner's measure rather than an objective.
+    """
+    frame = study.trials_dataframe(attrs=("number", "value", "params", "state", "duration"))
+    if len(frame):
+        frame.loc[frame["state"] != "COMPLETE", "value"] = float("nan")
+    frame.to_csv(path, index=False)
+    return path
+
+
 def summarize(study: optuna.Study, definition: StudyDefinition, s: StudySettings, runs: StudyRuns, parent: str,
               out_dir: Path) -> dict[str, Any]:
     """The answer, figures, plots, table and the parent's description; the summary document.
@@ -100,9 +113,7 @@ def summarize(study: optuna.Study, definition: StudyDefinition, s: StudySettings
         study.set_user_attr("ranking", docs[0]["lines"])
         study.set_user_attr("rankings", docs)
         runs.log_metrics(parent, {k: v for r in rankings for k, v in r.metrics().items()})
-    table = out_dir / "trials.csv"
-    study.trials_dataframe(attrs=("number", "value", "params", "state", "duration")).to_csv(table, index=False)
-    runs.log_artifact(parent, table)
+    runs.log_artifact(parent, write_trials_csv(study, out_dir / "trials.csv"))
     figures = []
     if s.figures:
         for path in optuna_plots(study, out_dir / "optuna"):

@@ -34,6 +34,7 @@ from components.tracking.study_runs import StudyRuns
 from pipeline.runs.outputs import output_dir
 from pipeline.settings.load import Settings
 from pipeline.settings.study import StudySettings, changed_study, recipe_changes
+from pipeline.study.definition import objective_of, pruned_at
 from pipeline.study.grid import planned_trials, sampler_seed
 from pipeline.study.objective import TrialFailed, make_objective
 from pipeline.study.stale import watch_stale_trials
@@ -109,8 +110,9 @@ def quiet_optuna():
 
 def log_trial(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
     """One line a finished trial: its name, state and objective (the answer comes per variant, at the end)."""
-    value = "" if trial.value is None else f", objective {trial.value:.4f}"
-    log.info("trial %d (%s) %s%s", trial.number, trial.user_attrs.get("label", "?"), trial.state.name.lower(), value)
+    objective = objective_of(trial)
+    said = pruned_at(trial) or trial.state.name.lower() + ("" if objective is None else f", objective {objective:.4f}")
+    log.info("trial %d (%s) %s", trial.number, trial.user_attrs.get("label", "?"), said)
 
 
 def summary_text(doc: dict[str, Any], name: str, out_dir: Path) -> str:

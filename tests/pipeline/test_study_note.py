@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import csv
+import logging
 import math
 
 import optuna
 from omegaconf import OmegaConf
 
 from pipeline.study.note import study_note
-from pipeline.study.summary import counts, optuna_best
+from pipeline.study.summary import counts, optuna_best, write_trials_csv
+from pipeline.study.task import log_trial
 from studies.ablation import AblationStudy
 from studies.shaping import ShapingStudy
 
@@ -91,3 +94,40 @@ def test_study_note__nothing_scored_says_so():
     study = optuna.create_study(study_name="shaping")
     note = study_note(study, ShapingStudy(), None, counts(study), None, [], [], None)
     assert "**No trial finished with a score yet.**" in note and not math.isnan(len(note))
+
+
+def pruned_study() -> optuna.Study:
+    """R=1.5 complete; R=2.09 pruned as Optuna stores it: its last greedy check (100 steps) kept as its value."""
+    study = optuna.create_study(study_name="shaping")
+    study.add_trial(trial(0.0634, "shaping-R1.5-s0,1", {}, attrs={"seed_objectives": [0.06, 0.0668]},
+                          **{"shaping.base": 1.5}))
+    study.add_trial(optuna.trial.create_trial(
+        state=optuna.trial.TrialState.PRUNED, value=100.0, params={"shaping.base": 2.09},
+        distributions={"shaping.base": FLOAT}, intermediate_values={8192: 100.0, 40960: 100.0},
+        user_attrs={"label": "shaping-R2.09-s0,1"}))
+    return study
+
+
+def test_study_note__a_pruned_trial_shows_where_it_stopped_and_no_objective():
+    study = pruned_study()
+    [r] = ShapingStudy().rankings(study, CFG)
+    assert [e.name for e in r.entries] == ["1.5 (trial 0)"]
+    note = study_note(study, ShapingStudy(), "suite:dev", counts(study), None, [], [r], optuna_best(study))
+    assert "| shaping-R2.09-s0,1 | PRUNED at step 40,960 | - | - |" in note
+    assert "100.0000" not in note and "trial 0 shaping-R1.5-s0,1 (objective 0.0634)" in note
+
+
+def test_study_log__a_pruned_trial_is_said_pruned_with_its_last_value_never_as_an_objective(caplog):
+    study = pruned_study()
+    with caplog.at_level(logging.INFO, logger="pipeline.study.task"):
+        for t in study.trials:
+            log_trial(study, t)
+    assert [r.getMessage() for r in caplog.records if r.name == "pipeline.study.task"] == [
+        "trial 0 (shaping-R1.5-s0,1) complete, objective 0.0634",
+        "trial 1 (shaping-R2.09-s0,1) pruned at step 40,960 (last reported value 100, not an objective)"]
+
+
+def test_trials_csv__a_pruned_trial_has_no_objective(tmp_path):
+    rows = list(csv.DictReader(write_trials_csv(pruned_study(), tmp_path / "trials.csv").open()))
+    assert [(r["number"], r["value"], r["state"]) for r in rows] == [("0", "0.0634", "COMPLETE"), ("1", "", "PRUNED")]
+    assert rows[1]["params_shaping.base"] == "2.09"
