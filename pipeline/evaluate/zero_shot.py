@@ -15,6 +15,7 @@ and its description), logged once however many training runs use them.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -78,13 +79,14 @@ def evaluate_trained(settings: Settings, checkpoint: Path, out_dir: Path, tracke
                     f"(trained with another env.sensor)")
             log.info(line)
             result.skipped = line if result.skipped is None else f"{result.skipped}; {line}"
+        started = int(time.time() * 1000)  # the room's runs last as long as its evaluation did
         doc = evaluate_map(gmap, planners, env=env, episodes=t.eval_episodes,
                            max_steps=episode_cap(settings.eval, settings.env, gmap, env_override=False),
                            seed=settings.seed, label=room_label(name, gmap), time_model=settings.eval.time)
         folder = out_dir / Path(name).stem
         _pictures(settings, gmap, doc, folder)
         if tracker is not None:
-            _track(settings, tracker, gmap, doc, folder, i == 0, frames, result)
+            _track(settings, tracker, gmap, doc, folder, i == 0, frames, result, started)
         result.documents.append(doc)
     return result
 
@@ -138,7 +140,7 @@ def _pictures(settings: Settings, gmap: GridMap, doc: dict[str, Any], folder: Pa
 
 
 def _track(settings: Settings, tracker: TrackedRun, gmap: GridMap, doc: dict[str, Any], folder: Path,
-           first: bool, frames: int | None, result: ZeroShot) -> None:
+           first: bool, frames: int | None, result: ZeroShot, started: int) -> None:
     episodes = settings.train.eval_episodes
     cap = episode_cap(settings.eval, settings.env, gmap, env_override=False)
     baselines = list(settings.train.eval_planners)
@@ -146,7 +148,7 @@ def _track(settings: Settings, tracker: TrackedRun, gmap: GridMap, doc: dict[str
     if baselines:
         runs = log_room(settings, gmap, doc, planners=baselines, episodes=episodes, max_steps=cap,
                         params={**evaluate_params(settings, cap), "eval.episodes": episodes, "env.map": doc["map"]},
-                        folder=folder, kind="baselines")
+                        folder=folder, kind="baselines", start_time=started)
         for planner, run_id in runs.planners.items():
             result.links[f"{planner} on {doc['map']}"] = run_url(runs.experiment_id, run_id)
             tracker.set_tags({f"baseline.{stem}.{planner}": run_id})
@@ -158,4 +160,5 @@ def _track(settings: Settings, tracker: TrackedRun, gmap: GridMap, doc: dict[str
     files = [(folder / f, None) for f in ("path_policy.png", "episode_policy.gif")]
     log_run(tracker.client, tracker.experiment_id, f"{tracker.run_name}-{stem}",
             {"kind": "zeroshot", "map": doc["map"], "planner": POLICY, "task": "train"},
-            {"eval.episodes": episodes, "eval.max_steps": cap}, metrics, files, parent=tracker.run_id)
+            {"eval.episodes": episodes, "eval.max_steps": cap}, metrics, files, parent=tracker.run_id,
+            start_time=started)

@@ -124,6 +124,11 @@ def test_tracking__pictures_of_two_maps_both_arrive_in_their_own_folders(store):
     [child] = client.search_runs([run.info.experiment_id], f"tags.`mlflow.parentRunId` = '{run.info.run_id}'")
     assert child.data.tags["kind"] == "zeroshot" and child.data.tags["map"] == "kitchen12x8"
     assert "zeroshot/coverage" in child.data.metrics
+    # The room's run lasts its evaluation: it began before the pictures drawn after the episodes.
+    # (A file system that keeps whole seconds only is compared in whole seconds.)
+    written = (store[0] / "one" / "kitchen12x8" / "episode_policy.gif").stat().st_mtime_ns // 1_000_000
+    grain = 1 if written % 1000 else 1000
+    assert child.info.start_time // grain * grain <= written <= child.info.end_time
     assert [d["map"] for d in first["evaluations"]] == ["empty5x5", "kitchen12x8"]
     tables = {a.path for a in client.list_artifacts(run.info.run_id, "table_i")}
     assert {"table_i/table_i.md", "table_i/table_i.csv", "table_i/table_i.png"} <= tables
