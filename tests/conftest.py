@@ -79,7 +79,8 @@ def tiny_overrides(tmp: Path, **extra: str) -> list[str]:
     args = {"env.n_envs": "8", "env.max_steps": "200", "train.frames": "2048", "algo.config.frames_per_batch": "1024",
             "train.eval_every": "1", "train.progress": "false", "train.checkpoint_dir": str(tmp / "ckpt"),
             "tracking.uri": f"sqlite:///{tmp}/mlflow.db", "study.storage": f"sqlite:///{tmp}/optuna.db",
-            "hydra.run.dir": str(tmp / "run")}
+            "hydra.run.dir": str(tmp / "run"),
+            "eval.max_steps": "100"}  # zero-shot episodes of an untrained policy end here, not at the room's cap
     args.update(extra)
     return [f"{k}={v}" for k, v in args.items()]
 
@@ -151,10 +152,12 @@ def user_store(tmp_path_factory) -> UserStore:
               "train.frames": "2048", "algo.config.frames_per_batch": "1024",
               "train.eval_every": "1", "train.progress": "false", "train.checkpoint_dir": str(folder / "ckpt"),
               "tracking.uri": uri}  # tracking.system_metrics: the default (off)
-    study = {**common, "study": "ablation", "study.variants": VARIANTS, "study.seeds": "[0,1]",
+    # An untrained policy plays its zero-shot room to the cap: 2 steps a tile is cap enough here.
+    zero_shot = {"study.zero_shot_steps_per_tile": "2", "train.eval_policies": "[policy]"}
+    study = {**common, **zero_shot, "study": "ablation", "study.variants": VARIANTS, "study.seeds": "[0,1]",
              "study.zero_shot_map": ZERO_SHOT_MAP, "study.zero_shot_episodes": "1",
              "study.storage": f"sqlite:///{folder}/optuna.db", "hydra.run.dir": str(folder / "study")}
-    shaping = {**common, "study": "shaping", "study.n_trials": "2", "study.seeds": "[0,1]",
+    shaping = {**common, **zero_shot, "study": "shaping", "study.n_trials": "2", "study.seeds": "[0,1]",
                "study.zero_shot_rooms": "1", "study.zero_shot_episodes": "1",
                "study.storage": f"sqlite:///{folder}/optuna.db", "hydra.run.dir": str(folder / "shaping")}
     main = {**common, "train.eval_maps": "[empty5x5]", "train.eval_planners": "[random,zigzag]",

@@ -27,7 +27,8 @@ def tiny_recipe(tmp: Path) -> list[str]:
             "algo.config.frames_per_batch=1024", "algo.config.minibatch_size=512", "train.warm_start.rooms=2",
             "train.warm_start.epochs=2", "train.eval_maps=[kitchen12x8]", "train.eval_planners=[zigzag]",
             "train.progress=false", f"tracking.uri=sqlite:///{tmp}/mlflow.db", f"train.checkpoint_dir={tmp}/ckpt",
-            f"hydra.run.dir={tmp}/run"]
+            f"hydra.run.dir={tmp}/run",
+            "eval.max_steps=300"]  # the untrained policy plays kitchen12x8 to the cap: seconds a thousand steps
 
 
 def test_cleaner_recipe__tiny_run_warm_starts_trains_and_evaluates(tmp_path):

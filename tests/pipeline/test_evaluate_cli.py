@@ -13,6 +13,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 
+from cli_inprocess import run_cli
 from components.env.maps.rooms import load_room
 from components.planners.sweeps.boustrophedon import BoustrophedonPlanner
 from components.planners.greedy import GreedyPlanner
@@ -93,15 +94,18 @@ def test_cli__writes_results_json_pictures_and_a_table(tmp_path):
     (["env.map=suite:smoke", "eval.planners=[zigzag]", "eval.turn_s=-1"],
      "eval.turn_s: expected a number of seconds per 45-degree turn >= 0, got -1"),
 ], ids=["bad-planner", "unreadable-map", "bad-speed", "bad-turn-time-suite"])
-def test_cli__user_errors_are_one_line_and_exit_non_zero(tmp_path, overrides, message):
+def test_cli__user_errors_are_one_line_and_exit_non_zero(tmp_path, monkeypatch, overrides, message):
     bad = tmp_path / "bad.txt"
     bad.write_text("....\n..x.\n")
     overrides = [o.replace("BAD", str(bad)) for o in overrides]
-    proc = _cli(tmp_path, *overrides)
-    assert proc.returncode == 2
-    assert "Traceback" not in proc.stderr
-    assert proc.stderr.strip().startswith("error:") and message in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1
+    monkeypatch.setenv("CLEANING_ROBOTS_CACHE", str(tmp_path / "cache"))
+    # In this process (the real argv handling and error report): a refusal needs no interpreter of its own.
+    code, err = run_cli(["task=evaluate", f"hydra.run.dir={tmp_path / 'run'}",
+                         f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", *overrides], tmp_path)
+    assert code == 2
+    assert "Traceback" not in err
+    assert err.strip().startswith("error:") and message in err
+    assert len(err.strip().splitlines()) == 1, err[-2000:]
     assert not (tmp_path / "run" / "results.json").exists()
 
 

@@ -25,6 +25,7 @@ def tiny(tmp: Path, **extra: str) -> list[str]:
         "train.eval_episodes": "1", "train.progress": "false", "train.target_steps": "null",
         "tracking.uri": f"sqlite:///{tmp}/mlflow.db", "train.checkpoint_dir": str(tmp / "ckpt"),
         "hydra.run.dir": str(tmp / "run"), "eval.pictures": "false",
+        "eval.max_steps": "100",  # zero-shot episodes of an untrained policy end here, not at the room's cap
     }
     args.update(extra)
     return [f"{k}={v}" for k, v in args.items()]

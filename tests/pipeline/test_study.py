@@ -12,6 +12,7 @@ import optuna
 import pytest
 from mlflow.tracking import MlflowClient
 
+from cli_inprocess import run_cli
 from pipeline.study.storage import open_storage
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -94,10 +95,10 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
     assert roles["parent"][0].data.tags["mlflow.note.content"].count(" | COMPLETE | ") == 4
 
     # Another budget is another study: refused in one line naming the difference and the key that starts one.
-    changed = cli(shaping_args(study_overrides, tmp_path, **{"train.frames": "3072"}), tmp_path)
-    assert changed.returncode == 2 and len(changed.stderr.strip().splitlines()) == 1, changed.stderr[-2000:]
-    assert "train.frames: 2048 -> 3072" in changed.stderr
-    assert "study.name=shaping-2 starts a new study" in changed.stderr
+    # (In this process: a refusal needs no interpreter of its own.)
+    code, err = run_cli(shaping_args(study_overrides, tmp_path, **{"train.frames": "3072"}), tmp_path)
+    assert code == 2 and len(err.strip().splitlines()) == 1, err[-2000:]
+    assert "train.frames: 2048 -> 3072" in err and "study.name=shaping-2 starts a new study" in err
     assert len(optuna.load_study(study_name="shaping", storage=f"sqlite:///{tmp_path}/optuna.db").trials) == 4
 
 
@@ -107,9 +108,9 @@ def test_study_cli__shaping_two_trials_tracked_then_continued_to_four(tmp_path, 
     ("study.storage=mysql://x", "error: study.storage: expected sqlite:///FILE or postgresql://"),
 ])
 def test_study_cli__bad_input_is_refused_in_one_line(tmp_path, study_overrides, arg, message):
-    result = cli(["study=shaping", *study_overrides(tmp_path), arg], tmp_path)
-    assert result.returncode == 2
-    assert result.stderr.strip().startswith(message) and len(result.stderr.strip().splitlines()) == 1
+    code, err = run_cli(["study=shaping", *study_overrides(tmp_path), arg], tmp_path)
+    assert code == 2
+    assert err.strip().startswith(message) and len(err.strip().splitlines()) == 1, err[-2000:]
 
 
 def test_study__diverging_trials_are_recorded_failed_and_the_study_goes_on(run_study, tmp_path):

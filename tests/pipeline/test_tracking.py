@@ -31,6 +31,7 @@ def tiny(tmp: Path, run: str, **extra: str) -> list[str]:
         "tracking.uri": f"sqlite:///{tmp}/mlflow.db", "tracking.system_metrics": "false",
         "train.checkpoint_dir": str(tmp / "ckpt"), "hydra.run.dir": str(tmp / run),
         "tracking.register_untrained": "true",  # 1024 frames learn nothing; the registry is tested all the same
+        "eval.max_steps": "100",  # zero-shot episodes of an untrained policy end here, not at the room's cap
     }
     args.update(extra)
     return [f"{k}={v}" for k, v in args.items()]

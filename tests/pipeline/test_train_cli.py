@@ -18,6 +18,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from mlflow.tracking import MlflowClient
 
+from cli_inprocess import run_cli
 from components.env.maps.generator import RoomGenerator
 from components.training.run_state.checkpoint import load_checkpoint
 from pipeline.settings.errors import ConfigError
@@ -33,6 +34,7 @@ def tiny(tmp: Path, **extra: str) -> list[str]:
         "train.eval_maps": "[empty5x5]", "train.eval_planners": "[zigzag]", "train.eval_every": "1",
         "train.progress": "false", "train.target_steps": "null", "tracking.uri": f"sqlite:///{tmp}/mlflow.db",
         "train.checkpoint_dir": str(tmp / "ckpt"), "hydra.run.dir": str(tmp / "run"),
+        "eval.max_steps": "100",  # zero-shot episodes of an untrained policy end here, not at the room's cap
     }
     args.update(extra)
     return [f"{k}={v}" for k, v in args.items()]
@@ -104,10 +106,10 @@ def test_train_compose__dqn_family_end_to_end(tmp_path, algo, monkeypatch):
     ("env.n_envs=0", "env.n_envs: expected a positive integer, got 0"),
 ])
 def test_train_cli__config_error_is_one_line_without_traceback(tmp_path, arg, message):
-    result = cli(tiny(tmp_path) + [arg], tmp_path, timeout=120)
-    assert result.returncode != 0
-    assert "Traceback" not in result.stderr
-    lines = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    code, err = run_cli(tiny(tmp_path) + [arg], tmp_path)  # in this process: the real argv and error report
+    assert code != 0
+    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if line.startswith("error:")]
     assert len(lines) == 1 and message in lines[0]
 
 

@@ -19,7 +19,7 @@ def parent_artefacts(tmp_path, doc) -> set[str]:
 
 def test_ablation__variants_grid_draws_figs_9_10_11_and_reruns_nothing(run_study, tmp_path):
     extra = {"study.variants": "[original,all]", "study.seeds": "[0]", "study.zero_shot_map": "empty5x5",
-             "study.zero_shot_episodes": "1"}
+             "study.zero_shot_episodes": "1", "eval.max_steps": "null"}  # the study's own zero-shot cap
     doc, study = run_study("ablation", **extra)
     assert sorted(t.params["variant"] for t in study.trials) == ["all", "original"]
     assert all(t.state == COMPLETE and t.user_attrs["seed_record"]["curve"] for t in study.trials)
