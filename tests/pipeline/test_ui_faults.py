@@ -64,23 +64,25 @@ def test_ui__the_default_store_missing_is_said_not_made(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_ui__a_port_in_use_or_out_of_range_or_a_foreign_host_is_one_line_before_the_server(tmp_path):
+def test_ui__a_port_in_use_or_out_of_range_or_a_foreign_host_is_one_line_before_the_server(tmp_path, capsys):
     uri = _store(tmp_path)
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen(1)
         port = taken.getsockname()[1]
-        out = ui([f"tracking.uri={uri}", f"port={port}"], tmp_path)
+        out = ui([f"tracking.uri={uri}", f"port={port}"], tmp_path)  # the real command, exit status and all
     assert out.returncode == 2 and out.stderr.strip() == (
         f"error: pipeline.ui: port {port} on 127.0.0.1 is in use (another server?); expected a free port, "
         f"e.g. port={port + 1}")
-    for port in ("99999", "0", "-1", "http"):
-        out = ui([f"tracking.uri={uri}", f"port={port}"], tmp_path)
-        assert out.returncode == 2 and out.stderr.strip() == (
+    capsys.readouterr()  # what making the store logged
+    for port in ("99999", "0", "-1", "http"):  # the same entry point in this process (no interpreter each)
+        assert main([f"tracking.uri={uri}", f"port={port}"]) == 2
+        assert capsys.readouterr().err.strip() == (
             f"error: pipeline.ui: port expected a number from 1 to 65535, got {port!r}")
-    out = ui([f"tracking.uri={uri}", "host=192.0.2.1"], tmp_path)  # TEST-NET-1: no machine's own address
-    assert out.returncode == 2 and "cannot listen on 192.0.2.1:5000" in out.stderr
-    assert "host=127.0.0.1 (this machine only)" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert main([f"tracking.uri={uri}", "host=192.0.2.1"]) == 2  # TEST-NET-1: no machine's own address
+    err = capsys.readouterr().err
+    assert "cannot listen on 192.0.2.1:5000" in err
+    assert "host=127.0.0.1 (this machine only)" in err and len(err.strip().splitlines()) == 1
 
 
 def test_ui__an_existing_store_still_prints_its_links(tmp_path, capsys):

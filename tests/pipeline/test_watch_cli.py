@@ -13,6 +13,7 @@ from hydra import compose, initialize_config_dir
 from matplotlib.colors import to_rgb
 from PIL import Image
 
+from cli_inprocess import run_cli
 from components.env.env import CleaningEnv
 from components.env.maps.loader import load_map
 from components.env.viewer_image import COLORS
@@ -71,10 +72,11 @@ def test_cli__screenshot_shows_the_robot_and_the_clean_tiles_after_n_steps(tmp_p
     assert seen["obstacle"] == {tuple(t) for t in np.argwhere(gmap.obstacles)}
 
 
-def test_cli__without_a_display_one_line_and_exit_2(tmp_path):
-    proc = _cli(tmp_path, "env.map=empty5x5", display=None)
-    assert proc.returncode == 2
-    assert proc.stderr.strip().count("\n") == 0 and "needs a display" in proc.stderr, proc.stderr
+def test_cli__without_a_display_one_line_and_exit_2(tmp_path, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)  # in this process: the real argv handling and error report
+    code, err = run_cli(["task=watch", f"hydra.run.dir={tmp_path / 'run'}", "env.map=empty5x5"], tmp_path)
+    assert code == 2
+    assert err.strip().count("\n") == 0 and "needs a display" in err, err
 
 
 @pytest.mark.parametrize("override,message", [
