@@ -226,9 +226,12 @@ def train_loop(env: EnvBase, trainer: Trainer, config: LoopConfig, *, state: Loo
             state.last_metrics = metrics
             if on_metrics is not None:
                 on_metrics(metrics, state.frames)
+            bar.total = bar_total(config, state)
             bar.update(batch.numel())
-            bar.set_postfix(progress_postfix(stats), refresh=False)
+            bar.set_postfix({**progress_postfix(stats), **episodes_postfix(config, state)}, refresh=False)
             stop = _should_stop(config, state)
+            if stop:  # whichever budget ended it, the bar ends full
+                bar.total = state.frames
             due = stop or state.iteration % config.checkpoint_every == 0 or (checkpoint_due is not None
                                                                             and checkpoint_due())
             if on_checkpoint is not None and due:
@@ -283,6 +286,21 @@ def progress_postfix(stats: dict[str, float]) -> dict[str, str]:
     if math.isfinite(stats.get("cleaned_all", math.nan)):
         out["cleaned"] = f"{stats['cleaned_all']:.2f}"
     return out
+
+
+def bar_total(config: LoopConfig, state: LoopState) -> int:
+    """The progress bar's total frames: ``config.frames``, or fewer where the episode budget will
+    end the run first (the paper's 50,000 episodes take about 1.4M of the default 4M frames),
+    projected from the frames an episode has taken so far, so the bar and its time left are true."""
+    if config.episodes is None or state.episodes <= 0:
+        return config.frames
+    projected = math.ceil(state.frames * config.episodes / state.episodes)
+    return max(state.frames, min(config.frames, projected))
+
+
+def episodes_postfix(config: LoopConfig, state: LoopState) -> dict[str, str]:
+    """The episodes ended against the episode budget, where there is one."""
+    return {} if config.episodes is None else {"episodes": f"{state.episodes:,}/{config.episodes:,}"}
 
 
 def _solved(check: GreedyCheck | None, config: LoopConfig, state: LoopState, metrics: dict[str, float]) -> bool:

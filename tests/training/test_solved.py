@@ -7,7 +7,7 @@ import torch
 from torchrl.envs import TransformedEnv
 
 from components.env.env import CleaningEnv
-from components.training.loop import LoopConfig, progress_postfix, train_loop
+from components.training.loop import LoopConfig, LoopState, bar_total, episodes_postfix, progress_postfix, train_loop
 from components.training.ppo import PPOConfig, PPOTrainer
 from components.training.reports.solved import first_solve, is_solved
 from components.transforms.compose import make_transforms
@@ -67,3 +67,16 @@ def test_loop__the_progress_bar_shows_nothing_before_an_episode_has_ended():
     assert progress_postfix({"episode_steps": float("nan"), "cleaned_all": float("nan")}) == {}
     assert progress_postfix({"episode_steps": 23.04, "cleaned_all": 1.0}) == {"steps": "23.0", "cleaned": "1.00"}
 
+
+
+def test_loop__the_progress_bar_ends_where_the_binding_budget_does():
+    frames_only = LoopConfig(frames=4_000_000, episodes=None)
+    assert bar_total(frames_only, LoopState(frames=800_000, episodes=10_000)) == 4_000_000
+    paper = LoopConfig(frames=4_000_000, episodes=50_000)
+    assert bar_total(paper, LoopState(frames=8_192, episodes=0)) == 4_000_000  # no episode ended: nothing to project
+    # 1,400,832 frames for 50,000 episodes (the main job): projected from the first 10,000.
+    assert bar_total(paper, LoopState(frames=280_000, episodes=10_000)) == 1_400_000
+    assert bar_total(paper, LoopState(frames=3_999_000, episodes=1_000)) == 4_000_000  # frames bind first
+    assert bar_total(paper, LoopState(frames=900, episodes=60_000)) == 900  # never below what is done
+    assert episodes_postfix(paper, LoopState(episodes=12_345)) == {"episodes": "12,345/50,000"}
+    assert episodes_postfix(frames_only, LoopState(episodes=12_345)) == {}
