@@ -163,11 +163,18 @@ def objective_of(t: optuna.trial.FrozenTrial) -> float | None:
     return t.value if t.state == optuna.trial.TrialState.COMPLETE else None
 
 
-def pruned_at(t: optuna.trial.FrozenTrial) -> str | None:
-    """Where a pruned trial stopped, in words (its last reported step and value); None otherwise."""
+def pruned_step(t: optuna.trial.FrozenTrial) -> int | None:
+    """The last step a pruned trial reported; None for any other trial (or one pruned before reporting)."""
     if t.state != optuna.trial.TrialState.PRUNED or not t.intermediate_values:
         return None
-    step = max(t.intermediate_values)
+    return max(t.intermediate_values)
+
+
+def pruned_at(t: optuna.trial.FrozenTrial) -> str | None:
+    """Where a pruned trial stopped, in words (its last reported step and value); None otherwise."""
+    step = pruned_step(t)
+    if step is None:
+        return None
     return f"pruned at step {step:,} (last reported value {t.intermediate_values[step]:.4g}, not an objective)"
 
 

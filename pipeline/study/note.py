@@ -19,7 +19,7 @@ from typing import Any
 
 import optuna
 
-from pipeline.study.definition import StudyDefinition, objective_of, pruned_at, trial_name
+from pipeline.study.definition import StudyDefinition, objective_of, pruned_step, trial_name
 from pipeline.study.ranking import Ranking
 
 COLUMNS = (("objective", "objective"), ("frames_to_solve", "frames to solve"), ("solved", "solved seeds"),
@@ -57,7 +57,8 @@ def results_table(trials: Sequence[optuna.trial.FrozenTrial], zero_map: str | No
         name = trial_name(t) + (f" (retry of {t.system_attrs['failed_trial']})" if "failed_trial" in t.system_attrs
                                 else "")
         values = [row.get(key, objective_of(t) if key == "objective" else None) for key, _ in COLUMNS]
-        state = t.state.name + (f" at step {max(t.intermediate_values):,}" if pruned_at(t) else "")
+        step = pruned_step(t)
+        state = t.state.name + ("" if step is None else f" at step {step:,}")
         rows.append([name, state, *[cell(v, DECIMALS.get(key)) for (key, _), v in zip(COLUMNS, values)]])
     return markdown_rows(head, rows)
 
