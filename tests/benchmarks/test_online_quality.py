@@ -2,22 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("online_quality", ROOT / "benchmarks" / "planners" / "online_quality.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from benchmarks.planners import online_quality
 
 
 def test_online_quality__cached_online_planner_is_read_not_played_and_others_are_played(tmp_path):
-    oq = _module()
+    oq = online_quality
     cache = tmp_path / "online.json"
     planners = oq.registry_planners(["frontier", "greedy"])
     first = oq.played("smoke", 1, planners, 1, cache, {"frontier"})

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -10,14 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from benchmarks.planners import policy_quality
+
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("policy_quality", ROOT / "benchmarks" / "planners" / "policy_quality.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _entry(name: str, metres: float, turns: int, seconds: float, ret: float, cleaned: int = 1) -> dict:
@@ -31,7 +25,7 @@ def test_policy_quality__rl_stage_pairs_each_room_with_its_clone():
         {"map": "b", "planners": [_entry("rl", 48.0, 30, 49.0, -12.0), _entry("bc", 50.0, 20, 50.0, -10.0)]},
         {"map": "c", "planners": [_entry("rl", 10.0, 1, 1.0, -1.0, cleaned=0), _entry("bc", 50.0, 20, 50.0, -10.0)]},
     ]}
-    [line] = _module().rl_stage_lines(doc, [("rl", "bc")], "suite:x")
+    [line] = policy_quality.rl_stage_lines(doc, [("rl", "bc")], "suite:x")
     assert line["distance_vs_clone_median"] == pytest.approx((0.9 + 0.96) / 2)  # room c: not cleaned, left out
     assert line["rotations_vs_clone_median"] == pytest.approx((0.5 + 1.5) / 2)
     assert line["cleaning_time_vs_clone_median"] == pytest.approx((0.95 + 0.98) / 2)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import subprocess
@@ -11,15 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from benchmarks.training import vs_peers
+
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _vs_peers():
-    spec = importlib.util.spec_from_file_location("vs_peers", ROOT / "benchmarks" / "training" / "vs_peers.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["vs_peers"] = module  # its dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
 
 
 def _tiny_run(tmp_path: Path, task: str) -> list[dict]:
@@ -74,7 +67,7 @@ def test_vs_peers__tiny_cleaner_run_gives_frames_per_s_against_maskable_ppo(tmp_
 
 
 def test_vs_peers__summary_of_a_task_without_solve_runs_gives_frames_per_s_alone():
-    vp = _vs_peers()
+    vp = vs_peers
     rows = [{"trainer": "this", "env": "default", "seconds_to_solve": None, "frames_to_solve": None,
              "frames_per_s": fps} for fps in (300.0, 100.0, 200.0)]
     rows += [{"trainer": "sb3", "env": "transforms", "algo": "MaskablePPO", "seconds_to_solve": None,
@@ -90,7 +83,7 @@ def test_vs_peers__summary_of_a_task_without_solve_runs_gives_frames_per_s_alone
 
 
 def test_vs_peers__summary_holds_the_fastest_peer_not_sb3_alone():
-    vp = _vs_peers()
+    vp = vs_peers
 
     def rows(trainer, env, times, fps):
         return [{"trainer": trainer, "env": env, "algo": "PPO", "seconds_to_solve": t, "frames_to_solve": 1000,
@@ -110,7 +103,7 @@ def test_vs_peers__summary_holds_the_fastest_peer_not_sb3_alone():
 
 
 def test_vs_peers__tiny_cleaner_is_a_few_small_batches_of_the_recipe_without_warm_start():
-    vp = _vs_peers()
+    vp = vs_peers
     task = vp.TASKS["cleaner"]
     assert task.target_steps is None and task.masked
     cfg = vp._config(Path("/nonexistent"), 0, vp.plan(task, tiny=True).overrides)
@@ -128,7 +121,7 @@ def test_vs_peers__tiny_cleaner_is_a_few_small_batches_of_the_recipe_without_war
 
 
 def test_vs_peers__summary_keeps_the_other_tree_out_of_the_peers_and_compares_ours_to_it():
-    vp = _vs_peers()
+    vp = vs_peers
 
     def rows(trainer, env, times, fps):
         return [{"trainer": trainer, "env": env, "seconds_to_solve": t, "frames_to_solve": 1000,
